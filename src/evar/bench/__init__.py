@@ -1,0 +1,1 @@
+"""Throughput benchmarks behind ``evar bench``; each returns a JSON-ready dict."""

@@ -1,0 +1,1 @@
+"""The ``evar`` command: parse, call the layers, print. No logic of its own."""

@@ -1,0 +1,49 @@
+"""Entry point of the ``evar`` command."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from evar import __version__
+from evar.cli import bench, demo
+from evar.cli.parsing import Parser
+from evar.errors import EvarError
+
+COMMANDS = (demo, bench)
+
+
+def build_parser() -> Parser:
+    """The full ``evar`` argument parser."""
+    parser = Parser(
+        prog="evar",
+        description=(
+            "Evidential active recognition: an embodied agent in a 3-D indoor world is shown a "
+            "box around an object, may move and look around for 10 steps, and must name the "
+            "object together with how sure it is (CVPR 2024, Fan et al.)."
+        ),
+        epilog="Run 'evar COMMAND --help' for the options of a command.",
+    )
+    parser.add_argument("--version", action="version", version=f"evar {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,
+                                       parser_class=Parser)
+    for command in COMMANDS:
+        command.add_parser(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``evar``; user errors print one line on stderr and return exit code 2."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except EvarError as error:
+        print(f"evar: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("evar: interrupted; finished outputs were left as they were", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,28 @@
+"""Pure evidential math on torch tensors: opinions, fusion rules, the EDL loss.
+
+Conventions: classes are the last axis (K); any leading batch shape is allowed; uncertainties
+have the batch shape (no trailing K axis). A step axis T, where present, is the first axis.
+"""
+
+from evar.evidence.fusion import (
+    FUSION_RULES,
+    RunningFusion,
+    ds_combine,
+    fuse,
+)
+from evar.evidence.loss import EDL_ACTIVATIONS, edl_loss, evidence_from_logits, kl_to_uniform
+from evar.evidence.opinion import Opinion, opinion, vacuous_opinion
+
+__all__ = [
+    "EDL_ACTIVATIONS",
+    "FUSION_RULES",
+    "Opinion",
+    "RunningFusion",
+    "ds_combine",
+    "edl_loss",
+    "evidence_from_logits",
+    "fuse",
+    "kl_to_uniform",
+    "opinion",
+    "vacuous_opinion",
+]

@@ -1,0 +1,61 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from evar.cli.main import main
+
+
+def test_help_lists_commands(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--help"])
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    assert "bench" in out and "demo" in out
+
+
+def test_wrong_rule_is_one_line_exit_2(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", "fusion", "--rule", "mean"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "invalid choice: 'mean'" in err and "Traceback" not in err
+
+
+def test_bad_batches_is_one_line_exit_2(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", "fusion", "--batches", "0,x"])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_bench_fusion_writes_json(tmp_path, capsys):
+    out = tmp_path / "sub" / "fusion.json"
+    assert main(["bench", "fusion", "--batches", "1,64", "--min-time", "0.01",
+                 "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert [row["batch"] for row in result["results"]] == [1, 64]
+    assert result["steps"] == 10 and result["num_classes"] == 27 and result["rule"] == "ds"
+    for row in result["results"]:
+        assert row["fused_per_s"] > 0 and row["elementwise_per_s"] > 0
+        assert row["ratio_to_elementwise"] == pytest.approx(
+            row["fuse_seconds"] / row["elementwise_seconds"])
+        assert row["input_bytes"] == row["batch"] * 10 * 28 * 4
+    assert not list(out.parent.glob(".*.tmp"))
+
+
+def test_unwritable_json_path_is_one_line_exit_2(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code = main(["bench", "fusion", "--batches", "1", "--min-time", "0.01",
+                 "--json", str(blocker / "out.json")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("evar: error: cannot write") and err.count("\n") == 1
+
+
+def test_installed_console_script_runs():
+    result = subprocess.run([sys.executable, "-m", "evar.cli.main", "--version"],
+                            capture_output=True, text=True, check=False)
+    assert result.returncode == 0 and result.stdout.startswith("evar ")

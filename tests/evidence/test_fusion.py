@@ -1,0 +1,177 @@
+import itertools
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from evar.errors import UnknownNameError
+from evar.evidence import FUSION_RULES, RunningFusion, ds_combine, fuse, opinion, vacuous_opinion
+from tests.evidence.strategies import evidence, opinions, raw_opinions
+
+F64 = torch.float64
+
+
+def paper_formula(ba, ua, bb, ub):
+    """Eq. 4 of the paper written literally, with the explicit conflict sum over i != q."""
+    k = ba.shape[-1]
+    conflict = sum(ba[i] * bb[q] for i, q in itertools.product(range(k), repeat=2) if i != q)
+    norm = 1 - conflict
+    return (ba * bb + ba * ub + bb * ua) / norm, ua * ub / norm
+
+
+def test_ds_hand_computed_k3():
+    # a = (0.5, 0.2, 0.1 | u 0.2), b = (0.3, 0.3, 0.0 | u 0.4)
+    ba, ua = torch.tensor([0.5, 0.2, 0.1], dtype=F64), torch.tensor(0.2, dtype=F64)
+    bb, ub = torch.tensor([0.3, 0.3, 0.0], dtype=F64), torch.tensor(0.4, dtype=F64)
+    # conflict = sum_{i != q} a_i b_q = 0.8 * 0.6 - (0.15 + 0.06 + 0) = 0.27 -> N = 0.73
+    # numerators: 0.15 + 0.2 + 0.06 = 0.41; 0.06 + 0.08 + 0.06 = 0.20; 0 + 0.04 + 0 = 0.04
+    b, u = ds_combine(ba, ua, bb, ub)
+    expected = torch.tensor([0.41, 0.20, 0.04], dtype=F64) / 0.73
+    torch.testing.assert_close(b, expected, atol=1e-12, rtol=0)
+    assert abs(float(u) - 0.08 / 0.73) < 1e-12
+
+
+@given(opinions(), opinions())
+def test_ds_matches_paper_formula_float64(a, b):
+    fused_b, fused_u = ds_combine(*a, *b)
+    ref_b, ref_u = paper_formula(*a, *b)
+    assert torch.allclose(fused_b, ref_b, atol=1e-6, rtol=0)
+    assert abs(float(fused_u - ref_u)) < 1e-6
+
+
+@given(raw_opinions(), raw_opinions())
+def test_ds_masses_valid_for_any_opinions(a, b):
+    fused_b, fused_u = ds_combine(*a, *b)
+    assert torch.isfinite(fused_b).all() and torch.isfinite(fused_u)
+    assert abs(float(fused_b.sum() + fused_u) - 1) < 1e-9
+    assert torch.all((fused_b >= 0) & (fused_b <= 1)) and 0 <= float(fused_u) <= 1
+    assert float(fused_u) <= min(float(a[1]), float(b[1])) + 1e-12
+
+
+@given(raw_opinions(), raw_opinions())
+def test_ds_commutative(a, b):
+    ab, ba = ds_combine(*a, *b), ds_combine(*b, *a)
+    assert torch.allclose(ab.belief, ba.belief, atol=1e-12)
+    assert torch.allclose(ab.uncertainty, ba.uncertainty, atol=1e-12)
+
+
+@given(opinions(), opinions(), opinions())
+def test_ds_associative(a, b, c):
+    left = ds_combine(*ds_combine(*a, *b), *c)
+    right = ds_combine(*a, *ds_combine(*b, *c))
+    assert torch.allclose(left.belief, right.belief, atol=1e-9)
+    assert torch.allclose(left.uncertainty, right.uncertainty, atol=1e-9)
+
+
+@given(raw_opinions())
+def test_vacuous_is_identity(a):
+    vb, vu = vacuous_opinion((), 3, dtype=F64)
+    for fused in (ds_combine(*a, vb, vu), ds_combine(vb, vu, *a)):
+        assert torch.allclose(fused.belief, a[0], atol=1e-12)
+        assert torch.allclose(fused.uncertainty, a[1], atol=1e-12)
+
+
+@given(st.floats(0.01, 0.99), st.floats(0.01, 0.99), st.integers(0, 2), st.integers(0, 2))
+def test_lower_uncertainty_wins_between_single_class_opinions(ua, ub, ka, kb):
+    if ka == kb or abs(ua - ub) < 1e-6:
+        return
+    ba = torch.zeros(3, dtype=F64)
+    ba[ka] = 1 - ua
+    bb = torch.zeros(3, dtype=F64)
+    bb[kb] = 1 - ub
+    fused = ds_combine(ba, torch.tensor(ua, dtype=F64), bb, torch.tensor(ub, dtype=F64))
+    assert int(fused.belief.argmax()) == (ka if ua < ub else kb)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+@pytest.mark.parametrize("scale", [0.0, 1e-30, 1e-45])
+def test_total_conflict_is_finite_and_defined(dtype, scale):
+    # two certain opinions on different classes: Dempster's rule is undefined (N = 0)
+    ba = torch.tensor([1.0, 0.0, 0.0], dtype=dtype)
+    bb = torch.tensor([0.0, 1.0, 0.0], dtype=dtype)
+    u = torch.tensor(scale, dtype=dtype)
+    fused = ds_combine(ba - u, u, bb - u, u)
+    assert torch.isfinite(fused.belief).all() and torch.isfinite(fused.uncertainty)
+    assert abs(float(fused.belief.sum() + fused.uncertainty) - 1) < 1e-5
+    if scale == 0.0:  # documented fallback: the mean of the two opinions
+        torch.testing.assert_close(fused.belief, torch.tensor([0.5, 0.5, 0.0], dtype=dtype))
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_near_total_conflict_float32_no_nan_in_fold(dtype):
+    logits = torch.tensor([[80.0, -80, -80], [-80, 80, -80]] * 5, dtype=dtype)
+    b, u = opinion(torch.exp(logits.clamp(-10, 10)).to(dtype) ** 8)
+    fused = fuse(b, u, "ds")
+    assert torch.isfinite(fused.belief).all() and torch.isfinite(fused.uncertainty).all()
+
+
+@settings(max_examples=30)
+@given(st.lists(evidence(), min_size=10, max_size=10), st.permutations(list(range(10))))
+def test_ds_fold_permutation_invariant(steps, order):
+    b, u = opinion(torch.stack(steps))
+    fused = fuse(b, u, "ds")
+    permuted = fuse(b[list(order)], u[list(order)], "ds")
+    assert torch.allclose(fused.belief, permuted.belief, atol=1e-9)
+    assert torch.allclose(fused.uncertainty, permuted.uncertainty, atol=1e-9)
+
+
+def _steps():
+    # T = 3 steps, batch 1, K = 3
+    b = torch.tensor([[[0.6, 0.1, 0.1]], [[0.1, 0.5, 0.1]], [[0.1, 0.45, 0.3]]], dtype=F64)
+    return b, 1 - b.sum(-1)
+
+
+def test_rules_hand_computed():
+    b, u = _steps()
+    torch.testing.assert_close(fuse(b, u, "last").belief, b[-1])
+    torch.testing.assert_close(fuse(b, u, "max").belief, b[0])  # top belief 0.6 at t=1
+    torch.testing.assert_close(fuse(b, u, "average").belief, b.mean(0))
+    torch.testing.assert_close(fuse(b, u, "average").uncertainty, u.mean(0))
+    vote = fuse(b, u, "vote")  # class 1 wins 2 votes to 1; mean of steps 2 and 3
+    torch.testing.assert_close(vote.belief, (b[1] + b[2]) / 2)
+    torch.testing.assert_close(vote.uncertainty, (u[1] + u[2]) / 2)
+
+
+def test_vote_tie_broken_by_summed_belief():
+    # steps vote 0, 1, 2, 2, 0, 1 -> three-way tie; summed belief largest for class 2
+    picks = [(0, 0.5), (1, 0.4), (2, 0.6), (2, 0.7), (0, 0.4), (1, 0.4)]
+    b = torch.zeros(6, 1, 3, dtype=F64)
+    for step, (k, mass) in enumerate(picks):
+        b[step, 0, k] = mass
+    fused = fuse(b, 1 - b.sum(-1), "vote")
+    assert int(fused.belief.argmax()) == 2
+
+
+@pytest.mark.parametrize("rule", sorted(FUSION_RULES))
+@given(st.lists(evidence(), min_size=1, max_size=10))
+@settings(max_examples=25)
+def test_every_rule_gives_valid_opinions_and_running_form_agrees(rule, steps):
+    b, u = opinion(torch.stack(steps).unsqueeze(1))  # [T, 1, K]
+    fused = fuse(b, u, rule)
+    assert fused.belief.shape == (1, 3) and fused.uncertainty.shape == (1,)
+    assert torch.allclose(fused.belief.sum(-1) + fused.uncertainty, torch.ones(1, dtype=F64))
+    running = RunningFusion(rule)
+    for t in range(b.shape[0]):
+        online = running.update(b[t], u[t])
+    assert torch.allclose(online.belief, fused.belief, atol=1e-9)
+    assert torch.allclose(online.uncertainty, fused.uncertainty, atol=1e-9)
+    assert running.steps == b.shape[0]
+
+
+@given(st.lists(evidence(), min_size=2, max_size=10))
+def test_ds_fused_uncertainty_not_above_any_step(steps):
+    b, u = opinion(torch.stack(steps))
+    assert float(fuse(b, u, "ds").uncertainty) <= float(u.min()) + 1e-12
+
+
+def test_unknown_rule_and_bad_shapes():
+    b, u = _steps()
+    with pytest.raises(UnknownNameError, match="valid: ds, max, last, average, vote"):
+        fuse(b, u, "mean")
+    with pytest.raises(ValueError, match="uncertainties must be shaped"):
+        fuse(b, u[:, :, None], "ds")
+    with pytest.raises(UnknownNameError):
+        RunningFusion("nope")
+    with pytest.raises(ValueError, match="before any update"):
+        _ = RunningFusion("ds").value

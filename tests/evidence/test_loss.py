@@ -1,0 +1,69 @@
+import math
+
+import pytest
+import torch
+from hypothesis import given
+from hypothesis import strategies as st
+
+from evar.errors import UnknownNameError
+from evar.evidence import edl_loss, evidence_from_logits, kl_to_uniform
+
+
+def test_fit_term_hand_computed_k3():
+    # evidence (2, 0, 1), target 0 -> alpha (3, 1, 2), S = 6: log 6 - log 3 = log 2
+    e = torch.tensor([[2.0, 0.0, 1.0]], dtype=torch.float64)
+    loss = edl_loss(e, torch.tensor([0]), step=0, activation="none")
+    assert abs(float(loss) - math.log(2)) < 1e-12
+
+
+def test_kl_hand_computed_and_annealing():
+    # alpha~ for target 0 of alpha (3, 1, 2) is (1, 1, 2): KL(Dir(1,1,2) || Dir(1,1,1))
+    # = lgamma(4) - lgamma(3) - lgamma(2) + (2 - 1) * (digamma(2) - digamma(4)) = log 3 - 5/6
+    kl = kl_to_uniform(torch.tensor([1.0, 1.0, 2.0], dtype=torch.float64))
+    assert abs(float(kl) - (math.log(3) - 5 / 6)) < 1e-12
+    e = torch.tensor([[2.0, 0.0, 1.0]], dtype=torch.float64)
+    target = torch.tensor([0])
+    half = edl_loss(e, target, step=5, annealing_steps=10, activation="none")
+    full = edl_loss(e, target, step=50, annealing_steps=10, activation="none")
+    assert abs(float(half) - (math.log(2) + 0.5 * float(kl))) < 1e-12
+    assert abs(float(full) - (math.log(2) + float(kl))) < 1e-12
+
+
+def test_kl_zero_at_uniform():
+    assert abs(float(kl_to_uniform(torch.ones(27, dtype=torch.float64)))) < 1e-12
+
+
+@pytest.mark.parametrize("activation", ["exp", "softplus", "relu"])
+@given(st.lists(st.floats(-200, 200), min_size=3, max_size=3), st.integers(0, 2),
+       st.integers(0, 100))
+def test_gradients_finite(activation, logits, target, step):
+    x = torch.tensor([logits], requires_grad=True)
+    edl_loss(x, torch.tensor([target]), step, activation=activation).backward()
+    assert x.grad is not None and torch.isfinite(x.grad).all()
+
+
+@given(st.lists(st.floats(0, 50), min_size=3, max_size=3), st.integers(0, 2),
+       st.floats(0.5, 100), st.integers(0, 20))
+def test_loss_decreases_when_true_evidence_grows(evidence, target, extra, step):
+    e = torch.tensor([evidence], dtype=torch.float64)
+    more = e.clone()
+    more[0, target] += extra
+    y = torch.tensor([target])
+    assert float(edl_loss(more, y, step, activation="none")) < float(
+        edl_loss(e, y, step, activation="none"))
+
+
+def test_exp_activation_is_clamped():
+    e = evidence_from_logits(torch.tensor([1000.0, -1000.0]), "exp", clamp=10)
+    assert torch.allclose(e, torch.tensor([math.exp(10), math.exp(-10)]))
+
+
+def test_bad_arguments():
+    x, y = torch.zeros(2, 3), torch.tensor([0, 1])
+    with pytest.raises(UnknownNameError, match="evidence activation 'sigmoid'"):
+        edl_loss(x, y, 0, activation="sigmoid")
+    with pytest.raises(ValueError, match="annealing_steps"):
+        edl_loss(x, y, 0, annealing_steps=0)
+    with pytest.raises(ValueError, match="outputs must be"):
+        edl_loss(x, torch.tensor([0]), 0)
+    assert edl_loss(x, y, 0, reduction="none").shape == (2,)
