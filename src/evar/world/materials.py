@@ -1,0 +1,172 @@
+"""Styles (palettes) per split and the material library of one apartment.
+
+The test split uses a held-out style (other palettes, tile patterns and wood tones), a style
+shift like the paper's HM3D-train / MP3D-test.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+
+import mujoco
+import numpy as np
+
+from evar.errors import UnknownNameError
+from evar.world import textures
+from evar.world.textures import Color
+
+
+@dataclass(frozen=True)
+class Style:
+    """The palettes an apartment draws its materials from."""
+
+    name: str
+    woods: tuple[Color, ...]
+    fabrics: tuple[Color, ...]
+    walls: tuple[Color, ...]
+    floor_tiles: tuple[tuple[Color, Color], ...]
+    stones: tuple[Color, ...]
+    leaves: tuple[Color, ...]
+    tile_checker: bool
+
+
+TRAIN_STYLE = Style(
+    name="train",
+    woods=((0.55, 0.35, 0.2), (0.7, 0.5, 0.3), (0.4, 0.25, 0.15), (0.8, 0.65, 0.45)),
+    fabrics=((0.2, 0.45, 0.3), (0.6, 0.2, 0.2), (0.3, 0.35, 0.6), (0.75, 0.7, 0.6),
+             (0.5, 0.5, 0.5), (0.85, 0.6, 0.3)),
+    walls=((0.85, 0.82, 0.75), (0.6, 0.72, 0.6), (0.55, 0.65, 0.8), (0.9, 0.88, 0.85),
+           (0.8, 0.7, 0.6)),
+    floor_tiles=(((0.9, 0.9, 0.88), (0.15, 0.15, 0.17)), ((0.85, 0.9, 0.95), (0.6, 0.75, 0.85))),
+    stones=((0.85, 0.85, 0.82), (0.4, 0.4, 0.42)),
+    leaves=((0.2, 0.5, 0.2), (0.35, 0.55, 0.25)),
+    tile_checker=True,
+)
+
+TEST_STYLE = Style(
+    name="test",
+    woods=((0.62, 0.42, 0.32), (0.3, 0.2, 0.12), (0.9, 0.8, 0.62)),
+    fabrics=((0.55, 0.3, 0.5), (0.2, 0.55, 0.6), (0.8, 0.75, 0.3), (0.35, 0.3, 0.25),
+             (0.9, 0.85, 0.8)),
+    walls=((0.95, 0.9, 0.8), (0.75, 0.6, 0.65), (0.65, 0.7, 0.55), (0.7, 0.78, 0.82)),
+    floor_tiles=(((0.8, 0.7, 0.55), (0.5, 0.35, 0.25)), ((0.95, 0.95, 0.95), (0.7, 0.7, 0.72))),
+    stones=((0.75, 0.7, 0.65), (0.25, 0.27, 0.3)),
+    leaves=((0.25, 0.45, 0.15), (0.15, 0.4, 0.3)),
+    tile_checker=False,
+)
+
+STYLES: dict[str, Style] = {"train": TRAIN_STYLE, "val": TRAIN_STYLE, "test": TEST_STYLE}
+
+
+def _scaled(color: Color, factor: float) -> Color:
+    return (color[0] * factor, color[1] * factor, color[2] * factor)
+
+
+def style_for_split(split: str) -> Style:
+    """The style of a split: ``train`` and ``val`` share one, ``test`` is held out."""
+    try:
+        return STYLES[split]
+    except KeyError:
+        raise UnknownNameError("split", split, list(STYLES)) from None
+
+
+class MaterialLibrary:
+    """Adds one apartment's textures and materials to a spec and hands out their names by role.
+
+    Roles: ``wood``, ``fabric``, ``leather``, ``metal``, ``dark_metal``, ``ceramic``, ``glass``,
+    ``screen``, ``mirror``, ``sky``, ``art``, ``leaf``, ``soil``, ``stone``, ``carpet``,
+    ``rubber``, ``plastic``, ``wall``, ``floor_wood``, ``floor_tile``, ``floor_carpet``,
+    ``ceiling``.
+    """
+
+    def __init__(self, spec: mujoco.MjSpec, style: Style, rng: np.random.Generator) -> None:
+        self._spec = spec
+        self._roles: dict[str, list[str]] = {}
+        s = style
+        self._textured_set("wood", [partial(textures.wood, color=c) for c in s.woods], rng,
+                           specular=0.25, repeat=1.5)
+        self._textured_set("fabric", [partial(textures.fabric, color=c) for c in s.fabrics],
+                           rng, specular=0.05, repeat=4.0)
+        self._textured_set("leather", [partial(textures.plaster, color=_scaled(c, 0.6))
+                                       for c in s.fabrics[:2]], rng, specular=0.4, repeat=2.0)
+        self._textured_set("metal", [partial(textures.metal, color=(0.75, 0.76, 0.78))], rng,
+                           specular=0.7, repeat=2.0)
+        self._textured_set("dark_metal", [partial(textures.metal, color=(0.25, 0.25, 0.27))], rng,
+                           specular=0.6, repeat=2.0)
+        self._textured_set("stone", [partial(textures.marble, color=c) for c in s.stones],
+                           rng, specular=0.4, repeat=1.0)
+        self._textured_set("screen", [textures.screen], rng, specular=0.8, repeat=1.0,
+                           uniform=False)
+        self._textured_set("mirror", [textures.mirror], rng, specular=0.9, repeat=1.0,
+                           uniform=False)
+        self._textured_set("sky", [textures.sky], rng, specular=0.2, repeat=1.0, uniform=False,
+                           emission=0.4)
+        self._textured_set("art", [textures.artwork] * 6, rng, specular=0.1, repeat=1.0,
+                           uniform=False)
+        self._textured_set("leaf", [partial(textures.leaf, color=c) for c in s.leaves], rng,
+                           specular=0.2, repeat=3.0)
+        self._textured_set("carpet", [partial(textures.carpet, color=c) for c in s.fabrics],
+                           rng, specular=0.0, repeat=2.0)
+        self._textured_set("wall", [partial(textures.plaster, color=c) for c in s.walls], rng,
+                           specular=0.05, repeat=0.5)
+        self._textured_set("floor_wood", [partial(textures.wood, color=c) for c in s.woods],
+                           rng, specular=0.2, repeat=0.6)
+        self._textured_set(
+            "floor_tile",
+            [partial(textures.tiles, color_a=a, color_b=b, checker=s.tile_checker)
+             for a, b in s.floor_tiles], rng, specular=0.3, repeat=0.8)
+        self._textured_set("floor_carpet",
+                           [partial(textures.carpet, color=_scaled(c, 0.8))
+                            for c in s.fabrics[:3]], rng, specular=0.0, repeat=1.0)
+        self._plain("ceramic", [(0.95, 0.95, 0.93), (0.9, 0.92, 0.95)], specular=0.5)
+        self._plain("glass", [(0.7, 0.85, 0.9)], specular=0.9)
+        self._plain("soil", [(0.3, 0.2, 0.12)], specular=0.0)
+        self._plain("rubber", [(0.12, 0.12, 0.13)], specular=0.1)
+        self._plain("plastic", [(0.9, 0.9, 0.9), (0.2, 0.2, 0.22), (0.8, 0.3, 0.2),
+                                (0.25, 0.45, 0.7)], specular=0.3)
+        self._plain("ceiling", [(0.93, 0.93, 0.92)], specular=0.0)
+
+    def _textured_set(self, role: str, makers: list[Callable[..., np.ndarray]],
+                      rng: np.random.Generator, *, specular: float, repeat: float,
+                      uniform: bool = True, emission: float = 0.0) -> None:
+        names = []
+        for index, make in enumerate(makers):
+            image = make(rng)
+            name = f"{role}_{index}"
+            tex = self._spec.add_texture(name=name, type=mujoco.mjtTexture.mjTEXTURE_2D,
+                                         width=image.shape[1], height=image.shape[0], nchannel=3)
+            tex.data = np.ascontiguousarray(image[::-1]).tobytes()
+            mat = self._spec.add_material(name=name)
+            mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
+            mat.texuniform = uniform
+            mat.texrepeat = [repeat, repeat]
+            mat.specular = specular
+            mat.shininess = 0.3 + 0.5 * specular
+            mat.emission = emission
+            names.append(name)
+        self._roles[role] = names
+
+    def _plain(self, role: str, colors: list[Color], *, specular: float) -> None:
+        names = []
+        for index, color in enumerate(colors):
+            name = f"{role}_{index}"
+            mat = self._spec.add_material(name=name)
+            mat.rgba = [*color, 1.0]
+            mat.specular = specular
+            mat.shininess = 0.3 + 0.5 * specular
+            names.append(name)
+        self._roles[role] = names
+
+    def pick(self, role: str, rng: np.random.Generator) -> str:
+        """A material name of ``role``, chosen with ``rng``."""
+        try:
+            names = self._roles[role]
+        except KeyError:
+            raise UnknownNameError("material role", role, sorted(self._roles)) from None
+        return names[int(rng.integers(len(names)))]
+
+    def names(self, role: str) -> tuple[str, ...]:
+        """All material names of ``role``."""
+        return tuple(self._roles[role])

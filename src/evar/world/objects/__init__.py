@@ -1,0 +1,77 @@
+"""Procedural builders of the 27 categories and of unlabelled clutter.
+
+A builder is ``fn(parts: Parts) -> Shape``: it adds primitive geoms to the object's body in its
+local frame (see :class:`Shape`) and draws every random choice from ``parts.rng``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from evar.errors import UnknownNameError
+from evar.world.categories import CATEGORIES
+from evar.world.objects.bathroom import build_bathtub, build_shower, build_sink, build_toilet
+from evar.world.objects.decor import CLUTTER_KINDS, build_clutter, build_gym_equipment, build_plant
+from evar.world.objects.fixtures import (
+    build_clothes,
+    build_curtain,
+    build_door,
+    build_fireplace,
+    build_mirror,
+    build_picture,
+    build_towel,
+    build_tv_monitor,
+    build_window,
+)
+from evar.world.objects.parts import Parts, Shape, Surface
+from evar.world.objects.seating import (
+    build_bed,
+    build_chair,
+    build_cushion,
+    build_seating,
+    build_sofa,
+    build_stool,
+)
+from evar.world.objects.storage import (
+    build_appliances,
+    build_cabinet,
+    build_chest_of_drawers,
+    build_counter,
+    build_furniture,
+    build_table,
+)
+
+Builder = Callable[[Parts], Shape]
+
+CATEGORY_BUILDERS: dict[str, Builder] = {
+    "door": build_door, "chair": build_chair, "window": build_window,
+    "picture": build_picture, "table": build_table, "cabinet": build_cabinet,
+    "plant": build_plant, "cushion": build_cushion, "curtain": build_curtain,
+    "sofa": build_sofa, "counter": build_counter, "stool": build_stool, "bed": build_bed,
+    "seating": build_seating, "chest_of_drawers": build_chest_of_drawers,
+    "mirror": build_mirror, "appliances": build_appliances, "fireplace": build_fireplace,
+    "tv_monitor": build_tv_monitor, "gym_equipment": build_gym_equipment, "sink": build_sink,
+    "furniture": build_furniture, "bathtub": build_bathtub, "towel": build_towel,
+    "shower": build_shower, "clothes": build_clothes, "toilet": build_toilet,
+}
+assert tuple(CATEGORY_BUILDERS) == CATEGORIES, "builder registry must follow CATEGORIES order"
+
+
+def category_builder(category: str) -> Builder:
+    """The builder of a category; raises :class:`UnknownNameError` listing the valid ones."""
+    try:
+        return CATEGORY_BUILDERS[category]
+    except KeyError:
+        raise UnknownNameError("category", category, CATEGORIES) from None
+
+
+__all__ = [
+    "CATEGORY_BUILDERS",
+    "CLUTTER_KINDS",
+    "Builder",
+    "Parts",
+    "Shape",
+    "Surface",
+    "build_clutter",
+    "category_builder",
+]

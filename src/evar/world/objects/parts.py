@@ -1,0 +1,130 @@
+"""Helpers that add the primitive parts of one object to its MuJoCo body."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from evar.world.materials import MaterialLibrary
+
+Vec3 = tuple[float, float, float]
+
+
+def quat_axis_angle(axis: str, degrees: float) -> list[float]:
+    """Quaternion ``[w, x, y, z]`` of a rotation by ``degrees`` about the named axis."""
+    half = np.radians(degrees) / 2
+    vector = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}[axis]
+    return [float(np.cos(half)), *(float(np.sin(half)) * v for v in vector)]
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A horizontal rectangle (local frame) where small objects can be set down."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+    z: float
+
+
+@dataclass
+class Shape:
+    """What a builder made, in the object's local frame.
+
+    Floor objects stand on ``z = 0`` centred on the origin with their front towards +y;
+    ``half`` gives the footprint half-extents along local x and y. Wall objects hang on the
+    wall plane ``y = 0`` and stick out towards +y. Doors are slabs in the x-z plane centred on
+    the origin. ``mount`` says where placement puts it: ``floor`` (free-standing),
+    ``floor_wall`` (back against a wall), ``wall`` (hung on a wall), ``outer_wall`` (a window),
+    ``window`` (next to a window, e.g. curtains), ``doorway`` or ``surface`` (set on another
+    object's surface).
+    """
+
+    half: tuple[float, float]
+    height: float
+    surfaces: list[Surface] = field(default_factory=list)
+    variant: str = ""
+    mount: str = "floor"
+
+
+class Parts:
+    """Adds geoms to one object's body; every random choice comes from ``rng``."""
+
+    def __init__(self, body: mujoco.MjsBody, materials: MaterialLibrary,
+                 rng: np.random.Generator) -> None:
+        self.body = body
+        self.materials = materials
+        self.rng = rng
+        self.count = 0
+
+    def mat(self, role: str) -> str:
+        """Pick a material name of ``role``."""
+        return self.materials.pick(role, self.rng)
+
+    def uniform(self, low: float, high: float) -> float:
+        """A float drawn uniformly from ``[low, high)``."""
+        return float(self.rng.uniform(low, high))
+
+    def choice(self, options: list[str] | tuple[str, ...]) -> str:
+        """One of ``options``."""
+        return options[int(self.rng.integers(len(options)))]
+
+    def _add(self, kind: mujoco.mjtGeom, pos: Vec3, size: list[float], material: str,
+             quat: list[float] | None, rgba: tuple[float, float, float, float] | None
+             ) -> mujoco.MjsGeom:
+        geom = self.body.add_geom(type=kind, pos=list(pos), size=size, material=material)
+        if quat is not None:
+            geom.quat = quat
+        if rgba is not None:
+            geom.rgba = list(rgba)
+        geom.contype = 0
+        geom.conaffinity = 0
+        self.count += 1
+        return geom
+
+    def box(self, pos: Vec3, half: Vec3, material: str, *, quat: list[float] | None = None,
+            rgba: tuple[float, float, float, float] | None = None) -> mujoco.MjsGeom:
+        """A box centred at ``pos`` with half-sizes ``half``."""
+        return self._add(mujoco.mjtGeom.mjGEOM_BOX, pos, list(half), material, quat, rgba)
+
+    def cylinder(self, pos: Vec3, radius: float, half_height: float, material: str, *,
+                 axis: str = "z", rgba: tuple[float, float, float, float] | None = None
+                 ) -> mujoco.MjsGeom:
+        """A cylinder centred at ``pos`` along ``axis`` (x, y or z)."""
+        quat = {"z": None, "x": quat_axis_angle("y", 90), "y": quat_axis_angle("x", 90)}[axis]
+        return self._add(mujoco.mjtGeom.mjGEOM_CYLINDER, pos, [radius, half_height, 0],
+                         material, quat, rgba)
+
+    def capsule(self, pos: Vec3, radius: float, half_height: float, material: str, *,
+                quat: list[float] | None = None) -> mujoco.MjsGeom:
+        """A capsule centred at ``pos``; its axis is local z rotated by ``quat``."""
+        return self._add(mujoco.mjtGeom.mjGEOM_CAPSULE, pos, [radius, half_height, 0],
+                         material, quat, None)
+
+    def sphere(self, pos: Vec3, radius: float, material: str) -> mujoco.MjsGeom:
+        """A sphere."""
+        return self._add(mujoco.mjtGeom.mjGEOM_SPHERE, pos, [radius, 0, 0], material, None, None)
+
+    def ellipsoid(self, pos: Vec3, radii: Vec3, material: str, *,
+                  quat: list[float] | None = None) -> mujoco.MjsGeom:
+        """An ellipsoid with the given radii."""
+        return self._add(mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos, list(radii), material, quat, None)
+
+    def legs(self, half_x: float, half_y: float, height: float, material: str, *,
+             inset: float = 0.03, radius: float = 0.02, round_legs: bool = True,
+             count: int = 4) -> None:
+        """Vertical legs of ``height`` at the corners of a ``2 half_x x 2 half_y`` footprint."""
+        if count == 3:
+            corners = [(0.0, half_y - inset), (-(half_x - inset), -(half_y - inset)),
+                       (half_x - inset, -(half_y - inset))]
+        else:
+            corners = [(sx * (half_x - inset), sy * (half_y - inset))
+                       for sx in (-1, 1) for sy in (-1, 1)]
+        for x, y in corners:
+            if round_legs:
+                self.cylinder((x, y, height / 2), radius, height / 2, material)
+            else:
+                self.box((x, y, height / 2), (radius, radius, height / 2), material)

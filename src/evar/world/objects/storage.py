@@ -1,0 +1,186 @@
+"""Builders for case goods and work surfaces: table, counter, cabinet, chest_of_drawers,
+furniture (shelving, wardrobes, sideboards) and appliances."""
+
+from __future__ import annotations
+
+from evar.world.objects.parts import Parts, Shape, Surface
+
+
+def _handle(p: Parts, x: float, y: float, z: float, material: str, vertical: bool) -> None:
+    half = (0.008, 0.012, 0.06) if vertical else (0.05, 0.012, 0.008)
+    p.box((x, y, z), half, material)
+
+
+def build_table(p: Parts) -> Shape:
+    """Table: rectangular four-legged, round pedestal, or low coffee table."""
+    variant = p.choice(("dining", "round", "coffee"))
+    wood = p.mat("wood")
+    if variant == "round":
+        r, h = p.uniform(0.4, 0.6), p.uniform(0.72, 0.77)
+        p.cylinder((0, 0, h - 0.02), r, 0.02, wood)
+        p.cylinder((0, 0, h / 2), 0.05, h / 2, wood)
+        p.cylinder((0, 0, 0.02), r * 0.55, 0.02, wood)
+        return Shape((r, r), h, [Surface(-r * 0.6, -r * 0.6, r * 0.6, r * 0.6, h)],
+                     variant=variant)
+    if variant == "coffee":
+        hx, hy, h = p.uniform(0.45, 0.65), p.uniform(0.25, 0.35), p.uniform(0.38, 0.46)
+        p.box((0, 0, h - 0.025), (hx, hy, 0.025), wood if p.rng.random() < 0.6 else p.mat("glass"))
+        p.legs(hx, hy, h - 0.05, wood, round_legs=False, radius=0.025)
+        p.box((0, 0, 0.12), (hx - 0.05, hy - 0.05, 0.012), wood)
+        return Shape((hx, hy), h, [Surface(-hx + 0.05, -hy + 0.05, hx - 0.05, hy - 0.05, h)],
+                     variant=variant)
+    hx, hy, h = p.uniform(0.6, 0.9), p.uniform(0.4, 0.5), p.uniform(0.72, 0.77)
+    p.box((0, 0, h - 0.02), (hx, hy, 0.02), wood)
+    p.legs(hx, hy, h - 0.04, wood, round_legs=p.rng.random() < 0.5, radius=0.03, inset=0.06)
+    p.box((0, hy - 0.07, h - 0.08), (hx - 0.07, 0.01, 0.04), wood)
+    p.box((0, -hy + 0.07, h - 0.08), (hx - 0.07, 0.01, 0.04), wood)
+    return Shape((hx, hy), h, [Surface(-hx + 0.1, -hy + 0.1, hx - 0.1, hy - 0.1, h)],
+                 variant=variant)
+
+
+def build_counter(p: Parts) -> Shape:
+    """Kitchen counter: doors below a stone top, drawers below, or an open-legged bar."""
+    variant = p.choice(("doors", "drawers", "bar"))
+    top, body = p.mat("stone"), p.mat("wood") if p.rng.random() < 0.6 else p.mat("plastic")
+    hx, hy, h = p.uniform(0.7, 1.3), p.uniform(0.29, 0.32), p.uniform(0.88, 0.92)
+    p.box((0, 0.01, h - 0.02), (hx, hy + 0.01, 0.02), top)
+    metal = p.mat("metal")
+    if variant == "bar":
+        p.box((0, 0, 0.05), (hx, hy - 0.02, 0.05), body)
+        p.legs(hx, hy, h - 0.04, metal, radius=0.025, inset=0.05)
+        return Shape((hx, hy + 0.02), h, [Surface(-hx + 0.05, -hy + 0.05, hx - 0.05, hy, h)],
+                     variant=variant)
+    p.box((0, -0.02, (h - 0.04) / 2 + 0.05), (hx, hy - 0.02, (h - 0.04) / 2 - 0.05), body)
+    p.box((0, -0.04, 0.05), (hx, hy - 0.05, 0.05), p.mat("rubber"))
+    units = max(2, round(hx / 0.3))
+    for k in range(units):
+        x = -hx + (k + 0.5) * 2 * hx / units
+        if variant == "doors":
+            p.box((x, hy - 0.03, h / 2 + 0.03), (hx / units - 0.01, 0.01, h / 2 - 0.1), body)
+            _handle(p, x + hx / units * 0.6, hy - 0.01, h - 0.15, metal, True)
+        else:
+            for row in range(3):
+                z = 0.2 + row * (h - 0.3) / 3
+                p.box((x, hy - 0.03, z + 0.1), (hx / units - 0.01, 0.01, (h - 0.3) / 6 - 0.01),
+                      body)
+                _handle(p, x, hy - 0.01, z + 0.15, metal, False)
+    return Shape((hx, hy + 0.02), h, [Surface(-hx + 0.05, -hy + 0.05, hx - 0.05, hy, h)],
+                 variant=variant)
+
+
+def build_cabinet(p: Parts) -> Shape:
+    """Cabinet: one, two or three hinged doors on a plinth or legs; handles vertical."""
+    doors = int(p.rng.integers(1, 4))
+    on_legs = p.rng.random() < 0.4
+    wood, metal = p.mat("wood"), p.mat("metal")
+    hx = p.uniform(0.22, 0.32) * doors + 0.05
+    hy, h = p.uniform(0.2, 0.3), p.uniform(0.7, 1.6)
+    lift = 0.12 if on_legs else 0.05
+    p.box((0, 0, lift + (h - lift) / 2), (hx, hy, (h - lift) / 2), wood)
+    if on_legs:
+        p.legs(hx, hy, lift, wood, radius=0.02)
+    else:
+        p.box((0, -0.02, lift / 2), (hx - 0.02, hy - 0.02, lift / 2), p.mat("rubber"))
+    for k in range(doors):
+        x = -hx + (k + 0.5) * 2 * hx / doors
+        p.box((x, hy + 0.008, lift + (h - lift) / 2), (hx / doors - 0.012, 0.008,
+              (h - lift) / 2 - 0.02), wood)
+        side = 1 if k % 2 == 0 else -1
+        _handle(p, x + side * (hx / doors - 0.05), hy + 0.02, lift + (h - lift) * 0.55, metal,
+                True)
+    return Shape((hx, hy + 0.02), h, [Surface(-hx + 0.03, -hy + 0.03, hx - 0.03, hy - 0.03, h)],
+                 variant=f"{doors}door{'/legs' if on_legs else ''}")
+
+
+def build_chest_of_drawers(p: Parts) -> Shape:
+    """Chest of drawers: low wide, tall narrow, or two columns; knobs or bar pulls."""
+    variant = p.choice(("low", "tall", "double"))
+    wood, metal = p.mat("wood"), p.mat("metal")
+    hx, rows, h = {"low": (0.5, 3, 0.8), "tall": (0.3, 5, 1.2), "double": (0.6, 4, 1.0)}[variant]
+    hx *= p.uniform(0.9, 1.15)
+    hy = p.uniform(0.22, 0.28)
+    p.box((0, 0, 0.06 + (h - 0.06) / 2), (hx, hy, (h - 0.06) / 2), wood)
+    p.legs(hx, hy, 0.06, wood, radius=0.02, round_legs=False)
+    columns = 2 if variant == "double" else 1
+    knobs = p.rng.random() < 0.5
+    drawer_h = (h - 0.1) / rows
+    for c in range(columns):
+        x = 0.0 if columns == 1 else (-1 + 2 * c) * hx / 2
+        for r in range(rows):
+            z = 0.08 + (r + 0.5) * drawer_h
+            p.box((x, hy + 0.008, z), (hx / columns - 0.015, 0.008, drawer_h / 2 - 0.012), wood)
+            if knobs:
+                p.sphere((x, hy + 0.025, z), 0.015, metal)
+            else:
+                _handle(p, x, hy + 0.025, z, metal, False)
+    return Shape((hx, hy + 0.03), h, [Surface(-hx + 0.03, -hy + 0.03, hx - 0.03, hy - 0.03, h)],
+                 variant=f"{variant}/{'knobs' if knobs else 'pulls'}")
+
+
+def build_furniture(p: Parts) -> Shape:
+    """Miscellaneous furniture: open shelving, a tall wardrobe, or a low sideboard on legs."""
+    variant = p.choice(("shelving", "wardrobe", "sideboard"))
+    wood = p.mat("wood")
+    if variant == "shelving":
+        hx, hy, h = p.uniform(0.35, 0.6), p.uniform(0.15, 0.2), p.uniform(1.2, 2.0)
+        for x in (-hx, hx):
+            p.box((x, 0, h / 2), (0.015, hy, h / 2), wood)
+        p.box((0, -hy, h / 2), (hx, 0.005, h / 2), wood)
+        shelves = int(p.rng.integers(3, 6))
+        for k in range(shelves + 1):
+            z = 0.03 + k * (h - 0.05) / shelves
+            p.box((0, 0, z), (hx, hy, 0.012), wood)
+            if 0 < k < shelves and p.rng.random() < 0.7:  # books
+                for b in range(int(p.rng.integers(3, 8))):
+                    bx = -hx + 0.05 + b * 0.045
+                    bh = p.uniform(0.1, 0.16)
+                    p.box((bx, 0, z + bh / 2 + 0.012), (0.018, hy * 0.75, bh / 2), p.mat("plastic"))
+        return Shape((hx + 0.015, hy), h, variant=variant)
+    if variant == "wardrobe":
+        hx, hy, h = p.uniform(0.45, 0.8), p.uniform(0.28, 0.32), p.uniform(1.8, 2.1)
+        p.box((0, 0, h / 2), (hx, hy, h / 2), wood)
+        p.box((0, hy, 0.04), (hx, 0.01, 0.04), p.mat("rubber"))
+        for x in (-hx / 2, hx / 2):
+            p.box((x, hy + 0.006, h / 2 + 0.04), (hx / 2 - 0.01, 0.006, h / 2 - 0.06), wood)
+        for x in (-0.04, 0.04):
+            _handle(p, x, hy + 0.02, h * 0.5, p.mat("metal"), True)
+        return Shape((hx, hy + 0.02), h, variant=variant)
+    hx, hy, h = p.uniform(0.6, 0.9), p.uniform(0.2, 0.25), p.uniform(0.6, 0.75)
+    p.box((0, 0, 0.2 + (h - 0.2) / 2), (hx, hy, (h - 0.2) / 2), wood)
+    p.legs(hx, hy, 0.2, p.mat("dark_metal"), radius=0.015, inset=0.05)
+    p.box((0, hy + 0.005, 0.2 + (h - 0.2) / 2), (hx - 0.03, 0.005, (h - 0.2) / 2 - 0.03),
+          p.mat("fabric"))
+    return Shape((hx, hy + 0.01), h, [Surface(-hx + 0.03, -hy + 0.03, hx - 0.03, hy - 0.03, h)],
+                 variant=variant)
+
+
+def build_appliances(p: Parts) -> Shape:
+    """Appliances: a fridge, a washing machine, or an oven with a hob."""
+    variant = p.choice(("fridge", "washer", "oven"))
+    shell = p.mat("metal") if p.rng.random() < 0.6 else p.mat("ceramic")
+    dark = p.mat("dark_metal")
+    if variant == "fridge":
+        hx, hy, h = p.uniform(0.3, 0.45), p.uniform(0.3, 0.34), p.uniform(1.7, 1.95)
+        p.box((0, 0, h / 2), (hx, hy, h / 2), shell)
+        split = h * p.uniform(0.55, 0.7)
+        p.box((0, hy + 0.01, split / 2), (hx - 0.01, 0.01, split / 2 - 0.01), shell)
+        p.box((0, hy + 0.01, (split + h) / 2), (hx - 0.01, 0.01, (h - split) / 2 - 0.01), shell)
+        for z in (split - 0.25, split + 0.2):
+            _handle(p, hx - 0.06, hy + 0.035, z, dark, True)
+        return Shape((hx, hy + 0.04), h, variant=variant)
+    if variant == "washer":
+        s, h = p.uniform(0.29, 0.31), p.uniform(0.84, 0.88)
+        p.box((0, 0, h / 2), (s, s, h / 2), shell)
+        p.cylinder((0, s + 0.01, h * 0.45), 0.17, 0.012, p.mat("glass"), axis="y")
+        p.cylinder((0, s + 0.005, h * 0.45), 0.2, 0.006, dark, axis="y")
+        p.box((0, s + 0.005, h - 0.07), (s - 0.03, 0.005, 0.04), dark)
+        return Shape((s, s + 0.02), h, [Surface(-s, -s, s, s, h)], variant=variant)
+    s, h = p.uniform(0.29, 0.31), p.uniform(0.86, 0.9)
+    p.box((0, 0, h / 2), (s, s, h / 2), shell)
+    p.box((0, s + 0.006, h * 0.42), (s - 0.04, 0.006, h * 0.25), p.mat("screen"))
+    _handle(p, 0, s + 0.03, h * 0.72, p.mat("metal"), False)
+    p.box((0, 0, h + 0.006), (s, s, 0.006), dark)
+    for x in (-0.12, 0.12):
+        for y in (-0.12, 0.12):
+            p.cylinder((x, y, h + 0.014), 0.07, 0.003, p.mat("rubber"))
+    return Shape((s, s + 0.03), h, variant=variant)
