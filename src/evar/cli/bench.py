@@ -12,7 +12,7 @@ from evar.fileio import atomic_write_json
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``evar bench`` and its subcommands."""
     bench = subparsers.add_parser(
-        "bench", help="measure throughput (fusion, ...)",
+        "bench", help="measure throughput (fusion, world)",
         description="Throughput benchmarks. Each prints a table and, with --json, writes it.",
     )
     kinds = bench.add_subparsers(dest="bench_kind", metavar="KIND", required=True)
@@ -34,6 +34,23 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="seconds to spend timing each case (default 0.5)")
     fusion.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
     fusion.set_defaults(func=run_fusion)
+    world = kinds.add_parser(
+        "world", help="apartment build time and render throughput vs a bare mujoco.Renderer",
+        description=(
+            "Build apartments and time them; render a random walk through one apartment with "
+            "our renderer (RGB + the target's visible mask) and, in the same run, the same "
+            "poses with a bare mujoco.Renderer doing RGB + segmentation renders "
+            "(render_ceiling_per_s)."),
+    )
+    world.add_argument("--height", type=int, default=256, help="image height (default 256)")
+    world.add_argument("--width", type=int, default=320, help="image width (default 320)")
+    world.add_argument("--frames", type=int, default=200, help="poses to render (default 200)")
+    world.add_argument("--seed", type=int, default=1,
+                       help="apartment seed (default 1: 6 rooms, like DESIGN.md's prototype)")
+    world.add_argument("--apartments", type=int, default=5,
+                       help="apartments to build for the build time (default 5)")
+    world.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
+    world.set_defaults(func=run_world)
 
 
 def run_fusion(args: argparse.Namespace) -> int:
@@ -43,6 +60,21 @@ def run_fusion(args: argparse.Namespace) -> int:
     result = bench_fusion(rule=args.rule, batches=args.batches, steps=args.steps,
                           num_classes=args.classes, min_total_s=args.min_time)
     print(format_fusion(result))
+    if args.json:
+        print(f"wrote {atomic_write_json(args.json, result)}")
+    return 0
+
+
+def run_world(args: argparse.Namespace) -> int:
+    """Run the world benchmark and print its summary."""
+    from evar.bench.world import bench_world, format_world
+    from evar.errors import ConfigError
+
+    if args.frames < 10 or args.apartments < 1:
+        raise ConfigError("--frames must be >= 10 and --apartments >= 1")
+    result = bench_world(seed=args.seed, height=args.height, width=args.width,
+                         frames=args.frames, apartments=args.apartments)
+    print(format_world(result))
     if args.json:
         print(f"wrote {atomic_write_json(args.json, result)}")
     return 0

@@ -6,11 +6,11 @@ import sys
 from collections.abc import Sequence
 
 from evar import __version__
-from evar.cli import bench, demo
+from evar.cli import bench, demo, world
 from evar.cli.parsing import Parser
 from evar.errors import EvarError
 
-COMMANDS = (demo, bench)
+COMMANDS = (demo, world, bench)
 
 
 def build_parser() -> Parser:

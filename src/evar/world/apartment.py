@@ -303,12 +303,12 @@ class _Builder:
             placed.geom_ids = ids
             geom_object[ids] = placed.index
             geom_room[ids] = -1 if placed.category == "door" else placed.room
-            placed.center, placed.half_extents = _world_aabb(model, data, ids)
+            placed.center, placed.half_extents = world_aabb(model, data, ids)
         return Apartment(self.spec.modelname, self.split, self.seed, self.plan, self.grid, model,
                          data, self.objects, geom_object, geom_room)
 
 
-def _world_aabb(model: mujoco.MjModel, data: mujoco.MjData,
+def world_aabb(model: mujoco.MjModel, data: mujoco.MjData,
                 geom_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centre and half-extents of the world axis-aligned box around some geoms."""
     lows, highs = [], []

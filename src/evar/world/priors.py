@@ -19,7 +19,7 @@ ROOM_PRIORS: dict[str, dict[str, float]] = {
     "bedroom": {
         "bed": 1.0, "cushion": 1.0, "chest_of_drawers": 0.8, "cabinet": 0.6, "furniture": 0.4,
         "chair": 0.6, "mirror": 0.4, "picture": 1.2, "window": 1.3, "curtain": 0.9,
-        "plant": 0.4, "clothes": 0.2, "tv_monitor": 0.15, "seating": 0.3, "table": 0.3,
+        "plant": 0.4, "clothes": 0.35, "tv_monitor": 0.15, "seating": 0.3, "table": 0.3,
     },
     "bathroom": {
         "toilet": 0.7, "sink": 0.9, "bathtub": 0.5, "shower": 0.5, "mirror": 0.7, "towel": 0.8,
@@ -36,7 +36,7 @@ ROOM_PRIORS: dict[str, dict[str, float]] = {
     },
     "hallway": {
         "picture": 1.6, "plant": 0.5, "cabinet": 0.5, "seating": 0.3, "mirror": 0.4,
-        "clothes": 0.15, "furniture": 0.2, "chest_of_drawers": 0.2, "window": 0.4,
+        "clothes": 0.25, "furniture": 0.2, "chest_of_drawers": 0.2, "window": 0.4,
     },
 }
 """Poisson mean count of each category in a room of each kind."""

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -28,8 +30,31 @@ RESOLUTIONS: dict[str, tuple[int, int]] = {"fast": (128, 160), "default": (256, 
 """Named resolution profiles (H, W)."""
 
 
+class SceneObject(Protocol):
+    """What the renderer needs to know of one object."""
+
+    geom_ids: np.ndarray
+    center: np.ndarray
+    half_extents: np.ndarray
+
+
+class Scene(Protocol):
+    """A compiled scene: an :class:`~evar.world.apartment.Apartment` or a preview studio."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    geom_object: np.ndarray
+    geom_room: np.ndarray
+
+    @property
+    def objects(self) -> Sequence[SceneObject]: ...
+
+
 class RenderError(EvarError):
     """Offscreen rendering is not available on this machine."""
+
+
+_current: list[object | None] = [None]  # the renderer whose GL context is current
 
 
 def enlarged_fovy(fovy_deg: float, factor: float = 2.0) -> float:
@@ -50,14 +75,14 @@ class Renderer:
     """Renders one apartment at ``height x width`` pixels.
 
     Args:
-        apartment: the compiled apartment.
+        apartment: the compiled apartment (or any :class:`Scene` when ``cull`` is False).
         height, width: image size; at most 640x800 (the enlarged window doubles it).
         vfov_deg: vertical field of view.
         agent: camera height and tilt conventions.
         cull: skip rooms and objects the camera cannot see (never changes the image).
     """
 
-    def __init__(self, apartment: Apartment, height: int, width: int, *,
+    def __init__(self, apartment: Scene, height: int, width: int, *,
                  vfov_deg: float = DEFAULT_VFOV_DEG, agent: AgentConfig | None = None,
                  cull: bool = True) -> None:
         if not (8 <= height <= MAX_OFFSCREEN[0] // 2 and 8 <= width <= MAX_OFFSCREEN[1] // 2):
@@ -82,6 +107,7 @@ class Renderer:
                 "libgl1-mesa-dri libegl-mesa0 (or libosmesa6 with MUJOCO_GL=osmesa), and "
                 "import evar.world before mujoco or set MUJOCO_GL yourself") from None
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        _current[0] = self
         self._scene = mujoco.MjvScene(self.model, maxgeom=self.model.ngeom + 100)
         self._camera = mujoco.MjvCamera()
         self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
@@ -97,7 +123,9 @@ class Renderer:
         extent = self.model.stat.extent
         self._znear = self.model.vis.map.znear * extent
         self._zfar = self.model.vis.map.zfar * extent
-        self._culling = _Culler(apartment) if cull else None
+        if cull and not isinstance(apartment, Apartment):
+            raise ConfigError("culling needs an Apartment (its floor plan); pass cull=False")
+        self._culling = _Culler(apartment) if isinstance(apartment, Apartment) and cull else None
 
     def close(self) -> None:
         """Release the GL context (also done when the renderer is garbage collected)."""
@@ -105,6 +133,8 @@ class Renderer:
             self._context.free()
             self._gl.free()
             self._gl = None
+            if _current[0] is self:
+                _current[0] = None
 
     # -- target -----------------------------------------------------------------------------
 
@@ -135,6 +165,12 @@ class Renderer:
 
     def _draw(self, option: mujoco.MjvOption, height: int, width: int, *, rgb: bool,
               depth: bool, segment: bool = False) -> tuple[np.ndarray | None, np.ndarray | None]:
+        if _current[0] is not self:  # another renderer's context was made current since
+            if self._gl is None:
+                raise RenderError("this Renderer was closed")
+            self._gl.make_current()
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+            _current[0] = self
         mujoco.mjv_updateScene(self.model, self.data, option, None, self._camera,
                                mujoco.mjtCatBit.mjCAT_ALL, self._scene)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment

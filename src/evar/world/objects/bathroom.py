@@ -80,11 +80,12 @@ def build_shower(p: Parts) -> Shape:
     p.cylinder((0, -hy + 0.2, h), 0.09, 0.012, metal)
     p.box((0, -hy + 0.12, h + 0.01), (0.01, 0.08, 0.01), metal)
     if variant == "curtain":
+        cloth = p.mat("fabric")
         p.cylinder((0, hy, h + 0.05), 0.012, hx, metal, axis="x")
         for k in range(8):
             x = -hx + (k + 0.5) * hx / 4
             p.box((x, hy + (0.02 if k % 2 else 0.0), h / 2 + 0.1), (hx / 8 + 0.004, 0.012,
-                  h / 2 - 0.05), p.mat("fabric"))
+                  h / 2 - 0.05), cloth)
         return Shape((hx, hy + 0.03), h + 0.06, variant=variant, mount="floor_wall")
     glass = p.mat("glass")
     p.box((0, hy, h / 2 + 0.04), (hx if variant == "enclosure" else hx * 0.6, 0.006, h / 2),
@@ -100,12 +101,13 @@ def build_toilet(p: Parts) -> Shape:
     """Toilet: close-coupled with a cistern, wall-hung with a flush plate, or with a high tank."""
     variant = p.choice(("close_coupled", "wall_hung", "high_tank"))
     ceramic = p.mat("ceramic")
-    seat_h = 0.42
+    seat_h = p.uniform(0.39, 0.45)
+    bowl_w, bowl_l = p.uniform(0.17, 0.21), p.uniform(0.22, 0.28)
     lift = 0.18 if variant == "wall_hung" else 0.0
     if variant != "wall_hung":
         p.cylinder((0, 0.05, 0.15), 0.12, 0.15, ceramic)
-    p.ellipsoid((0, 0.1, seat_h - 0.08 + lift / 4), (0.19, 0.25, 0.1 + lift / 4), ceramic)
-    p.ellipsoid((0, 0.1, seat_h + 0.01), (0.19, 0.24, 0.02), p.mat("plastic"))
+    p.ellipsoid((0, 0.1, seat_h - 0.08 + lift / 4), (bowl_w, bowl_l, 0.1 + lift / 4), ceramic)
+    p.ellipsoid((0, 0.1, seat_h + 0.01), (bowl_w, bowl_l - 0.01, 0.02), p.mat("plastic"))
     if variant == "close_coupled":
         p.box((0, -0.17, 0.6), (0.19, 0.09, 0.2), ceramic)
         top = 0.8
@@ -119,4 +121,4 @@ def build_toilet(p: Parts) -> Shape:
         p.capsule((0.12, -0.1, 1.6), 0.008, 0.15, p.mat("metal"),
                   quat=quat_axis_angle("x", 10))
         top = 1.97
-    return Shape((0.2, 0.35), top, variant=variant, mount="floor_wall")
+    return Shape((bowl_w + 0.01, bowl_l + 0.1), top, variant=variant, mount="floor_wall")

@@ -61,22 +61,25 @@ def build_gym_equipment(p: Parts) -> Shape:
         p.box((0, -hy + 0.05, 1.3), (hx, 0.08, 0.12), dark)
         return Shape((hx, hy), 1.42, variant=variant)
     if variant == "bike":
-        p.box((0, 0, 0.03), (0.25, 0.5, 0.03), dark)
+        hy = p.uniform(0.45, 0.55)
+        p.box((0, 0, 0.03), (0.25, hy, 0.03), dark)
         p.capsule((0, 0.05, 0.45), 0.04, 0.4, metal, quat=quat_axis_angle("x", -25))
         p.cylinder((0, -0.3, 0.35), 0.22, 0.03, dark, axis="x")
         p.box((0, 0.3, 0.95), (0.12, 0.06, 0.03), p.mat("leather"))
         p.capsule((0, -0.35, 0.9), 0.03, 0.25, metal)
         p.cylinder((0, -0.35, 1.15), 0.02, 0.25, rubber, axis="x")
-        return Shape((0.3, 0.55), 1.2, variant=variant)
-    p.box((0, 0, 0.45), (0.15, 0.6, 0.05), p.mat("leather"))
-    p.legs(0.15, 0.55, 0.4, metal, round_legs=False, radius=0.025)
-    for y in (-0.45,):
-        for x in (-0.4, 0.4):
-            p.box((x, y, 0.55), (0.02, 0.02, 0.55), metal)
-        p.cylinder((0, y, 1.05), 0.015, 0.85, metal, axis="x")
-        for x in (-0.7, 0.7):
-            p.cylinder((x, y, 1.05), 0.2, 0.03, rubber, axis="x")
-    return Shape((0.9, 0.65), 1.25, variant=variant)
+        return Shape((0.3, hy + 0.05), 1.2, variant=variant)
+    length, bar_z = p.uniform(0.5, 0.65), p.uniform(0.95, 1.15)
+    plate = p.uniform(0.15, 0.22)
+    p.box((0, 0, 0.45), (0.15, length, 0.05), p.mat("leather"))
+    p.legs(0.15, length - 0.05, 0.4, metal, round_legs=False, radius=0.025)
+    y = -length + 0.15
+    for x in (-0.4, 0.4):
+        p.box((x, y, bar_z / 2), (0.02, 0.02, bar_z / 2), metal)
+    p.cylinder((0, y, bar_z), 0.015, 0.85, metal, axis="x")
+    for x in (-0.7, 0.7):
+        p.cylinder((x, y, bar_z), plate, 0.03, rubber, axis="x")
+    return Shape((0.9, length + 0.05), bar_z + plate, variant=variant)
 
 
 CLUTTER_KINDS: tuple[str, ...] = ("box", "vase", "floor_lamp", "table_lamp", "books", "bin",

@@ -119,8 +119,8 @@ def build_curtain(p: Parts) -> Shape:
     """Curtain beside a window: a pair of long drapes on a rod, one drape, or a short cafe pair."""
     variant = p.choice(("pair", "single", "cafe"))
     fabric, rod = p.mat("fabric"), p.mat("metal")
-    top = p.uniform(2.2, 2.45)
-    length = top - 0.05 if variant != "cafe" else p.uniform(0.9, 1.2)
+    top = p.uniform(2.2, 2.45) if variant != "cafe" else p.uniform(1.7, 1.9)
+    length = top - 0.05 if variant != "cafe" else p.uniform(0.8, 1.0)
     width = p.uniform(1.4, 2.2) if variant != "single" else p.uniform(0.6, 0.9)
     p.cylinder((0, 0.1, top), 0.012, width / 2 + 0.08, rod, axis="x")
     panels = ((-width / 2, -width / 4), (width / 4, width / 2)) if variant != "single" else (

@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from evar.errors import ConfigError
+from evar.world import build_apartment
+from evar.world.categories import CATEGORIES
+from evar.world.layout import WALL_THICKNESS
+
+
+def test_same_seed_same_apartment():
+    a, b = build_apartment(7, "val"), build_apartment(7, "val")
+    for field in ("geom_pos", "geom_size", "geom_rgba", "geom_quat", "tex_data", "body_pos"):
+        assert np.array_equal(getattr(a.model, field), getattr(b.model, field)), field
+    assert [o.category for o in a.objects] == [o.category for o in b.objects]
+
+
+def test_splits_are_disjoint_and_test_has_its_own_style():
+    train, test = build_apartment(3, "train"), build_apartment(3, "test")
+    assert train.model.ngeom != test.model.ngeom or not np.array_equal(
+        train.model.geom_pos, test.model.geom_pos)
+    assert not np.array_equal(train.model.tex_data[:1000], test.model.tex_data[:1000])
+
+
+def test_objects_are_inside_their_rooms_and_indexed(apartment):
+    assert np.all(apartment.geom_object[apartment.geom_object >= 0] < len(apartment.objects))
+    for placed in apartment.objects:
+        assert np.all(apartment.geom_object[placed.geom_ids] == placed.index)
+        if placed.category == "door":
+            continue
+        room = apartment.plan.rooms[placed.room]
+        assert room.contains(placed.pose.x, placed.pose.y, margin=-WALL_THICKNESS), placed
+    cats = {o.category for o in apartment.targets}
+    assert cats <= set(CATEGORIES) and "door" in cats
+
+
+def test_all_categories_appear_across_apartments():
+    seen = set()
+    for seed in range(20):
+        seen |= {o.category for o in build_apartment(seed, "train").targets}
+    assert seen == set(CATEGORIES)
+
+
+def test_windows_on_outer_walls_and_doors_in_doorways():
+    apartment = build_apartment(2, "train")
+    plan = apartment.plan
+    for placed in apartment.targets:
+        x, y = placed.pose.x, placed.pose.y
+        if placed.category == "window":
+            on_outer = min(abs(x), abs(x - plan.width), abs(y), abs(y - plan.depth))
+            assert on_outer <= WALL_THICKNESS / 2 + 1e-6
+        if placed.category == "door":
+            near = min(np.hypot(x - d.position[0], y - d.position[1]) for d in plan.doorways)
+            outer = min(abs(x), abs(x - plan.width), abs(y), abs(y - plan.depth))
+            assert near <= 1.0 or outer <= 0.2
+
+
+@pytest.mark.parametrize("split,seed", [("dev", 0), ("train", -1)])
+def test_bad_split_or_seed(split, seed):
+    with pytest.raises(ConfigError):
+        build_apartment(seed, split)
