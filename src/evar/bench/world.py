@@ -50,12 +50,14 @@ def _free_camera(pose: AgentPose, camera_height: float) -> Any:
 
 
 def bench_world(*, seed: int = 1, split: str = "train", height: int = 256, width: int = 320,
-                frames: int = 200, apartments: int = 5) -> dict[str, Any]:
+                frames: int = 200, apartments: int = 5, env_episodes: int = 20
+                ) -> dict[str, Any]:
     """Measure apartment build time and render throughput at ``height x width``.
 
     ``render_fps``: our renderer, RGB + the target's visible mask, poses from a random walk.
     ``render_ceiling_per_s``: a bare ``mujoco.Renderer`` on the same model doing the same set
-    of renders (an RGB render and a segmentation render per pose).
+    of renders (an RGB render and a segmentation render per pose). With ``env_episodes``,
+    also the rates of :func:`bench_env` (0 skips them).
     """
     import mujoco
 
@@ -101,7 +103,8 @@ def bench_world(*, seed: int = 1, split: str = "train", height: int = 256, width
 
     render_fps = frames / ours_s
     ceiling = frames / (bare_rgb_s + bare_seg_s)
-    return {
+    env_rates = bench_env(split, seed, height, width, env_episodes) if env_episodes else {}
+    return env_rates | {
         "benchmark": "world",
         "height": height,
         "width": width,
@@ -118,7 +121,41 @@ def bench_world(*, seed: int = 1, split: str = "train", height: int = 256, width
         "render_ceiling_rgb_per_s": frames / bare_rgb_s,
         "ratio_to_ceiling": render_fps / ceiling,
         "prototype_fps": PROTOTYPE_FPS.get((height, width)),
+        "env_ratio_to_ceiling": env_rates.get("env_steps_per_s", 0.0) / ceiling,
     }
+
+
+def bench_env(split: str, seed: int, height: int, width: int, episodes: int) -> dict[str, float]:
+    """Episode-sampling rate (at 640x800) and env steps per second, one process and an
+    ``AsyncVectorEnv`` of 2, with random actions."""
+    from evar.world.env import EPISODE_STEPS, make_env, make_vector_env
+    from evar.world.sampling import sample_apartment_episodes
+
+    start = time.perf_counter()
+    sampled = sample_apartment_episodes(split, seed, episodes, seed=0)
+    sampling_s = time.perf_counter() - start
+    env = make_env(sampled, height=height, width=width, seed=0)
+    env.reset()  # build and warm up
+    rng = np.random.default_rng(0)
+    start = time.perf_counter()
+    steps = 0
+    for episode in sampled:
+        env.reset(options={"episode_id": episode.episode_id})
+        for _ in range(EPISODE_STEPS - 1):
+            env.step(int(rng.integers(5)))
+            steps += 1
+    env_s = time.perf_counter() - start
+    env.close()
+    vec = make_vector_env(2, episodes=sampled, height=height, width=width, seed=0)
+    vec.reset(seed=0)
+    calls = len(sampled) * (EPISODE_STEPS - 1) // 2
+    start = time.perf_counter()
+    for _ in range(calls):
+        vec.step(rng.integers(5, size=2))
+    vec_s = time.perf_counter() - start
+    vec.close()
+    return {"episodes_per_s": len(sampled) / sampling_s, "env_steps_per_s": steps / env_s,
+            "env_steps_per_s_vec2": 2 * calls / vec_s}
 
 
 def format_world(result: dict[str, Any]) -> str:
@@ -137,7 +174,9 @@ def format_world(result: dict[str, Any]) -> str:
     if result.get("prototype_fps"):
         lines.append("  DESIGN.md prototype (RGB + segmentation): "
                      f"{result['prototype_fps']:.0f} fps")
-    for key in ("env_steps_per_s", "env_steps_per_s_vec2", "episodes_per_s"):
-        if key in result:
-            lines.append(f"  {key}: {result[key]:.1f}")
+    if "env_steps_per_s" in result:
+        lines.append(f"  env steps: {result['env_steps_per_s']:.1f} /s in one process "
+                     f"({result['env_ratio_to_ceiling']:.2f}x the ceiling), "
+                     f"{result['env_steps_per_s_vec2']:.1f} /s with AsyncVectorEnv(2)")
+        lines.append(f"  episode sampling at 640x800: {result['episodes_per_s']:.1f} /s")
     return "\n".join(lines)

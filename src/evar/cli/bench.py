@@ -49,6 +49,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                        help="apartment seed (default 1: 6 rooms, like DESIGN.md's prototype)")
     world.add_argument("--apartments", type=int, default=5,
                        help="apartments to build for the build time (default 5)")
+    world.add_argument("--env-episodes", type=int, default=20,
+                       help="episodes for the env-step and sampling rates (0 skips; default 20)")
     world.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
     world.set_defaults(func=run_world)
 
@@ -70,10 +72,11 @@ def run_world(args: argparse.Namespace) -> int:
     from evar.bench.world import bench_world, format_world
     from evar.errors import ConfigError
 
-    if args.frames < 10 or args.apartments < 1:
-        raise ConfigError("--frames must be >= 10 and --apartments >= 1")
+    if args.frames < 10 or args.apartments < 1 or args.env_episodes < 0:
+        raise ConfigError("--frames must be >= 10, --apartments >= 1, --env-episodes >= 0")
     result = bench_world(seed=args.seed, height=args.height, width=args.width,
-                         frames=args.frames, apartments=args.apartments)
+                         frames=args.frames, apartments=args.apartments,
+                         env_episodes=args.env_episodes)
     print(format_world(result))
     if args.json:
         print(f"wrote {atomic_write_json(args.json, result)}")

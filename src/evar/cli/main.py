@@ -6,11 +6,11 @@ import sys
 from collections.abc import Sequence
 
 from evar import __version__
-from evar.cli import bench, demo, world
+from evar.cli import bench, demo, episodes, world
 from evar.cli.parsing import Parser
 from evar.errors import EvarError
 
-COMMANDS = (demo, world, bench)
+COMMANDS = (demo, world, episodes, bench)
 
 
 def build_parser() -> Parser:

@@ -134,7 +134,7 @@ class _Builder:
         visual.quality.numslices = 16
         visual.quality.numstacks = 8
         visual.global_.offheight, visual.global_.offwidth = MAX_OFFSCREEN
-        visual.global_.fovy = 77.32
+        visual.global_.fovy = 34.0
         visual.headlight.ambient = [0.38, 0.38, 0.38]
         visual.headlight.diffuse = [0.42, 0.42, 0.42]
         visual.headlight.specular = [0.05, 0.05, 0.05]

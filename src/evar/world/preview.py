@@ -41,7 +41,7 @@ def studio_views(category: str, *, variants: int = 4, views: int = 2, height: in
         for placed in studio.objects:
             cx, cy, cz = placed.center
             size = float(np.max(placed.half_extents))
-            distance = max(0.9, 2.4 * size)
+            distance = max(0.9, 1.5 * size / math.tan(math.radians(renderer.vfov_deg) / 2))
             eye_height = renderer.agent.camera_height
             for v in range(views):
                 angle = math.radians(90 + (-30 if v == 0 else 30) if views > 1 else 90)

@@ -21,8 +21,10 @@ from evar.errors import ConfigError, EvarError
 from evar.world.agent import AgentConfig, AgentPose
 from evar.world.apartment import MAX_OFFSCREEN, Apartment
 
-DEFAULT_VFOV_DEG = 77.32
-"""Vertical field of view: Habitat's default 90 deg horizontal at the 4:5 (H:W) aspect."""
+DEFAULT_VFOV_DEG = 34.0
+"""Vertical field of view (deg); 41.8 deg horizontal at the 4:5 (H:W) aspect. The paper does
+not state its FOV; with this one the test split's easy / moderate / hard mix matches the
+paper's 25 / 46 / 29 % (docs/WORLD.md), which Habitat's default 90 deg horizontal does not."""
 
 TARGET_GROUP = 3
 RESOLUTIONS: dict[str, tuple[int, int]] = {"fast": (128, 160), "default": (256, 320),

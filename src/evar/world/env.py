@@ -1,0 +1,292 @@
+"""The Gymnasium environment of active recognition.
+
+Registered as ``evar/ActiveRecognition-v0`` (:func:`register_envs`, also run through the
+``gymnasium.envs`` entry point).
+"""
+
+from __future__ import annotations
+
+import os
+from collections import OrderedDict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from evar.errors import ConfigError, EvarError
+from evar.world.agent import ACTIONS, AgentConfig, AgentPose, action_index, step_pose
+from evar.world.apartment import Apartment, build_apartment
+from evar.world.categories import CATEGORIES
+from evar.world.episodes import Episode, load_episodes
+from evar.world.render import Renderer
+from evar.world.sampling import EpisodeSampler, target_distance
+
+ENV_ID = "evar/ActiveRecognition-v0"
+EPISODE_STEPS = 10
+DEFAULT_SPLIT_FILES = {"val": "data/episodes/val.json.gz", "test": "data/episodes/test.json.gz"}
+TRAIN_APARTMENTS = 100_000
+
+
+class UnknownEpisodeError(EvarError, KeyError):
+    """``reset(options={"episode_id": ...})`` named an episode not in the file."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def box_from_mask(mask: np.ndarray) -> np.ndarray | None:
+    """``[x0, y0, x1, y1]`` (pixels, x1/y1 exclusive) around a mask's pixels, or None."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(mask.any(axis=0))
+    return np.array([cols[0], rows[0], cols[-1] + 1, rows[-1] + 1], dtype=np.float32)
+
+
+def _resolve_episodes(episodes: str | os.PathLike[str] | Sequence[Episode] | None,
+                      split: str | None) -> list[Episode] | None:
+    if episodes is not None and split is not None:
+        raise ConfigError("give make_env either episodes=... or split=..., not both")
+    if episodes is None:
+        if split is None or split == "train":
+            return None
+        if split not in DEFAULT_SPLIT_FILES:
+            raise ConfigError(f"unknown split {split!r}; valid: train, val, test")
+        root = Path(__file__).resolve().parents[3]
+        episodes = root / DEFAULT_SPLIT_FILES[split]
+    if isinstance(episodes, str | os.PathLike):
+        return load_episodes(episodes)
+    return list(episodes)
+
+
+class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
+    """Name the object in the query box after moving for up to 9 actions.
+
+    Action space:
+        ``Discrete(5)``: 0 ``move_forward`` (0.25 m, blocked by collisions), 1 ``turn_left``,
+        2 ``turn_right`` (10 deg), 3 ``look_up``, 4 ``look_down`` (10 deg, tilt within
+        +-30 deg).
+
+    Observation space (``Dict``):
+        ``rgb``: ``uint8[H, W, 3]``. ``target_mask``: ``uint8[H, W]``, 1 on the target's
+        visible pixels. ``query_box``: ``float32[4]`` xyxy in pixels (x1, y1 exclusive) around
+        the visible pixels; when the target is out of sight, the last box seen is held (as a
+        tracker would). ``target_visible``: 0 or 1.
+
+    Rewards:
+        Always 0.0: rewards that need the recognizer live in ``evar.agents``.
+
+    Episode end:
+        An episode has T = 10 observations: ``reset`` gives the first, and the 9th ``step``
+        returns ``terminated=True`` (the answer is due; there is nothing to bootstrap past
+        T). ``truncated`` is always False.
+
+    ``info`` holds ``episode_id``, ``target_category``, ``target_category_index``,
+    ``difficulty``, ``distance`` (m, agent floor position to target centre), ``pose``
+    (x, y, yaw, tilt), ``step`` and ``collided``; with ``measure=True`` also the target's
+    ``visible_pixels``, ``amodal_pixels`` and ``visibility`` at the agent's resolution.
+
+    Args:
+        episodes: an episodes file or a list of :class:`Episode`; or ``split`` instead:
+            ``val`` / ``test`` (the shipped files) or ``train`` (sampled online from the
+            training apartments, measured at 640x800).
+        height, width: image size (default 256x320).
+        seed: seeds ``reset``'s episode choice (as ``reset(seed=...)`` does).
+        measure: add per-step visibility and pixel counts to ``info``.
+        cache_apartments: how many built apartments (with their renderers) to keep.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}  # noqa: RUF012 (gymnasium API)
+
+    def __init__(self, episodes: str | os.PathLike[str] | Sequence[Episode] | None = None, *,
+                 split: str | None = None, height: int = 256, width: int = 320,
+                 seed: int | None = None, measure: bool = False, cache_apartments: int = 2,
+                 agent: AgentConfig | None = None, render_mode: str | None = None) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ConfigError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if cache_apartments < 1:
+            raise ConfigError(f"cache_apartments must be >= 1, got {cache_apartments}")
+        self.episodes = _resolve_episodes(episodes, split)
+        if self.episodes is not None and not self.episodes:
+            raise ConfigError("the episode list is empty")
+        self._by_id = {e.episode_id: e for e in self.episodes or []}
+        self.height, self.width = int(height), int(width)
+        self.measure = measure
+        self.render_mode = render_mode
+        self.agent = agent or AgentConfig()
+        self._cache: OrderedDict[tuple[str, int], tuple[Apartment, Renderer]] = OrderedDict()
+        self._cache_size = cache_apartments
+        self._samplers: OrderedDict[int, EpisodeSampler] = OrderedDict()
+        self.observation_space = spaces.Dict({
+            "rgb": spaces.Box(0, 255, (self.height, self.width, 3), dtype=np.uint8),
+            "target_mask": spaces.Box(0, 1, (self.height, self.width), dtype=np.uint8),
+            "query_box": spaces.Box(0.0, np.array([width, height, width, height], np.float32),
+                                    (4,), dtype=np.float32),
+            "target_visible": spaces.Discrete(2),
+        })
+        self.action_space = spaces.Discrete(len(ACTIONS))
+        self.episode: Episode | None = None
+        self._pose = AgentPose(0.0, 0.0, 0.0)
+        self._step = 0
+        self._box = np.zeros(4, dtype=np.float32)
+        self._rgb: np.ndarray | None = None
+        self._seed = seed
+        self._seeded = False
+
+    # -- apartments and episodes ------------------------------------------------------------
+
+    def _apartment(self, split: str, seed: int) -> tuple[Apartment, Renderer]:
+        key = (split, seed)
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key]
+        apartment = build_apartment(seed, split)
+        renderer = Renderer(apartment, self.height, self.width, agent=self.agent)
+        self._cache[key] = (apartment, renderer)
+        while len(self._cache) > self._cache_size:
+            _, (_, old) = self._cache.popitem(last=False)
+            old.close()
+        return apartment, renderer
+
+    def _next_episode(self, options: dict[str, Any] | None) -> Episode:
+        if options and "episode_id" in options:
+            episode_id = str(options["episode_id"])
+            if episode_id not in self._by_id:
+                raise UnknownEpisodeError(f"unknown episode id {episode_id!r}"
+                                          + (" (training episodes are sampled online)"
+                                             if self.episodes is None else ""))
+            return self._by_id[episode_id]
+        if options and "episode" in options:
+            return options["episode"]
+        if self.episodes is not None:
+            return self.episodes[int(self.np_random.integers(len(self.episodes)))]
+        return self._sample_train_episode()
+
+    def _sample_train_episode(self) -> Episode:
+        for _ in range(20):
+            seed = int(self.np_random.integers(TRAIN_APARTMENTS))
+            if seed not in self._samplers:
+                self._samplers[seed] = EpisodeSampler(build_apartment(seed, "train"),
+                                                      agent=self.agent)
+                while len(self._samplers) > self._cache_size:
+                    self._samplers.popitem(last=False)[1].close()
+            episode = self._samplers[seed].sample(self.np_random, f"train-{seed:05d}-online")
+            if episode is not None:
+                return episode
+        raise EvarError("could not sample a training episode in 20 apartments")
+
+    # -- gymnasium API ----------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Start an episode: ``options={"episode_id": ID}`` replays one, else one is drawn."""
+        if seed is None and not self._seeded:
+            seed = self._seed
+        super().reset(seed=seed)
+        self._seeded = True
+        episode = self._next_episode(options)
+        if episode.apartment_seed < 0:
+            raise EvarError(f"episode {episode.episode_id} has no evar apartment "
+                            f"(scene {episode.scene_id}); released MP3D episodes need Habitat")
+        apartment, renderer = self._apartment(episode.split, episode.apartment_seed)
+        if not 0 <= episode.target_id < len(apartment.objects) or (
+                apartment.objects[episode.target_id].category != episode.target_category):
+            raise EvarError(f"episode {episode.episode_id}: target {episode.target_id} is not "
+                            f"a {episode.target_category} in {apartment.apartment_id}; the "
+                            "file was made by another generator version")
+        self.episode = episode
+        renderer.set_target(episode.target_id)
+        x, y, _ = episode.start_position
+        self._pose = AgentPose(x, y, episode.start_yaw, 0.0)
+        self._step = 0
+        self._box = np.zeros(4, dtype=np.float32)
+        return self._observe(renderer, apartment, collided=False)
+
+    def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        """Apply one action; the 9th returns ``terminated=True``."""
+        if self.episode is None:
+            raise EvarError("step() called before reset()")
+        if self._step >= EPISODE_STEPS - 1:
+            raise EvarError("step() called after the episode terminated; call reset()")
+        index = action_index(action.item() if isinstance(action, np.ndarray) else action)
+        apartment, renderer = self._apartment(self.episode.split, self.episode.apartment_seed)
+        renderer.set_target(self.episode.target_id)
+        self._pose, collided = step_pose(self._pose, index, apartment.grid, self.agent)
+        self._step += 1
+        observation, info = self._observe(renderer, apartment, collided=collided)
+        return observation, 0.0, self._step == EPISODE_STEPS - 1, False, info
+
+    def _observe(self, renderer: Renderer, apartment: Apartment, *, collided: bool
+                 ) -> tuple[dict[str, Any], dict[str, Any]]:
+        assert self.episode is not None
+        frame = renderer.render(self._pose, target_mask=True)
+        mask = frame.target_mask
+        assert mask is not None
+        box = box_from_mask(mask)
+        if box is not None:
+            self._box = box
+        self._rgb = frame.rgb
+        observation = {"rgb": frame.rgb, "target_mask": mask, "query_box": self._box.copy(),
+                       "target_visible": np.int64(box is not None)}
+        target = apartment.objects[self.episode.target_id]
+        info: dict[str, Any] = {
+            "episode_id": self.episode.episode_id,
+            "target_category": self.episode.target_category,
+            "target_category_index": CATEGORIES.index(self.episode.target_category),
+            "difficulty": self.episode.difficulty,
+            "distance": target_distance(self._pose.x, self._pose.y, target.center),
+            "pose": (self._pose.x, self._pose.y, self._pose.yaw, self._pose.tilt),
+            "step": self._step,
+            "collided": collided,
+        }
+        if self.measure:
+            visible = int(mask.sum())
+            amodal = int(renderer.render_target_alone(self._pose, enlarged=True).sum())
+            info.update(visible_pixels=visible, amodal_pixels=amodal,
+                        visibility=visible / amodal if amodal else 0.0)
+        return observation, info
+
+    def render(self) -> np.ndarray | None:
+        """The last RGB observation (``render_mode="rgb_array"``)."""
+        return self._rgb if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        """Free every renderer."""
+        for _, renderer in self._cache.values():
+            renderer.close()
+        self._cache.clear()
+        for sampler in self._samplers.values():
+            sampler.close()
+        self._samplers.clear()
+
+
+def make_env(episodes: str | os.PathLike[str] | Sequence[Episode] | None = None, *,
+             split: str | None = None, height: int = 256, width: int = 320,
+             seed: int | None = None, **options: Any) -> ActiveRecognitionEnv:
+    """Create the environment; see :class:`ActiveRecognitionEnv` for the arguments."""
+    return ActiveRecognitionEnv(episodes, split=split, height=height, width=width, seed=seed,
+                                **options)
+
+
+def make_vector_env(num_envs: int, **kwargs: Any) -> gym.vector.AsyncVectorEnv:
+    """``num_envs`` environments in subprocesses (``forkserver``: MuJoCo rendering hangs
+    under ``fork``). Environment ``i`` is seeded with ``seed + i`` when ``seed`` is given."""
+    seed = kwargs.pop("seed", None)
+
+    def factory(i: int) -> Any:
+        return lambda: make_env(seed=None if seed is None else seed + i, **kwargs)
+
+    return gym.vector.AsyncVectorEnv([factory(i) for i in range(num_envs)],
+                                     context="forkserver")
+
+
+def register_envs() -> None:
+    """Register ``evar/ActiveRecognition-v0`` with gymnasium (idempotent)."""
+    if ENV_ID not in gym.registry:
+        gym.register(id=ENV_ID, entry_point="evar.world.env:make_env",
+                     max_episode_steps=None, disable_env_checker=True)
+
+

@@ -1,0 +1,239 @@
+"""Episode records and files: gzip JSON shaped like Habitat episode datasets.
+
+Files hold ``{"episodes": [record, ...], "evar": {...}}``. A record has the paper's released
+fields in Habitat's conventions (y-up positions, quaternions ``[x, y, z, w]``) plus ours. The
+loader converts to our z-up world: Habitat ``(x, y, z)`` is MuJoCo ``(x, -z, y)``; a heading
+``yaw`` (rad from +x, counter-clockwise seen from above) is the rotation ``yaw - pi/2`` about
+Habitat's +y (its agents look along -z).
+
+The release misspells ``target_categrory``; we read both spellings and write
+``target_category``.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import math
+import os
+import zlib
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from evar.errors import DataFileError
+from evar.fileio import atomic_write_bytes
+from evar.world.categories import CATEGORIES
+from evar.world.difficulty import REFERENCE_RESOLUTION, difficulty_score
+
+RELEASED_FIELDS: tuple[str, ...] = (
+    "episode_id", "scene_id", "start_position", "start_rotation", "target_category",
+    "target_id", "target_center", "euclidean_distance", "unocc_percent", "vis_percent",
+    "difficulty", "obs_pixels_unocc", "obs_pixels_vis_all", "obs_pixels_all",
+)
+MISSPELLED_CATEGORY = "target_categrory"
+
+
+def to_habitat(x: float, y: float, z: float) -> list[float]:
+    """MuJoCo z-up ``(x, y, z)`` to Habitat y-up ``[x, z, -y]``."""
+    return [x, z, -y]
+
+
+def from_habitat(position: Sequence[float]) -> tuple[float, float, float]:
+    """Habitat y-up ``[x, y, z]`` to MuJoCo z-up ``(x, -z, y)``."""
+    hx, hy, hz = position
+    return float(hx), float(-hz), float(hy)
+
+
+def yaw_to_quaternion(yaw: float) -> list[float]:
+    """Heading to Habitat's ``[x, y, z, w]`` rotation about +y by ``yaw - pi/2``."""
+    half = (yaw - math.pi / 2) / 2
+    return [0.0, math.sin(half), 0.0, math.cos(half)]
+
+
+def quaternion_to_yaw(quaternion: Sequence[float]) -> float:
+    """Inverse of :func:`yaw_to_quaternion` (the rotation's component about +y)."""
+    _qx, qy, _qz, qw = quaternion
+    theta = 2 * math.atan2(qy, qw)
+    return (theta + math.pi / 2 + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One recognition episode, in our z-up world frame.
+
+    ``start_position`` is the agent's floor position; ``target_center`` the centre of the
+    target's bounding box; ``euclidean_distance`` the distance between them (m). Pixel counts
+    are at ``reference_resolution``.
+    """
+
+    episode_id: str
+    scene_id: str
+    split: str
+    apartment_seed: int
+    start_position: tuple[float, float, float]
+    start_yaw: float
+    target_id: int
+    target_category: str
+    target_center: tuple[float, float, float]
+    euclidean_distance: float
+    unocc_percent: float
+    vis_percent: float
+    obs_pixels_unocc: int
+    obs_pixels_vis_all: int
+    obs_pixels_all: int
+    difficulty: int
+    difficulty_score: float
+    generator: str
+    reference_resolution: tuple[int, int] = REFERENCE_RESOLUTION
+
+    @property
+    def target_category_index(self) -> int:
+        """Class index of the target category."""
+        return CATEGORIES.index(self.target_category)
+
+    def to_record(self) -> dict[str, Any]:
+        """The record written to files (Habitat conventions plus our fields)."""
+        record = asdict(self)
+        record["start_position"] = to_habitat(*self.start_position)
+        record["start_rotation"] = yaw_to_quaternion(self.start_yaw)
+        record["target_center"] = to_habitat(*self.target_center)
+        record["target_category_index"] = self.target_category_index
+        record["reference_resolution"] = list(self.reference_resolution)
+        del record["start_yaw"]
+        return record
+
+
+def _field(record: dict[str, Any], name: str, where: str) -> Any:
+    if name == "target_category" and name not in record and MISSPELLED_CATEGORY in record:
+        return record[MISSPELLED_CATEGORY]
+    if name not in record:
+        raise DataFileError(f"{where} is missing field {name!r}")
+    return record[name]
+
+
+def _number(record: dict[str, Any], name: str, where: str, low: float, high: float) -> float:
+    value = _field(record, name, where)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            low <= value <= high) or math.isnan(value):
+        raise DataFileError(f"{where}: field {name!r} = {value!r} is not a number in "
+                            f"[{low}, {high}]")
+    return float(value)
+
+
+def _vector(record: dict[str, Any], name: str, where: str, length: int) -> list[float]:
+    value = _field(record, name, where)
+    if not (isinstance(value, list) and len(value) == length and all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in value)):
+        raise DataFileError(f"{where}: field {name!r} must be a list of {length} finite "
+                            f"numbers, got {value!r}")
+    return [float(v) for v in value]
+
+
+def episode_from_record(record: dict[str, Any], where: str = "record") -> Episode:
+    """Validate one record (ours or the paper's released format) and convert it.
+
+    Raises:
+        DataFileError: naming ``where`` and the field, for any missing or invalid field.
+    """
+    if not isinstance(record, dict):
+        raise DataFileError(f"{where} is not a JSON object")
+    category = _field(record, "target_category", where)
+    if category not in CATEGORIES:
+        raise DataFileError(f"{where}: unknown target_category {category!r}; valid: "
+                            f"{', '.join(CATEGORIES)}")
+    distance = _number(record, "euclidean_distance", where, 0.0, 1e3)
+    vis = _number(record, "vis_percent", where, 0.0, 1.0)
+    unocc = _number(record, "unocc_percent", where, 0.0, 1.0)
+    pixels = [int(_number(record, name, where, 0, 1e9))
+              for name in ("obs_pixels_unocc", "obs_pixels_vis_all", "obs_pixels_all")]
+    level = _field(record, "difficulty", where)
+    if level not in (0, 1, 2) or isinstance(level, bool):
+        raise DataFileError(f"{where}: difficulty must be 0, 1 or 2, got {level!r}")
+    episode_id = str(_field(record, "episode_id", where))
+    resolution = record.get("reference_resolution", list(REFERENCE_RESOLUTION))
+    return Episode(
+        episode_id=episode_id,
+        scene_id=str(_field(record, "scene_id", where)),
+        split=str(record.get("split", "released")),
+        apartment_seed=int(record.get("apartment_seed", -1)),
+        start_position=from_habitat(_vector(record, "start_position", where, 3)),
+        start_yaw=quaternion_to_yaw(_vector(record, "start_rotation", where, 4)),
+        target_id=int(_field(record, "target_id", where)),
+        target_category=category,
+        target_center=from_habitat(_vector(record, "target_center", where, 3)),
+        euclidean_distance=distance,
+        unocc_percent=unocc,
+        vis_percent=vis,
+        obs_pixels_unocc=pixels[0],
+        obs_pixels_vis_all=pixels[1],
+        obs_pixels_all=pixels[2],
+        difficulty=int(level),
+        difficulty_score=float(record.get("difficulty_score",
+                                          difficulty_score(vis, distance, pixels[0]))),
+        generator=str(record.get("generator", "released")),
+        reference_resolution=(int(resolution[0]), int(resolution[1])),
+    )
+
+
+def _load_json(path: Path) -> Any:
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise DataFileError(f"{path}: episodes file does not exist") from None
+    except OSError as error:
+        raise DataFileError(f"{path}: cannot read ({error.strerror})") from None
+    if raw[:2] == b"\x1f\x8b":
+        try:
+            raw = gzip.decompress(raw)
+        except (OSError, EOFError, zlib.error) as error:
+            raise DataFileError(f"{path}: truncated or corrupt gzip ({error})") from None
+    try:
+        return json.loads(raw)
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise DataFileError(f"{path}: not valid JSON ({error})") from None
+
+
+def _records(data: Any, path: Path) -> list[Any]:
+    if isinstance(data, dict) and "episodes" in data:
+        data = data["episodes"]
+    if not isinstance(data, list):
+        raise DataFileError(f"{path}: expected {{\"episodes\": [...]}} or a list of records")
+    return data
+
+
+def load_episodes(path: str | os.PathLike[str]) -> list[Episode]:
+    """Read and validate an episodes file (gzip or plain JSON; ours or released records).
+
+    Raises:
+        DataFileError: for a missing, truncated or corrupt file, or an invalid record; the
+            message names the file, the record and the field.
+    """
+    path = Path(path)
+    records = _records(_load_json(path), path)
+    episodes = []
+    for index, record in enumerate(records):
+        label = record.get("episode_id", "?") if isinstance(record, dict) else "?"
+        episodes.append(episode_from_record(record, f"{path}: episode {index} (id {label})"))
+    ids = [e.episode_id for e in episodes]
+    if len(set(ids)) != len(ids):
+        raise DataFileError(f"{path}: duplicate episode ids")
+    return episodes
+
+
+def load_released_scenes(paths: Iterable[str | os.PathLike[str]]) -> list[Episode]:
+    """Read the paper's released per-scene JSON files (one file per scene) into one list."""
+    episodes: list[Episode] = []
+    for path in paths:
+        episodes.extend(load_episodes(path))
+    return episodes
+
+
+def save_episodes(path: str | os.PathLike[str], episodes: Sequence[Episode],
+                  meta: dict[str, Any] | None = None) -> Path:
+    """Write episodes as gzip JSON, atomically. ``mtime=0`` keeps the bytes reproducible."""
+    payload = {"episodes": [e.to_record() for e in episodes], "evar": meta or {}}
+    text = json.dumps(payload, separators=(",", ":"), sort_keys=True).encode()
+    return atomic_write_bytes(path, gzip.compress(text, compresslevel=9, mtime=0))

@@ -1,0 +1,117 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from evar.errors import ConfigError
+from evar.world.agent import InvalidActionError
+from evar.world.env import (
+    ENV_ID,
+    UnknownEpisodeError,
+    box_from_mask,
+    make_env,
+    make_vector_env,
+    register_envs,
+)
+from evar.world.sampling import make_episodes
+
+
+@pytest.fixture(scope="module")
+def episodes():
+    return make_episodes("val", count=6, apartments=1, seed=5, progress=False)
+
+
+@pytest.fixture(scope="module")
+def env(episodes):
+    environment = make_env(episodes, height=64, width=80, seed=0)
+    yield environment
+    environment.close()
+
+
+def test_box_from_mask():
+    mask = np.zeros((5, 6), np.uint8)
+    mask[1:3, 2:5] = 1
+    assert box_from_mask(mask).tolist() == [2, 1, 5, 3]
+    assert box_from_mask(np.zeros((5, 6), np.uint8)) is None
+
+
+def test_check_env(env):
+    check_env(env, skip_render_check=True)
+
+
+def test_episode_has_ten_observations(env, episodes):
+    obs, info = env.reset(options={"episode_id": episodes[0].episode_id})
+    assert obs["rgb"].shape == (64, 80, 3) and obs["target_mask"].shape == (64, 80)
+    assert obs["target_visible"] == 1 and info["step"] == 0
+    assert info["target_category"] == episodes[0].target_category
+    assert info["distance"] == pytest.approx(episodes[0].euclidean_distance)
+    flags = []
+    for _ in range(9):
+        obs, reward, terminated, truncated, info = env.step(1)
+        assert reward == 0.0 and isinstance(reward, float)
+        assert isinstance(terminated, bool) and truncated is False
+        flags.append(terminated)
+    assert flags == [False] * 8 + [True]
+    with pytest.raises(Exception, match="terminated"):
+        env.step(0)
+
+
+def test_box_is_held_when_target_leaves_view(env, episodes):
+    obs, _ = env.reset(options={"episode_id": episodes[1].episode_id})
+    last_seen = obs["query_box"]
+    for _ in range(9):
+        obs, *_ = env.step(2)  # keep turning right: the target leaves the view
+        if obs["target_visible"]:
+            last_seen = obs["query_box"]
+        else:
+            assert np.array_equal(obs["query_box"], last_seen)
+            assert obs["target_mask"].sum() == 0
+
+
+def test_replay_is_identical(env, episodes):
+    runs = []
+    for _ in range(2):
+        obs, _ = env.reset(options={"episode_id": episodes[2].episode_id})
+        frames = [obs["rgb"]]
+        for action in [0, 1, 3, 0, 2, 4, 0, 0, 1]:
+            obs, *_ = env.step(action)
+            frames.append(obs["rgb"])
+        runs.append(np.stack(frames))
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_measure_info(episodes):
+    environment = make_env(episodes, height=64, width=80, measure=True)
+    _, info = environment.reset(options={"episode_id": episodes[0].episode_id})
+    assert 0 < info["visibility"] <= 1 and info["visible_pixels"] <= info["amodal_pixels"]
+    environment.close()
+
+
+def test_bad_input(env, episodes, tmp_path):
+    env.reset(options={"episode_id": episodes[0].episode_id})
+    with pytest.raises(InvalidActionError):
+        env.step(7)
+    with pytest.raises(UnknownEpisodeError, match="unknown episode id 'nope'"):
+        env.reset(options={"episode_id": "nope"})
+    with pytest.raises(ConfigError):
+        make_env(episodes, split="val")
+    with pytest.raises(Exception, match="does not exist"):
+        make_env(tmp_path / "none.json.gz")
+
+
+def test_registered_with_gymnasium(episodes):
+    register_envs()
+    environment = gym.make(ENV_ID, episodes=episodes, height=32, width=40)
+    obs, _ = environment.reset(seed=0)
+    assert obs["rgb"].shape == (32, 40, 3)
+    environment.close()
+
+
+def test_async_vector_env(episodes):
+    vec = make_vector_env(2, episodes=episodes, height=32, width=40, seed=0)
+    obs, _ = vec.reset(seed=0)
+    assert obs["rgb"].shape == (2, 32, 40, 3)
+    for _ in range(3):
+        obs, rewards, _terminated, _truncated, _infos = vec.step(np.array([0, 1]))
+    assert rewards.tolist() == [0.0, 0.0]
+    vec.close()

@@ -1,0 +1,164 @@
+import gzip
+import json
+import math
+
+import numpy as np
+import pytest
+
+from evar.cli.main import main
+from evar.errors import DataFileError
+from evar.world.difficulty import difficulty_level, difficulty_score
+from evar.world.episodes import (
+    episode_from_record,
+    load_episodes,
+    quaternion_to_yaw,
+    save_episodes,
+    yaw_to_quaternion,
+)
+from evar.world.render import Renderer
+from evar.world.sampling import make_episodes, target_distance
+
+SHOWER = {  # the paper's released sample record (shared/paper-dataset.md), misspelling kept
+    "episode_id": "0", "scene_id": "mp3d/2t7WUuJeko7/2t7WUuJeko7.glb",
+    "start_position": [1.0, 0.1, -2.0], "start_rotation": [0.0, 0.38268, 0.0, 0.92388],
+    "target_categrory": "shower", "target_id": 42, "target_center": [3.0, 1.2, -4.5],
+    "euclidean_distance": 3.718, "unocc_percent": 0.602, "vis_percent": 0.146,
+    "difficulty": 2, "obs_pixels_unocc": 3352, "obs_pixels_vis_all": 5566,
+    "obs_pixels_all": 22905,
+}
+
+
+@pytest.fixture(scope="module")
+def sampled():
+    return make_episodes("val", count=12, apartments=2, seed=3, progress=False)
+
+
+def test_difficulty_formula_on_the_paper_sample():
+    score = difficulty_score(0.146, 3.718, 3352)
+    # 0.2 * 0.146 + 0.2 * (1 - 0.718 / 3) + 0.6 * 3352 / 102400 = 0.20098
+    assert score == pytest.approx(0.0292 + 0.2 * (1 - 0.718 / 3) + 0.6 * 3352 / 102400)
+    assert score == pytest.approx(0.20, abs=0.005)
+    assert difficulty_level(score) == 2
+    assert [difficulty_level(s) for s in (0.661, 0.66, 0.33, 0.329)] == [0, 1, 1, 2]
+
+
+def test_released_reader_accepts_both_spellings(tmp_path):
+    correct = dict(SHOWER, episode_id="1")
+    correct["target_category"] = correct.pop("target_categrory")
+    path = tmp_path / "2t7WUuJeko7.json"
+    path.write_text(json.dumps({"episodes": [SHOWER, correct]}))
+    first, second = load_episodes(path)
+    assert first.target_category == second.target_category == "shower"
+    assert first.difficulty == 2 and first.obs_pixels_all == 22905
+    assert first.difficulty_score == pytest.approx(difficulty_score(0.146, 3.718, 3352))
+    # Habitat y-up [x, y, z] -> ours (x, -z, y)
+    assert first.start_position == (1.0, 2.0, 0.1) and first.target_center == (3.0, 4.5, 1.2)
+    assert first.to_record()["target_category"] == "shower"
+    assert "target_categrory" not in first.to_record()
+
+
+@pytest.mark.parametrize("yaw", [0.0, 1.0, -2.5, math.pi / 2])
+def test_rotation_round_trip(yaw):
+    assert quaternion_to_yaw(yaw_to_quaternion(yaw)) == pytest.approx(yaw)
+
+
+def test_sampled_episodes_satisfy_the_rules(sampled):
+    assert len(sampled) == 12
+    for e in sampled:
+        assert 3.0 <= e.euclidean_distance <= 6.0
+        assert e.obs_pixels_unocc >= 300
+        assert e.obs_pixels_unocc <= e.obs_pixels_vis_all <= e.obs_pixels_all
+        assert e.unocc_percent == pytest.approx(e.obs_pixels_unocc / e.obs_pixels_vis_all)
+        assert e.vis_percent == pytest.approx(e.obs_pixels_unocc / e.obs_pixels_all)
+        assert e.difficulty == difficulty_level(difficulty_score(
+            e.vis_percent, e.euclidean_distance, e.obs_pixels_unocc))
+        assert e.reference_resolution == (640, 800)
+
+
+def test_recorded_pixels_agree_with_a_rerender(sampled):
+    from evar.world import AgentPose, build_apartment
+
+    e = sampled[0]
+    apartment = build_apartment(e.apartment_seed, e.split)
+    renderer = Renderer(apartment, 640, 800)
+    pose = AgentPose(e.start_position[0], e.start_position[1], e.start_yaw, 0.0)
+    renderer.set_target(e.target_id)
+    mask = renderer.render(pose, target_mask=True).target_mask
+    assert abs(int(mask.sum()) - e.obs_pixels_unocc) <= max(3, 0.002 * e.obs_pixels_unocc)
+    assert int(renderer.render_target_alone(pose).sum()) == e.obs_pixels_vis_all
+    assert int(renderer.render_target_alone(pose, enlarged=True).sum()) == e.obs_pixels_all
+    target = apartment.objects[e.target_id]
+    assert target.category == e.target_category
+    assert target_distance(pose.x, pose.y, target.center) == pytest.approx(e.euclidean_distance)
+    renderer.close()
+
+
+def test_sampling_is_deterministic_and_independent_of_workers(sampled):
+    again = make_episodes("val", count=12, apartments=2, seed=3, workers=2, progress=False)
+    assert [e.to_record() for e in again] == [e.to_record() for e in sampled]
+
+
+def test_file_round_trip_and_reproducible_bytes(tmp_path, sampled):
+    a, b = tmp_path / "a.json.gz", tmp_path / "b.json.gz"
+    save_episodes(a, sampled, {"seed": 3})
+    save_episodes(b, sampled, {"seed": 3})
+    assert a.read_bytes() == b.read_bytes()
+    loaded = load_episodes(a)
+    for x, y in zip(loaded, sampled, strict=True):
+        assert x.episode_id == y.episode_id and x.target_id == y.target_id
+        assert np.allclose(x.start_position, y.start_position)
+        assert x.start_yaw == pytest.approx(y.start_yaw)
+
+
+def test_bad_files_name_the_file_and_field(tmp_path, sampled):
+    good = tmp_path / "good.json.gz"
+    save_episodes(good, sampled)
+    truncated = tmp_path / "truncated.json.gz"
+    truncated.write_bytes(good.read_bytes()[:200])
+    with pytest.raises(DataFileError, match=r"truncated\.json\.gz: truncated or corrupt gzip"):
+        load_episodes(truncated)
+    with pytest.raises(DataFileError, match="does not exist"):
+        load_episodes(tmp_path / "missing.json.gz")
+    record = sampled[0].to_record()
+    del record["vis_percent"]
+    missing = tmp_path / "missing_field.json.gz"
+    missing.write_bytes(gzip.compress(json.dumps({"episodes": [record]}).encode()))
+    with pytest.raises(DataFileError, match=r"missing_field.json.gz: episode 0 .*'vis_percent'"):
+        load_episodes(missing)
+    with pytest.raises(DataFileError, match="unknown target_category 'lamp'"):
+        episode_from_record(dict(SHOWER, target_categrory="lamp"))
+    with pytest.raises(DataFileError, match="difficulty"):
+        episode_from_record(dict(SHOWER, difficulty=3))
+
+
+def test_cli_errors_are_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.json.gz"
+    bad.write_bytes(b"\x1f\x8b\x08\x00garbage")
+    assert main(["episodes", "stats", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("evar: error:") and err.count("\n") == 1 and "bad.json.gz" in err
+
+
+def test_cli_make_and_stats(tmp_path, capsys):
+    out = tmp_path / "val.json.gz"
+    assert main(["episodes", "make", "--split", "val", "--count", "4", "--apartments", "1",
+                 "--workers", "1", "--out", str(out)]) == 0
+    assert len(load_episodes(out)) == 4
+    assert main(["episodes", "stats", str(out), "--json", str(tmp_path / "s.json")]) == 0
+    stats = json.loads((tmp_path / "s.json").read_text())
+    assert stats["episodes"] == 4 and sum(stats["by_difficulty"].values()) == 4
+    assert "paper %" in capsys.readouterr().out
+
+
+def test_shipped_splits_are_reproducible_from_their_seeds():
+    from pathlib import Path
+
+    from evar.world.sampling import sample_apartment_episodes
+
+    root = Path(__file__).resolve().parents[2] / "data" / "episodes"
+    for split, per_apartment, total in (("test", 30, 2700), ("val", 20, 1000)):
+        shipped = load_episodes(root / f"{split}.json.gz")
+        assert len(shipped) == total
+        again = sample_apartment_episodes(split, 1, per_apartment, seed=0)
+        first = [e for e in shipped if e.apartment_seed == 1]
+        assert [e.to_record() for e in again] == [e.to_record() for e in first]
