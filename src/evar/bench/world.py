@@ -49,7 +49,7 @@ def _free_camera(pose: AgentPose, camera_height: float) -> Any:
     return cam
 
 
-def bench_world(*, seed: int = 1, split: str = "train", height: int = 256, width: int = 320,
+def bench_world(*, seed: int = 2, split: str = "train", height: int = 256, width: int = 320,
                 frames: int = 200, apartments: int = 5, env_episodes: int = 20
                 ) -> dict[str, Any]:
     """Measure apartment build time and render throughput at ``height x width``.

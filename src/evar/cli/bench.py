@@ -45,8 +45,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     world.add_argument("--height", type=int, default=256, help="image height (default 256)")
     world.add_argument("--width", type=int, default=320, help="image width (default 320)")
     world.add_argument("--frames", type=int, default=200, help="poses to render (default 200)")
-    world.add_argument("--seed", type=int, default=1,
-                       help="apartment seed (default 1: 6 rooms, like DESIGN.md's prototype)")
+    world.add_argument("--seed", type=int, default=2,
+                       help="apartment seed (default 2: 6 rooms, 67 objects, 473 geoms, the "
+                            "size of DESIGN.md's prototype)")
     world.add_argument("--apartments", type=int, default=5,
                        help="apartments to build for the build time (default 5)")
     world.add_argument("--env-episodes", type=int, default=20,

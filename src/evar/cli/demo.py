@@ -1,14 +1,21 @@
-"""``evar demo``: the main job on the embedded default."""
+"""``evar demo``: the main job on the embedded default.
+
+Until the agents and the evaluator exist it shows what does: a worked fusion example, the
+procedural world (preview PNGs, the shipped test split's statistics, one replayed episode) and
+a short fusion benchmark.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import torch
 
 from evar.evidence import FUSION_RULES, fuse, opinion
 
 CLASSES = ("chair", "stool", "seating")
+REPO_ROOT = Path(__file__).resolve().parents[3]
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -16,11 +23,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     demo = subparsers.add_parser(
         "demo", help="run the main job on the embedded default world",
         description=(
-            "Until the world and the agents exist, prints a worked example: three views of one "
-            "chair, each an evidential opinion, fused by every rule, then runs a short fusion "
-            "benchmark."
-        ),
+            "Print a worked fusion example (three views of one chair, every fusion rule), "
+            "write previews of the procedural world and a replayed test episode under --out, "
+            "print the shipped test split's statistics, and run a short fusion benchmark."),
     )
+    demo.add_argument("--out", type=Path, default=Path("out/demo"),
+                      help="where to write the PNGs (default out/demo)")
     demo.set_defaults(func=run_demo)
 
 
@@ -29,10 +37,8 @@ def _row(name: str, belief: torch.Tensor, uncertainty: torch.Tensor) -> str:
     return f"{name:<18}{masses}  {float(uncertainty):6.3f}  -> {CLASSES[int(belief.argmax())]}"
 
 
-def run_demo(args: argparse.Namespace) -> int:
-    """Print the worked fusion example and a short benchmark."""
-    from evar.bench.fusion import bench_fusion, format_fusion
-
+def fusion_example() -> None:
+    """Three views of one object, their opinions, and every fusion rule's answer."""
     views = {
         "t=1 far, occluded": [0.8, 1.2, 0.4],
         "t=2 closer": [6.0, 2.0, 0.5],
@@ -41,7 +47,8 @@ def run_demo(args: argparse.Namespace) -> int:
     evidence = torch.tensor(list(views.values()), dtype=torch.float64)
     beliefs, uncertainties = opinion(evidence)
     header = "".join(f"{name:>8}" for name in CLASSES)
-    print("Three views of one chair; evidence -> opinion (b = e/S, u = K/S, S = sum(e + 1))\n")
+    print("== Evidential fusion: three views of one chair ==")
+    print("evidence -> opinion (b = e/S, u = K/S, S = sum(e + 1))\n")
     print(f"{'':<18}{header}  {'u':>6}")
     for (name, _), belief, unc in zip(views.items(), beliefs, uncertainties, strict=True):
         print(_row(name, belief, unc))
@@ -51,5 +58,51 @@ def run_demo(args: argparse.Namespace) -> int:
         print(_row(f"  {rule}", fused.belief[0], fused.uncertainty[0]))
     print("\nThe first view alone would say 'stool' with u = "
           f"{float(uncertainties[0]):.2f}; ds fusion lets the confident later views decide.\n")
+
+
+def world_tour(out: Path) -> None:
+    """Preview PNGs, the test split's statistics and one replayed episode's frames."""
+    import numpy as np
+
+    from evar.world.env import make_env
+    from evar.world.episodes import load_episodes
+    from evar.world.preview import outline, save_png, write_preview
+    from evar.world.stats import episode_stats, format_stats
+
+    print("== The embedded world ==")
+    for path in write_preview(out, variants=2, progress=False):
+        print(f"wrote {path}")
+    test_file = REPO_ROOT / "data" / "episodes" / "test.json.gz"
+    episodes = load_episodes(test_file)
+    stats = episode_stats(episodes)
+    print("\n" + "\n".join(format_stats(stats).splitlines()[:1]))
+    shares = stats["difficulty_share"]
+    print(f"difficulty easy / moderate / hard: {100 * shares['easy']:.0f} / "
+          f"{100 * shares['moderate']:.0f} / {100 * shares['hard']:.0f} % "
+          "(paper 25 / 46 / 29 %); full table: evar episodes stats data/episodes/test.json.gz")
+    episode = next(e for e in episodes if e.difficulty == 2)
+    env = make_env(test_file, height=128, width=160)
+    obs, info = env.reset(options={"episode_id": episode.episode_id})
+    frames = []
+    for action in (0, 0, 3, 1, 0, 0, 2, 0, 0, None):
+        frame = obs["rgb"].copy()
+        frame[outline(obs["target_mask"])] = (255, 0, 0)
+        frames.append(frame)
+        if action is not None:
+            obs, _, _, _, info = env.step(action)
+    env.close()
+    strip = save_png(out / "episode.png", np.concatenate(frames, axis=1))
+    print(f"replayed {episode.episode_id} (a hard {episode.target_category}, "
+          f"{episode.euclidean_distance:.1f} m away); final distance {info['distance']:.1f} m; "
+          f"frames: {strip}\n")
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """Print the worked fusion example, tour the world, run a short benchmark."""
+    from evar.bench.fusion import bench_fusion, format_fusion
+
+    fusion_example()
+    world_tour(args.out)
+    print("== Fusion throughput ==")
     print(format_fusion(bench_fusion(batches=[1, 1_000, 100_000], min_total_s=0.2)))
     return 0
