@@ -115,3 +115,12 @@ def test_async_vector_env(episodes):
         obs, rewards, _terminated, _truncated, _infos = vec.step(np.array([0, 1]))
     assert rewards.tolist() == [0.0, 0.0]
     vec.close()
+
+
+def test_train_split_samples_online():
+    environment = make_env(split="train", height=32, width=40, seed=11)
+    obs, info = environment.reset()
+    assert info["episode_id"].startswith("train-") and obs["target_visible"] == 1
+    assert 3.0 <= info["distance"] <= 6.0
+    obs, *_ = environment.step(0)
+    environment.close()

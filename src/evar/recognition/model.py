@@ -1,0 +1,198 @@
+"""The query-box recognizer: the paper's Faster R-CNN C4 with the RPN replaced by the query.
+
+``QueryBoxRecognizer(trunk, roi_head, evidence_head)``: a torchvision ResNet up to stage 3
+(stride 16) on the whole image, ``torchvision.ops.roi_align`` on the query box, ResNet stage
+4 as the C4 head, global average pooling, then a linear layer to K logits. The ``evidential``
+head maps logits to evidence (``exp`` of clamped logits) and an opinion; the ``softmax`` head
+to probabilities. Both return the same :class:`RecognizerOutput` in train and eval.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import torch
+import torchvision
+from torch import Tensor, nn
+from torchvision.ops import roi_align
+
+from evar.errors import ConfigError, DataFileError, UnknownNameError
+from evar.evidence import evidence_from_logits, opinion
+
+BACKBONES: tuple[str, ...] = ("resnet18", "resnet50")
+HEADS: tuple[str, ...] = ("evidential", "softmax")
+STRIDE = 16
+ROI_SIZE = 14
+
+
+class RecognizerOutput(NamedTuple):
+    """Per-image outputs. ``belief`` [B, K] and ``uncertainty`` [B] are the evidential opinion
+    (for ``softmax``: the probabilities and u = 0); ``evidence`` is None for ``softmax``."""
+
+    logits: Tensor
+    evidence: Tensor | None
+    belief: Tensor
+    uncertainty: Tensor
+
+
+@dataclass(frozen=True)
+class RecognizerConfig:
+    """Architecture of a :class:`QueryBoxRecognizer`.
+
+    Attributes:
+        backbone: ``resnet18`` or ``resnet50``.
+        head: ``evidential`` (EDL) or ``softmax`` (cross-entropy).
+        num_classes: K.
+        evidence_clamp: logits are clamped to +-clamp before ``exp``.
+        frozen_stages: ResNet stages (0-3, stem included in stage 1) kept fixed in training;
+            the paper freezes 3 with ImageNet weights; from scratch we train everything (0).
+    """
+
+    backbone: str = "resnet18"
+    head: str = "evidential"
+    num_classes: int = 27
+    evidence_clamp: float = 10.0
+    frozen_stages: int = 0
+
+    def __post_init__(self) -> None:
+        if self.backbone not in BACKBONES:
+            raise UnknownNameError("backbone", self.backbone, BACKBONES)
+        if self.head not in HEADS:
+            raise UnknownNameError("head", self.head, HEADS)
+        if self.num_classes < 2:
+            raise ConfigError(f"num_classes must be >= 2, got {self.num_classes}")
+        if not 0 <= self.frozen_stages <= 3:
+            raise ConfigError(f"frozen_stages must be in 0-3, got {self.frozen_stages}")
+        if not self.evidence_clamp > 0:
+            raise ConfigError(f"evidence_clamp must be > 0, got {self.evidence_clamp}")
+
+
+class QueryBoxRecognizer(nn.Module):
+    """Recognize the object in a query box.
+
+    ``forward(images[B, 3, H, W] float in [0, 1], boxes[B, 4] xyxy pixels)``. A box with zero
+    area or entirely outside the image gives a vacuous opinion (belief 0, u = 1) and zero
+    logits; boxes are clipped to the image otherwise.
+    """
+
+    MEAN = (0.485, 0.456, 0.406)
+    STD = (0.229, 0.224, 0.225)
+
+    def __init__(self, trunk: nn.Module, roi_head: nn.Module, classifier: nn.Linear,
+                 config: RecognizerConfig) -> None:
+        super().__init__()
+        self.trunk = trunk
+        self.roi_head = roi_head
+        self.classifier = classifier
+        self.config = config
+        self.register_buffer("mean", torch.tensor(self.MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(self.STD).view(1, 3, 1, 1), persistent=False)
+
+    def features(self, images: Tensor, boxes: Tensor) -> tuple[Tensor, Tensor]:
+        """Pooled C4 features [B, C] of the query boxes and a [B] mask of valid boxes."""
+        if images.ndim != 4 or images.shape[1] != 3:
+            raise ValueError(f"images must be [B, 3, H, W], got {tuple(images.shape)}")
+        if boxes.shape != (images.shape[0], 4):
+            raise ValueError(f"boxes must be [B, 4] for B = {images.shape[0]}, got "
+                             f"{tuple(boxes.shape)}")
+        if not torch.isfinite(images).all() or not torch.isfinite(boxes).all():
+            raise ValueError("images or boxes contain NaN or infinite values")
+        height, width = images.shape[-2:]
+        clipped = torch.stack([boxes[:, 0].clamp(0, width), boxes[:, 1].clamp(0, height),
+                               boxes[:, 2].clamp(0, width), boxes[:, 3].clamp(0, height)], 1)
+        valid = (clipped[:, 2] > clipped[:, 0]) & (clipped[:, 3] > clipped[:, 1])
+        x = (images - self.mean) / self.std
+        fmap = self.trunk(x)
+        rois = torch.cat([torch.arange(len(boxes), device=boxes.device,
+                                       dtype=clipped.dtype)[:, None], clipped], 1)
+        pooled = roi_align(fmap, rois.to(fmap.dtype), output_size=ROI_SIZE,
+                           spatial_scale=1.0 / STRIDE, sampling_ratio=2, aligned=True)
+        head = self.roi_head(pooled)
+        return head.mean(dim=(2, 3)), valid
+
+    def forward(self, images: Tensor, boxes: Tensor) -> RecognizerOutput:
+        """Logits, evidence and the opinion for each (image, box)."""
+        pooled, valid = self.features(images, boxes)
+        logits = self.classifier(pooled).float() * valid[:, None]
+        if self.config.head == "softmax":
+            probs = logits.softmax(dim=-1)
+            belief = torch.where(valid[:, None], probs, torch.zeros_like(probs))
+            return RecognizerOutput(logits, None, belief, (~valid).to(logits.dtype))
+        evidence = evidence_from_logits(logits, "exp", clamp=self.config.evidence_clamp)
+        evidence = evidence * valid[:, None]
+        belief, uncertainty = opinion(evidence)
+        return RecognizerOutput(logits, evidence, belief, uncertainty)
+
+    def train(self, mode: bool = True) -> QueryBoxRecognizer:
+        """Train mode, keeping frozen stages (and their BatchNorm statistics) fixed."""
+        super().train(mode)
+        if mode:
+            for module in self.frozen_modules():
+                module.eval()
+        return self
+
+    def frozen_modules(self) -> list[nn.Module]:
+        """The trunk modules that the config freezes."""
+        stages = list(self.trunk.children())  # stem (conv, bn, relu, pool), layer1, 2, 3
+        stem, layers = stages[:4], stages[4:]
+        count = self.config.frozen_stages
+        return (stem + layers[:count]) if count else []
+
+
+def build_recognizer(*, backbone: str = "resnet18", head: str = "evidential",
+                     num_classes: int = 27, evidence_clamp: float = 10.0,
+                     frozen_stages: int = 0, backbone_weights: str | Path | None = None
+                     ) -> QueryBoxRecognizer:
+    """Build a recognizer from scratch or from a local ImageNet state dict.
+
+    ``backbone_weights`` is a torchvision ResNet ``state_dict`` file (``.pth`` or
+    ``.safetensors``); when given, and ``frozen_stages`` is 0, the first three stages are
+    frozen as in the paper.
+
+    Raises:
+        UnknownNameError, ConfigError: for bad arguments.
+        DataFileError: if the weights file is missing or does not fit the backbone.
+    """
+    if backbone_weights is not None and frozen_stages == 0:
+        frozen_stages = 3
+    config = RecognizerConfig(backbone, head, num_classes, evidence_clamp, frozen_stages)
+    resnet = getattr(torchvision.models, backbone)(weights=None)
+    if backbone_weights is not None:
+        load_backbone_weights(resnet, backbone_weights)
+    trunk = nn.Sequential(resnet.conv1, resnet.bn1, resnet.relu, resnet.maxpool,
+                          resnet.layer1, resnet.layer2, resnet.layer3)
+    width = resnet.fc.in_features
+    classifier = nn.Linear(width, num_classes)
+    nn.init.normal_(classifier.weight, std=0.01)
+    nn.init.zeros_(classifier.bias)
+    model = QueryBoxRecognizer(trunk, resnet.layer4, classifier, config)
+    for module in model.frozen_modules():
+        for parameter in module.parameters():
+            parameter.requires_grad_(False)
+    return model
+
+
+def load_backbone_weights(resnet: nn.Module, path: str | Path) -> None:
+    """Load an ImageNet ResNet ``state_dict`` (the ``fc`` layer is ignored)."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(f"{path}: backbone weights file does not exist")
+    try:
+        if path.suffix == ".safetensors":
+            from safetensors.torch import load_file
+
+            state = load_file(str(path))
+        else:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # noqa: BLE001 - any unreadable file is the user's input
+        raise DataFileError(f"{path}: not a readable state dict ({error})") from None
+    if not isinstance(state, dict):
+        raise DataFileError(f"{path}: expected a state dict, got {type(state).__name__}")
+    state = {k: v for k, v in state.items() if not k.startswith("fc.")}
+    missing, unexpected = resnet.load_state_dict(state, strict=False)
+    missing = [k for k in missing if not k.startswith("fc.")]
+    if missing or unexpected:
+        raise DataFileError(f"{path}: does not fit this backbone (missing {missing[:3]}, "
+                            f"unexpected {list(unexpected)[:3]})")
