@@ -79,6 +79,8 @@ class QueryBoxRecognizer(nn.Module):
 
     MEAN = (0.485, 0.456, 0.406)
     STD = (0.229, 0.224, 0.225)
+    mean: Tensor
+    std: Tensor
 
     def __init__(self, trunk: nn.Module, roi_head: nn.Module, classifier: nn.Linear,
                  config: RecognizerConfig) -> None:
@@ -186,13 +188,16 @@ def load_backbone_weights(resnet: nn.Module, path: str | Path) -> None:
             state = load_file(str(path))
         else:
             state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as error:  # noqa: BLE001 - any unreadable file is the user's input
+    except Exception as error:  # any unreadable file is the user's input
         raise DataFileError(f"{path}: not a readable state dict ({error})") from None
     if not isinstance(state, dict):
         raise DataFileError(f"{path}: expected a state dict, got {type(state).__name__}")
     state = {k: v for k, v in state.items() if not k.startswith("fc.")}
-    missing, unexpected = resnet.load_state_dict(state, strict=False)
-    missing = [k for k in missing if not k.startswith("fc.")]
-    if missing or unexpected:
+    expected = {k: v.shape for k, v in resnet.state_dict().items() if not k.startswith("fc.")}
+    missing = sorted(set(expected) - set(state))
+    unexpected = sorted(set(state) - set(expected))
+    wrong = [k for k in expected if k in state and tuple(state[k].shape) != tuple(expected[k])]
+    if missing or unexpected or wrong:
         raise DataFileError(f"{path}: does not fit this backbone (missing {missing[:3]}, "
-                            f"unexpected {list(unexpected)[:3]})")
+                            f"unexpected {unexpected[:3]}, wrong shapes {wrong[:3]})")
+    resnet.load_state_dict(state, strict=False)

@@ -1,0 +1,118 @@
+"""``evar recognizer collect|train|eval``: the query-box recognizer."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``evar recognizer`` and its subcommands."""
+    recognizer = subparsers.add_parser(
+        "recognizer", help="collect frames, train and evaluate the query-box recognizer",
+        description="The query-box recognizer: training frames, training, evaluation.")
+    actions = recognizer.add_subparsers(dest="recognizer_action", metavar="ACTION",
+                                        required=True)
+    collect = actions.add_parser(
+        "collect", help="roll out the fixation heuristic and store training frame shards",
+        description=(
+            "Sample episodes online in training apartments and roll each out with the paper's "
+            "heuristic (fixation with 20 %% random move_forward); keep every frame where the "
+            "target is visible, with its box. Writes compressed shards and a manifest; "
+            "re-running resumes."),
+    )
+    collect.add_argument("--out", required=True, type=Path, help="shard directory")
+    collect.add_argument("--shards", type=int, default=60, help="shards (default 60)")
+    collect.add_argument("--apartments-per-shard", type=int, default=4)
+    collect.add_argument("--episodes-per-apartment", type=int, default=12)
+    collect.add_argument("--height", type=int, default=256, help="frame height (default 256)")
+    collect.add_argument("--width", type=int, default=320, help="frame width (default 320)")
+    collect.add_argument("--seed", type=int, default=0, help="collection seed (default 0)")
+    collect.set_defaults(func=run_collect)
+    train = actions.add_parser(
+        "train", help="train a recognizer from a YAML config",
+        description=(
+            "Train on frame shards with SGD (the paper's lr 0.005, momentum 0.9, wd 5e-4, "
+            "StepLR 5000 / 0.9, batch 30), EDL loss with annealed KL (or cross-entropy for the "
+            "softmax head). Logs to OUT/tensorboard, validates on first views every "
+            "eval_every iterations, writes OUT/last.safetensors atomically. --resume continues "
+            "a killed run exactly. Data-parallel with `torchrun --nproc_per_node N -m "
+            "evar.cli.main recognizer train ...` (gloo on CPU, nccl on GPU)."),
+    )
+    train.add_argument("--config", required=True, type=Path, help="YAML config file")
+    train.add_argument("--out", required=True, type=Path, help="run directory")
+    train.add_argument("--resume", action="store_true", help="continue OUT/last.safetensors")
+    train.add_argument("--backbone-weights", type=Path,
+                       help="local ImageNet ResNet state dict (.pth or .safetensors)")
+    train.add_argument("--iterations", type=int, help="override the config's iterations")
+    train.add_argument("--time-budget-min", type=float, help="override the time budget")
+    train.set_defaults(func=run_train)
+    evaluate = actions.add_parser(
+        "eval", help="single-view accuracy, uncertainty, AUROC and ECE on episodes",
+        description=(
+            "Evaluate on the first view of each episode: top-1/top-3 by difficulty and "
+            "category, mean uncertainty by difficulty, AUROC of uncertainty for detecting "
+            "errors, ECE; writes JSON and a reliability plot PNG next to it."),
+    )
+    evaluate.add_argument("--checkpoint", type=Path,
+                          default=Path("checkpoints/recognizer-evidential.safetensors"),
+                          help="checkpoint (default: the shipped evidential recognizer)")
+    evaluate.add_argument("--episodes", required=True, type=Path, help="episodes file")
+    evaluate.add_argument("--limit", type=int, help="first N episodes only")
+    evaluate.add_argument("--json", required=True, type=Path, help="output JSON")
+    evaluate.set_defaults(func=run_eval)
+
+
+def run_collect(args: argparse.Namespace) -> int:
+    """Collect (or finish collecting) a shard directory."""
+    from evar.agents.collect import CollectConfig, collect
+
+    config = CollectConfig(shards=args.shards, apartments_per_shard=args.apartments_per_shard,
+                           episodes_per_apartment=args.episodes_per_apartment,
+                           height=args.height, width=args.width, seed=args.seed)
+    frames = collect(args.out, config)
+    print(f"{frames} frames in {args.out}")
+    return 0
+
+
+def run_train(args: argparse.Namespace) -> int:
+    """Train (or resume) a run."""
+    from evar.recognition.config import load_train_config
+    from evar.recognition.train import train
+
+    config = load_train_config(
+        args.config, iterations=args.iterations, time_budget_min=args.time_budget_min,
+        backbone_weights=str(args.backbone_weights) if args.backbone_weights else None)
+    result = train(config, args.out, resume=args.resume)
+    last = result["history"][-1] if result["history"] else {}
+    print(f"stopped at iteration {result['iterations']} after {result['minutes']:.1f} min; "
+          f"val top-1 {last.get('top1', {})}; checkpoint {args.out / 'last.safetensors'}")
+    return 0
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    """Evaluate a checkpoint on episodes' first views."""
+    from evar.fileio import atomic_write_json
+    from evar.recognition.checkpoint import load_recognizer
+    from evar.recognition.evaluate import evaluate_views, reliability_plot
+    from evar.recognition.first_views import cached_first_views
+    from evar.world.categories import NUM_CLASSES
+    from evar.world.episodes import load_episodes
+
+    load_episodes(args.episodes)  # validate before loading the model
+    model, meta = load_recognizer(args.checkpoint, num_classes=NUM_CLASSES)
+    height, width = meta["resolution"]
+    views = cached_first_views(args.episodes, height, width, limit=args.limit)
+    metrics = evaluate_views(model, views)
+    metrics |= {"checkpoint": str(args.checkpoint), "recognizer": model.config.head,
+                "episodes_file": str(args.episodes), "resolution": [height, width]}
+    atomic_write_json(args.json, metrics)
+    plot = reliability_plot(metrics, args.json.with_suffix(".png"),
+                            f"{model.config.head} recognizer on {args.episodes.name}")
+    top1, unc = metrics["top1"], metrics["uncertainty"]
+    print(f"top-1 easy/moderate/hard/all: {top1['easy']:.1f} / {top1['moderate']:.1f} / "
+          f"{top1['hard']:.1f} / {top1['all']:.1f} %; uncertainty {unc['easy']:.3f} / "
+          f"{unc['moderate']:.3f} / {unc['hard']:.3f}; AUROC(u -> error) "
+          f"{metrics['auroc_uncertainty_error']:.3f}; ECE {metrics['ece']:.3f}")
+    print(f"wrote {args.json} and {plot}")
+    return 0

@@ -1,0 +1,129 @@
+"""Recognizer checkpoints: one ``.safetensors`` file, configuration as JSON metadata.
+
+Tensors: ``model.*`` (the state dict) and, in training checkpoints, ``optim.*`` (SGD momentum
+buffers). Metadata: ``format``, ``model_config``, ``train_config``, ``class_names``,
+``resolution`` ([H, W]), ``versions``, ``iteration`` and ``scheduler``; never pickled objects.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import torch
+import torchvision
+from safetensors import SafetensorError
+from safetensors.torch import load as load_bytes
+from safetensors.torch import save as save_bytes
+
+from evar import __version__
+from evar.errors import DataFileError
+from evar.fileio import atomic_write_bytes
+from evar.recognition.model import QueryBoxRecognizer, RecognizerConfig, build_recognizer
+from evar.world.apartment import GENERATOR_VERSION
+from evar.world.categories import CATEGORIES
+
+FORMAT = "evar-recognizer-1"
+
+
+def save_checkpoint(path: str | Path, model: QueryBoxRecognizer, *,
+                    resolution: tuple[int, int], iteration: int = 0,
+                    train_config: dict[str, Any] | None = None,
+                    optimizer: torch.optim.Optimizer | None = None,
+                    scheduler: Any = None, half: bool = False) -> Path:
+    """Write a checkpoint atomically; ``half`` stores float weights as fp16 (for shipping)."""
+    tensors: dict[str, torch.Tensor] = {}
+    for name, value in model.state_dict().items():
+        value = value.detach().cpu().contiguous()
+        if half and value.is_floating_point():
+            value = value.half()
+        tensors[f"model.{name}"] = value
+    if optimizer is not None:
+        params = [p for group in optimizer.param_groups for p in group["params"]]
+        for index, parameter in enumerate(params):
+            buffer = optimizer.state.get(parameter, {}).get("momentum_buffer")
+            if buffer is not None:
+                tensors[f"optim.{index}"] = buffer.detach().cpu().contiguous()
+    metadata = {
+        "format": FORMAT,
+        "model_config": json.dumps(asdict(model.config)),
+        "train_config": json.dumps(train_config or {}),
+        "class_names": json.dumps(list(CATEGORIES[:model.config.num_classes])),
+        "resolution": json.dumps(list(resolution)),
+        "versions": json.dumps({"evar": __version__, "torch": torch.__version__,
+                                "torchvision": torchvision.__version__,
+                                "world": GENERATOR_VERSION}),
+        "iteration": str(iteration),
+        "scheduler": json.dumps(scheduler.state_dict() if scheduler is not None else {}),
+    }
+    return atomic_write_bytes(path, save_bytes(tensors, metadata=metadata))
+
+
+def read_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """Tensors and decoded metadata of a checkpoint file.
+
+    Raises:
+        DataFileError: if the file is missing, not safetensors, or not an evar checkpoint.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(f"{path}: checkpoint does not exist")
+    raw = path.read_bytes()
+    try:
+        tensors = load_bytes(raw)
+        header_len = int.from_bytes(raw[:8], "little")
+        header = json.loads(raw[8:8 + header_len])
+    except (SafetensorError, ValueError, json.JSONDecodeError, OverflowError) as error:
+        raise DataFileError(f"{path}: not a checkpoint ({error})") from None
+    metadata = header.get("__metadata__", {})
+    if metadata.get("format") != FORMAT:
+        raise DataFileError(f"{path}: not an evar recognizer checkpoint (format "
+                            f"{metadata.get('format')!r})")
+    decoded = {k: json.loads(v) for k, v in metadata.items()
+               if k not in ("format", "iteration")}
+    decoded["iteration"] = int(metadata.get("iteration", 0))
+    return tensors, decoded
+
+
+def load_recognizer(path: str | Path, *, num_classes: int | None = None,
+                    resolution: tuple[int, int] | None = None
+                    ) -> tuple[QueryBoxRecognizer, dict[str, Any]]:
+    """Build the recognizer a checkpoint describes and load its weights (as fp32).
+
+    Raises:
+        DataFileError: for a file that is not a checkpoint, a class count or resolution other
+            than the one asked for, or weights that do not fit the architecture.
+    """
+    tensors, meta = read_checkpoint(path)
+    config = RecognizerConfig(**meta["model_config"])
+    if num_classes is not None and config.num_classes != num_classes:
+        raise DataFileError(f"{path}: checkpoint has {config.num_classes} classes, expected "
+                            f"{num_classes}")
+    if resolution is not None and tuple(meta["resolution"]) != tuple(resolution):
+        raise DataFileError(f"{path}: checkpoint was trained at {meta['resolution'][0]}x"
+                            f"{meta['resolution'][1]}, expected {resolution[0]}x{resolution[1]}")
+    model = build_recognizer(backbone=config.backbone, head=config.head,
+                             num_classes=config.num_classes,
+                             evidence_clamp=config.evidence_clamp,
+                             frozen_stages=config.frozen_stages)
+    state = {k.removeprefix("model."): v.float() if v.is_floating_point() else v
+             for k, v in tensors.items() if k.startswith("model.")}
+    try:
+        model.load_state_dict(state, strict=True)
+    except RuntimeError as error:
+        first = str(error).splitlines()[0]
+        raise DataFileError(f"{path}: weights do not fit a {config.backbone} recognizer "
+                            f"({first})") from None
+    return model, meta
+
+
+def restore_optimizer(tensors: dict[str, torch.Tensor], optimizer: torch.optim.Optimizer
+                      ) -> None:
+    """Put saved SGD momentum buffers back (parameters in the optimizer's order)."""
+    params = [p for group in optimizer.param_groups for p in group["params"]]
+    for index, parameter in enumerate(params):
+        key = f"optim.{index}"
+        if key in tensors:
+            optimizer.state[parameter]["momentum_buffer"] = tensors[key].clone()

@@ -1,0 +1,114 @@
+"""Training configuration: a frozen dataclass, read from YAML at the edge."""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from evar.errors import ConfigError
+from evar.recognition.model import BACKBONES, HEADS
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How to train a recognizer (the paper's optimiser by default).
+
+    Attributes:
+        data: shard directory made by ``evar recognizer collect``.
+        val_episodes: episodes whose first views give the validation accuracy.
+        val_limit: validate on the first N of them.
+        backbone: ``resnet18`` or ``resnet50``.
+        head: ``evidential`` (EDL loss with annealed KL) or ``softmax`` (cross-entropy).
+        backbone_weights: optional local ImageNet state dict (then stages 1-3 are frozen).
+        iterations: optimiser steps.
+        time_budget_min: stop (with a checkpoint) once the run, resumes included, has
+            trained this many minutes; None: no limit.
+        batch_size: images per step (paper: 30).
+        lr, momentum, weight_decay: SGD (paper: 0.005, 0.9, 5e-4).
+        lr_step, lr_gamma: StepLR every ``lr_step`` iterations by ``lr_gamma`` (5000, 0.9).
+        kl_annealing_steps: iterations until the KL weight reaches 1.
+        evidence_clamp: logits are clamped to +-clamp before ``exp``.
+        hflip, box_jitter, color_jitter: augmentation (flip chance; box scale/shift as a
+            fraction of its size; brightness/contrast amplitude).
+        eval_every, checkpoint_every, log_every: in iterations.
+        channels_last, bf16: CPU speed-ups (bf16 autocast on the forward pass).
+        threads: torch threads (0: torch's default).
+        seed: data order, augmentation and initialisation.
+    """
+
+    data: str = "runs/frames-256x320"
+    val_episodes: str = "data/episodes/val.json.gz"
+    val_limit: int = 1000
+    backbone: str = "resnet18"
+    head: str = "evidential"
+    backbone_weights: str | None = None
+    iterations: int = 12000
+    time_budget_min: float | None = None
+    batch_size: int = 30
+    lr: float = 0.005
+    momentum: float = 0.9
+    weight_decay: float = 5e-4
+    lr_step: int = 5000
+    lr_gamma: float = 0.9
+    kl_annealing_steps: int = 2000
+    evidence_clamp: float = 10.0
+    hflip: float = 0.5
+    box_jitter: float = 0.1
+    color_jitter: float = 0.2
+    eval_every: int = 1000
+    checkpoint_every: int = 250
+    log_every: int = 20
+    channels_last: bool = True
+    bf16: bool = True
+    threads: int = 0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.backbone not in BACKBONES:
+            raise ConfigError(f"backbone must be one of {', '.join(BACKBONES)}, got "
+                              f"{self.backbone!r}")
+        if self.head not in HEADS:
+            raise ConfigError(f"head must be one of {', '.join(HEADS)}, got {self.head!r}")
+        for name in ("iterations", "batch_size", "lr_step", "kl_annealing_steps", "eval_every",
+                     "checkpoint_every", "log_every", "val_limit"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("lr", "lr_gamma", "evidence_clamp"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0 <= self.hflip <= 1 or self.box_jitter < 0 or self.color_jitter < 0:
+            raise ConfigError("hflip must be in [0, 1]; box_jitter and color_jitter >= 0")
+        if self.time_budget_min is not None and self.time_budget_min <= 0:
+            raise ConfigError(f"time_budget_min must be > 0, got {self.time_budget_min}")
+
+
+def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:
+    """Read a YAML file into a :class:`TrainConfig`; unknown keys name the closest valid one.
+
+    Raises:
+        ConfigError: for a missing or unreadable file, an unknown key or a bad value.
+    """
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: config file does not exist") from None
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML ({error})") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: expected a mapping of config keys")
+    valid = [f.name for f in fields(TrainConfig)]
+    for key in raw:
+        if key not in valid:
+            close = difflib.get_close_matches(str(key), valid, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ConfigError(f"{path}: unknown config key {key!r}{hint}")
+    raw.update({k: v for k, v in overrides.items() if v is not None})
+    try:
+        return TrainConfig(**raw)
+    except TypeError as error:
+        raise ConfigError(f"{path}: {error}") from None

@@ -1,0 +1,230 @@
+"""Train a query-box recognizer on frame shards (``evar recognizer train``).
+
+Reads top to bottom: set-up (config, distributed, data, model, optimiser), resume, then the
+loop: batch by iteration index, augment, forward, loss, step, log, validate, checkpoint.
+The batch and its augmentation depend only on ``(seed, iteration)``, so a run resumed from a
+checkpoint continues exactly as if it had never stopped.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+import torch.nn.functional as F
+from torch.utils.tensorboard import SummaryWriter
+from tqdm import tqdm
+
+from evar.errors import ConfigError
+from evar.evidence import edl_loss
+from evar.fileio import atomic_write_json
+from evar.recognition.checkpoint import read_checkpoint, restore_optimizer, save_checkpoint
+from evar.recognition.config import TrainConfig
+from evar.recognition.evaluate import evaluate_views
+from evar.recognition.first_views import cached_first_views
+from evar.recognition.model import QueryBoxRecognizer, build_recognizer
+from evar.recognition.shards import FrameSet, open_frames
+
+LAST = "last.safetensors"
+
+
+def augment(images: np.ndarray, boxes: np.ndarray, rng: np.random.Generator,
+            config: TrainConfig) -> tuple[torch.Tensor, torch.Tensor]:
+    """Flip, colour-jitter and box-jitter a batch, keeping boxes consistent with images.
+
+    Args:
+        images: uint8[B, H, W, 3]. boxes: float32[B, 4] xyxy pixels.
+
+    Returns:
+        float images [B, 3, H, W] in [0, 1] and the boxes.
+    """
+    batch, height, width = images.shape[:3]
+    x = torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2).float() / 255.0
+    b = torch.from_numpy(boxes.astype(np.float32).copy())
+    flip = torch.from_numpy(rng.random(batch) < config.hflip)
+    if flip.any():
+        x[flip] = x[flip].flip(-1)
+        b[flip] = torch.stack([width - b[flip, 2], b[flip, 1], width - b[flip, 0], b[flip, 3]], 1)
+    if config.color_jitter:
+        gain = torch.from_numpy(1 + rng.uniform(-1, 1, (batch, 1, 1, 1)) * config.color_jitter)
+        bias = torch.from_numpy(rng.uniform(-1, 1, (batch, 1, 1, 1)) * config.color_jitter / 2)
+        mean = x.mean(dim=(1, 2, 3), keepdim=True)
+        x = ((x - mean) * gain.float() + mean + bias.float()).clamp(0, 1)
+    if config.box_jitter:
+        size = torch.stack([b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]], 1).repeat(1, 2)
+        noise = torch.from_numpy(rng.uniform(-1, 1, (batch, 4)).astype(np.float32))
+        b = b + noise * size * config.box_jitter / 2
+        b = torch.stack([b[:, 0].clamp(0, width - 1), b[:, 1].clamp(0, height - 1),
+                         b[:, 2].clamp(1, width), b[:, 3].clamp(1, height)], 1)
+        b[:, 2] = torch.maximum(b[:, 2], b[:, 0] + 1)
+        b[:, 3] = torch.maximum(b[:, 3], b[:, 1] + 1)
+    return x, b
+
+
+def batch_indices(seed: int, iteration: int, size: int, batch: int) -> np.ndarray:
+    """The frames of iteration ``iteration``: a pure function of its arguments."""
+    return np.random.default_rng([seed, iteration]).choice(size, batch, replace=size < batch)
+
+
+def loss_fn(model: QueryBoxRecognizer, logits: torch.Tensor, labels: torch.Tensor,
+            iteration: int, config: TrainConfig) -> torch.Tensor:
+    """EDL with annealed KL for the evidential head, cross-entropy for softmax."""
+    if model.config.head == "softmax":
+        return F.cross_entropy(logits, labels)
+    return edl_loss(logits, labels, iteration, annealing_steps=config.kl_annealing_steps,
+                    clamp=config.evidence_clamp)
+
+
+def _distributed() -> tuple[int, int]:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    return (dist.get_rank(), world) if world > 1 else (0, 1)
+
+
+def build_training(config: TrainConfig) -> tuple[QueryBoxRecognizer, torch.optim.SGD, Any]:
+    """The model, its SGD optimiser and the StepLR schedule of a config."""
+    model = build_recognizer(backbone=config.backbone, head=config.head,
+                             evidence_clamp=config.evidence_clamp,
+                             backbone_weights=config.backbone_weights)
+    if config.channels_last:
+        model = model.to(memory_format=torch.channels_last)
+    params = [p for p in model.parameters() if p.requires_grad]
+    optimizer = torch.optim.SGD(params, lr=config.lr, momentum=config.momentum,
+                                weight_decay=config.weight_decay)
+    scheduler = torch.optim.lr_scheduler.StepLR(optimizer, config.lr_step, config.lr_gamma)
+    return model, optimizer, scheduler
+
+
+def _resume(out: Path, config: TrainConfig, model: QueryBoxRecognizer,
+            optimizer: torch.optim.Optimizer, scheduler: Any, resume: bool
+            ) -> tuple[int, list[dict[str, Any]], float]:
+    """Restore model, optimiser and schedule from ``out/last.safetensors`` when resuming;
+    returns the iteration, the validation history and the minutes trained so far."""
+    if not (out / LAST).exists():
+        return 0, [], 0.0
+    if not resume:
+        raise ConfigError(f"{out} already holds a run; pass --resume or use a new --out")
+    tensors, meta = read_checkpoint(out / LAST)
+    extendable = ("iterations", "time_budget_min")
+    before = {k: v for k, v in meta["train_config"].get("config", {}).items()
+              if k not in extendable}
+    now = {k: v for k, v in asdict(config).items() if k not in extendable}
+    if before != now:
+        changed = sorted(k for k in now if before.get(k) != now[k])
+        raise ConfigError(f"{out / LAST} was trained with another config (differs in "
+                          f"{', '.join(changed)}); resume needs the same one, except "
+                          "iterations and time_budget_min, or a new --out")
+    model.load_state_dict({k.removeprefix("model."): v for k, v in tensors.items()
+                           if k.startswith("model.")})
+    restore_optimizer(tensors, optimizer)
+    scheduler.load_state_dict(meta["scheduler"])
+    return (int(meta["iteration"]), list(meta["train_config"].get("history", [])),
+            float(meta["train_config"].get("minutes", 0.0)))
+
+
+def _step(net: torch.nn.Module, model: QueryBoxRecognizer, frames: FrameSet,
+          optimizer: torch.optim.Optimizer, config: TrainConfig, iteration: int, rank: int,
+          world: int) -> tuple[torch.Tensor, Any, torch.Tensor]:
+    """One optimiser step on this process's share of iteration ``iteration``'s batch."""
+    rng = np.random.default_rng([config.seed, iteration, 1])
+    index = batch_indices(config.seed, iteration, len(frames), config.batch_size)
+    index = index[rank::world]
+    images, boxes = augment(frames.images[index], frames.boxes[index], rng, config)
+    labels = torch.from_numpy(frames.labels[index].astype(np.int64))
+    if config.channels_last:
+        images = images.contiguous(memory_format=torch.channels_last)
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+        output = net(images, boxes)
+    loss = loss_fn(model, output.logits.float(), labels, iteration, config)
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    optimizer.step()
+    return loss, output, labels
+
+
+def _log_validation(model: QueryBoxRecognizer, views: dict[str, np.ndarray],
+                    config: TrainConfig, iteration: int, writer: SummaryWriter,
+                    history: list[dict[str, Any]], out: Path) -> None:
+    metrics = evaluate_views(model, views, channels_last=config.channels_last, bf16=config.bf16)
+    model.train()
+    history.append({"iteration": iteration, "top1": metrics["top1"],
+                    "uncertainty": metrics["uncertainty"],
+                    "auroc": metrics["auroc_uncertainty_error"], "ece": metrics["ece"]})
+    for level, value in metrics["top1"].items():
+        writer.add_scalar(f"val/top1_{level}", value, iteration)
+    writer.add_scalar("val/auroc_uncertainty_error", metrics["auroc_uncertainty_error"],
+                      iteration)
+    writer.add_scalar("val/ece", metrics["ece"], iteration)
+    atomic_write_json(out / "history.json", history)
+
+
+def train(config: TrainConfig, out: str | Path, *, resume: bool = False,
+          progress: bool = True) -> dict[str, Any]:
+    """Train; the checkpoint (model, optimiser, schedule, history) is ``out/last.safetensors``."""
+    out = Path(out)
+    rank, world = _distributed()
+    if config.batch_size % world:
+        raise ConfigError(f"batch_size {config.batch_size} must divide by {world} processes")
+    if config.threads:
+        torch.set_num_threads(config.threads)
+    torch.manual_seed(config.seed)
+    frames: FrameSet = open_frames(Path(config.data))
+    height, width = frames.images.shape[1:3]
+    model, optimizer, scheduler = build_training(config)
+    start, history, minutes_before = _resume(out, config, model, optimizer, scheduler, resume)
+    net: torch.nn.Module = model
+    if world > 1:
+        net = torch.nn.parallel.DistributedDataParallel(model)
+    views = cached_first_views(config.val_episodes, height, width, limit=config.val_limit,
+                               cache_dir=out / "cache", progress=progress and rank == 0)
+    writer = SummaryWriter(str(out / "tensorboard")) if rank == 0 else None
+    began = time.perf_counter()
+    bar = tqdm(total=config.iterations, initial=start, desc="train", unit="it",
+               disable=not progress or rank != 0)
+
+    def minutes() -> float:
+        return minutes_before + (time.perf_counter() - began) / 60
+
+    def checkpoint(iteration: int) -> None:
+        if rank == 0:
+            save_checkpoint(out / LAST, model, resolution=(height, width), iteration=iteration,
+                            train_config={"config": asdict(config), "history": history,
+                                          "minutes": minutes()},
+                            optimizer=optimizer, scheduler=scheduler)
+
+    iteration = start
+    model.train()
+    while iteration < config.iterations:
+        loss, output, labels = _step(net, model, frames, optimizer, config, iteration, rank,
+                                     world)
+        scheduler.step()
+        iteration += 1
+        bar.update(1)
+        if writer is not None and iteration % config.log_every == 0:
+            accuracy = (output.belief.argmax(1) == labels).float().mean().item()
+            for key, value in (("loss", loss.item()), ("top1", accuracy),
+                               ("lr", scheduler.get_last_lr()[0])):
+                writer.add_scalar(f"train/{key}", value, iteration)
+            bar.set_postfix(loss=f"{loss.item():.3f}", acc=f"{accuracy:.2f}")
+        over_budget = (config.time_budget_min is not None
+                       and minutes() > config.time_budget_min)
+        done = iteration == config.iterations or over_budget
+        if writer is not None and (iteration % config.eval_every == 0 or done):
+            _log_validation(model, views, config, iteration, writer, history, out)
+        if iteration % config.checkpoint_every == 0 or done:
+            checkpoint(iteration)
+        if over_budget:
+            break
+    bar.close()
+    if writer is not None:
+        writer.close()
+    if world > 1:
+        dist.barrier()
+    return {"iterations": iteration, "history": history, "minutes": minutes()}

@@ -1,0 +1,96 @@
+import pytest
+import torch
+import torchvision
+from safetensors.torch import save_file
+
+from evar.errors import ConfigError, DataFileError, UnknownNameError
+from evar.recognition import build_recognizer
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return build_recognizer().eval()
+
+
+def _inputs(batch=3):
+    images = torch.rand(batch, 3, 64, 80)
+    boxes = torch.tensor([[10.0, 8.0, 40.0, 50.0]] * batch)
+    return images, boxes
+
+
+def test_outputs_are_opinions(model):
+    out = model(*_inputs())
+    assert out.logits.shape == (3, 27) and out.belief.shape == (3, 27)
+    assert out.uncertainty.shape == (3,) and out.evidence is not None
+    assert torch.allclose(out.belief.sum(-1) + out.uncertainty, torch.ones(3), atol=1e-5)
+    assert torch.all(out.evidence >= 0)
+
+
+def test_empty_or_outside_box_is_vacuous(model):
+    images, boxes = _inputs()
+    boxes[0] = torch.tensor([20.0, 20.0, 20.0, 40.0])  # zero width
+    boxes[1] = torch.tensor([100.0, 70.0, 120.0, 90.0])  # entirely outside 80x64
+    out = model(images, boxes)
+    assert torch.allclose(out.uncertainty[:2], torch.ones(2))
+    assert torch.all(out.belief[:2] == 0)
+    assert out.uncertainty[2] < 1
+
+
+def test_box_partly_outside_is_clipped(model):
+    images, _ = _inputs(1)
+    inside = model(images, torch.tensor([[10.0, 8.0, 80.0, 50.0]]))
+    beyond = model(images, torch.tensor([[10.0, 8.0, 500.0, 50.0]]))
+    assert torch.allclose(inside.belief, beyond.belief)
+
+
+def test_nan_input_is_refused(model):
+    images, boxes = _inputs(1)
+    images[0, 0, 0, 0] = float("nan")
+    with pytest.raises(ValueError, match="NaN"):
+        model(images, boxes)
+    with pytest.raises(ValueError, match="boxes must be"):
+        model(images, boxes[:, :3])
+
+
+def test_softmax_head():
+    model = build_recognizer(head="softmax").eval()
+    out = model(*_inputs())
+    assert out.evidence is None and torch.all(out.uncertainty == 0)
+    assert torch.allclose(out.belief.sum(-1), torch.ones(3), atol=1e-5)
+
+
+def test_local_imagenet_weights_load_and_freeze(tmp_path):
+    reference = torchvision.models.resnet18(weights=None)
+    torch.nn.init.constant_(reference.conv1.weight, 0.5)
+    for suffix in (".pth", ".safetensors"):
+        path = tmp_path / f"resnet18{suffix}"
+        state = reference.state_dict()
+        if suffix == ".pth":
+            torch.save(state, path)
+        else:
+            save_file({k: v.contiguous() for k, v in state.items()}, str(path))
+        model = build_recognizer(backbone_weights=path)
+        assert torch.all(model.trunk[0].weight == 0.5)
+        frozen = [p.requires_grad for p in model.trunk.parameters()]
+        assert not any(frozen)  # stem and stages 1-3 frozen
+        assert all(p.requires_grad for p in model.roi_head.parameters())
+        model.train()
+        assert not model.trunk[1].training and model.roi_head.training
+
+
+def test_bad_weights_and_names(tmp_path):
+    with pytest.raises(DataFileError, match="does not exist"):
+        build_recognizer(backbone_weights=tmp_path / "none.pth")
+    wrong = tmp_path / "r50.pth"
+    torch.save(torchvision.models.resnet50(weights=None).state_dict(), wrong)
+    with pytest.raises(DataFileError, match="does not fit"):
+        build_recognizer(backbone_weights=wrong)
+    junk = tmp_path / "junk.pth"
+    junk.write_bytes(b"not a state dict")
+    with pytest.raises(DataFileError, match="not a readable state dict"):
+        build_recognizer(backbone_weights=junk)
+    with pytest.raises(UnknownNameError):
+        build_recognizer(backbone="vgg16")
+    with pytest.raises(ConfigError):
+        build_recognizer(num_classes=1)

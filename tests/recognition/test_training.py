@@ -1,0 +1,155 @@
+import json
+import shutil
+
+import numpy as np
+import pytest
+import torch
+
+import evar.recognition.train as train_module
+from evar.cli.main import main
+from evar.errors import ConfigError, DataFileError
+from evar.recognition.checkpoint import load_recognizer, read_checkpoint, save_checkpoint
+from evar.recognition.config import TrainConfig, load_train_config
+from evar.recognition.model import build_recognizer
+from evar.recognition.shards import load_manifest, open_frames, read_shard
+from evar.recognition.train import augment, train
+from tests.recognition.conftest import TINY
+
+
+def _config(frames_dir, val_file, **changes):
+    base = dict(data=str(frames_dir), val_episodes=str(val_file), val_limit=6, iterations=4,
+                batch_size=4, eval_every=2, checkpoint_every=2, log_every=1, bf16=False,
+                channels_last=False, seed=1)
+    return TrainConfig(**(base | changes))
+
+
+def test_shards_and_manifest(frames_dir):
+    manifest = load_manifest(frames_dir)
+    assert [e["index"] for e in manifest["shards"]] == [0, 1]
+    frames = open_frames(frames_dir)
+    assert frames.images.shape[1:] == (64, 80, 3) and len(frames) == sum(
+        e["frames"] for e in manifest["shards"])
+    assert np.all(frames.boxes[:, 2] > frames.boxes[:, 0])
+    shard = read_shard(frames_dir / "shard-00000.npz")
+    assert np.array_equal(frames.images[np.arange(3)], shard["images"][:3])
+
+
+def test_collection_resumes_and_refuses_other_configs(frames_dir, tmp_path):
+    from evar.agents.collect import CollectConfig, collect
+
+    before = (frames_dir / "shard-00001.npz").stat().st_mtime_ns
+    collect(frames_dir, TINY, progress=False)  # nothing to do
+    assert (frames_dir / "shard-00001.npz").stat().st_mtime_ns == before
+    with pytest.raises(ConfigError, match="another collection config"):
+        collect(frames_dir, CollectConfig(shards=3, height=64, width=80), progress=False)
+
+
+def test_corrupt_or_missing_shards(frames_dir, tmp_path):
+    copy = tmp_path / "frames"
+    shutil.copytree(frames_dir, copy, ignore=shutil.ignore_patterns("cache"))
+    data = (copy / "shard-00001.npz").read_bytes()
+    (copy / "shard-00001.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(DataFileError, match=r"shard-00001\.npz: missing or altered"):
+        open_frames(copy)
+    with pytest.raises(DataFileError, match="corrupt or truncated shard"):
+        read_shard(copy / "shard-00001.npz")
+    (copy / "shard-00001.npz").unlink()
+    with pytest.raises(DataFileError, match="missing"):
+        open_frames(copy)
+
+
+def test_augment_keeps_boxes_consistent():
+    images = np.zeros((1, 10, 20, 3), np.uint8)
+    images[0, 2:5, 3:8] = 255  # a white patch at x 3-8, y 2-5
+    boxes = np.array([[3, 2, 8, 5]], np.float32)
+    config = TrainConfig(hflip=1.0, box_jitter=0.0, color_jitter=0.0)
+    x, b = augment(images, boxes, np.random.default_rng(0), config)
+    assert b.tolist() == [[12.0, 2.0, 17.0, 5.0]]  # 20 - 8, 20 - 3
+    assert torch.all(x[0, :, 2:5, 12:17] == 1) and x[0].sum() == 3 * 15
+
+
+def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path, monkeypatch):
+    config = _config(frames_dir, val_file)
+    full = tmp_path / "full"
+    train(config, full, progress=False)
+    history = json.loads((full / "history.json").read_text())
+    assert [h["iteration"] for h in history] == [2, 4]
+    assert (full / "tensorboard").is_dir()
+
+    killed = tmp_path / "killed"
+    original = train_module._step
+
+    def dies_at_three(*args):
+        if args[5] == 3:
+            raise KeyboardInterrupt
+        return original(*args)
+
+    monkeypatch.setattr(train_module, "_step", dies_at_three)
+    with pytest.raises(KeyboardInterrupt):
+        train(config, killed, progress=False)
+    monkeypatch.setattr(train_module, "_step", original)
+    assert read_checkpoint(killed / "last.safetensors")[1]["iteration"] == 2
+    with pytest.raises(ConfigError, match="--resume"):
+        train(config, killed, progress=False)
+    train(config, killed, resume=True, progress=False)
+    a, _ = read_checkpoint(full / "last.safetensors")
+    b, meta = read_checkpoint(killed / "last.safetensors")
+    assert meta["iteration"] == 4
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(ConfigError, match="differs in lr"):
+        train(_config(frames_dir, val_file, lr=0.1), killed, resume=True, progress=False)
+
+
+def test_checkpoint_round_trip_and_bad_files(tmp_path):
+    torch.manual_seed(0)
+    model = build_recognizer().eval()
+    path = save_checkpoint(tmp_path / "m.safetensors", model, resolution=(64, 80))
+    loaded, meta = load_recognizer(path, num_classes=27, resolution=(64, 80))
+    x, b = torch.rand(2, 3, 64, 80), torch.tensor([[5.0, 5.0, 40.0, 40.0]] * 2)
+    assert torch.allclose(model(x, b).belief, loaded.eval()(x, b).belief)
+    assert meta["class_names"][0] == "door" and meta["resolution"] == [64, 80]
+    half = save_checkpoint(tmp_path / "h.safetensors", model, resolution=(64, 80), half=True)
+    assert half.stat().st_size < 0.6 * path.stat().st_size
+    with pytest.raises(DataFileError, match="has 27 classes, expected 10"):
+        load_recognizer(path, num_classes=10)
+    with pytest.raises(DataFileError, match="trained at 64x80"):
+        load_recognizer(path, resolution=(256, 320))
+    junk = tmp_path / "junk.safetensors"
+    junk.write_bytes(b"\x00" * 64)
+    with pytest.raises(DataFileError, match="not a checkpoint"):
+        load_recognizer(junk)
+
+
+def test_config_errors(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("learning_rate: 0.1\n")
+    with pytest.raises(ConfigError, match="unknown config key 'learning_rate'"):
+        load_train_config(path)
+    path.write_text("lr: -1\n")
+    with pytest.raises(ConfigError, match="lr must be > 0"):
+        load_train_config(path)
+
+
+def test_cli_train_and_eval(frames_dir, val_file, tmp_path, capsys):
+    config = tmp_path / "tiny.yaml"
+    config.write_text(f"data: {frames_dir}\nval_episodes: {val_file}\nval_limit: 6\n"
+                      "iterations: 2\nbatch_size: 4\neval_every: 2\ncheckpoint_every: 2\n"
+                      "bf16: false\n")
+    out = tmp_path / "run"
+    assert main(["recognizer", "train", "--config", str(config), "--out", str(out)]) == 0
+    result = tmp_path / "eval.json"
+    assert main(["recognizer", "eval", "--checkpoint", str(out / "last.safetensors"),
+                 "--episodes", str(val_file), "--json", str(result)]) == 0
+    metrics = json.loads(result.read_text())
+    for key in ("top1", "top3", "uncertainty", "auroc_uncertainty_error", "ece"):
+        assert key in metrics
+    assert set(metrics["top1"]) == {"easy", "moderate", "hard", "all"}
+    assert result.with_suffix(".png").stat().st_size > 1000
+    capsys.readouterr()
+    bad = tmp_path / "bad.safetensors"
+    bad.write_text("hello")
+    assert main(["recognizer", "eval", "--checkpoint", str(bad), "--episodes", str(val_file),
+                 "--json", str(tmp_path / "x.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a checkpoint" in err
+    assert not (tmp_path / "x.json").exists()
