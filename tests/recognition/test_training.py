@@ -153,3 +153,21 @@ def test_cli_train_and_eval(frames_dir, val_file, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a checkpoint" in err
     assert not (tmp_path / "x.json").exists()
+
+
+@pytest.mark.slow
+def test_torchrun_data_parallel(frames_dir, val_file, tmp_path):
+    import subprocess
+    import sys
+
+    config = tmp_path / "ddp.yaml"
+    config.write_text(f"data: {frames_dir}\nval_episodes: {val_file}\nval_limit: 6\n"
+                      "iterations: 2\nbatch_size: 4\neval_every: 2\ncheckpoint_every: 2\n"
+                      "bf16: false\nchannels_last: false\nthreads: 1\n")
+    out = tmp_path / "ddp"
+    result = subprocess.run(
+        [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
+         "-m", "evar.cli.main", "recognizer", "train", "--config", str(config),
+         "--out", str(out)], capture_output=True, text=True, timeout=600, check=False)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert read_checkpoint(out / "last.safetensors")[1]["iteration"] == 2

@@ -12,7 +12,7 @@ from evar.fileio import atomic_write_json
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``evar bench`` and its subcommands."""
     bench = subparsers.add_parser(
-        "bench", help="measure throughput (fusion, world)",
+        "bench", help="measure throughput (fusion, world, recognizer)",
         description="Throughput benchmarks. Each prints a table and, with --json, writes it.",
     )
     kinds = bench.add_subparsers(dest="bench_kind", metavar="KIND", required=True)
@@ -54,6 +54,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                        help="episodes for the env-step and sampling rates (0 skips; default 20)")
     world.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
     world.set_defaults(func=run_world)
+    recognizer = kinds.add_parser(
+        "recognizer", help="recognizer images/s (inference, training) vs plain torchvision",
+        description=(
+            "Images per second of the query-box recognizer for inference (batch 1 and 32) and "
+            "a training step, at the default (ResNet-18, 256x320) and paper (ResNet-50, "
+            "640x800) profiles, next to the plain torchvision ResNet on the same input."),
+    )
+    recognizer.add_argument("--profiles", default="default,paper",
+                            help="comma-separated: default, paper (default both)")
+    recognizer.add_argument("--fp32", action="store_true",
+                            help="plain fp32 instead of channels_last + bf16 autocast")
+    recognizer.add_argument("--repeats", type=int, default=3, help="timed repeats (default 3)")
+    recognizer.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
+    recognizer.set_defaults(func=run_recognizer)
 
 
 def run_fusion(args: argparse.Namespace) -> int:
@@ -79,6 +93,22 @@ def run_world(args: argparse.Namespace) -> int:
                          frames=args.frames, apartments=args.apartments,
                          env_episodes=args.env_episodes)
     print(format_world(result))
+    if args.json:
+        print(f"wrote {atomic_write_json(args.json, result)}")
+    return 0
+
+
+def run_recognizer(args: argparse.Namespace) -> int:
+    """Run the recognizer benchmark."""
+    from evar.bench.recognizer import PROFILES, bench_recognizer, format_recognizer
+    from evar.errors import UnknownNameError
+
+    profiles = [p for p in args.profiles.split(",") if p]
+    for name in profiles:
+        if name not in PROFILES:
+            raise UnknownNameError("profile", name, list(PROFILES))
+    result = bench_recognizer(profiles, repeats=max(1, args.repeats), fast=not args.fp32)
+    print(format_recognizer(result))
     if args.json:
         print(f"wrote {atomic_write_json(args.json, result)}")
     return 0

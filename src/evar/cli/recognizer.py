@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 
@@ -84,6 +85,8 @@ def run_train(args: argparse.Namespace) -> int:
         args.config, iterations=args.iterations, time_budget_min=args.time_budget_min,
         backbone_weights=str(args.backbone_weights) if args.backbone_weights else None)
     result = train(config, args.out, resume=args.resume)
+    if os.environ.get("RANK", "0") != "0":
+        return 0
     last = result["history"][-1] if result["history"] else {}
     print(f"stopped at iteration {result['iterations']} after {result['minutes']:.1f} min; "
           f"val top-1 {last.get('top1', {})}; checkpoint {args.out / 'last.safetensors'}")

@@ -183,7 +183,7 @@ def train(config: TrainConfig, out: str | Path, *, resume: bool = False,
     if world > 1:
         net = torch.nn.parallel.DistributedDataParallel(model)
     views = cached_first_views(config.val_episodes, height, width, limit=config.val_limit,
-                               cache_dir=out / "cache", progress=progress and rank == 0)
+                               cache_dir=out / "cache", progress=progress) if rank == 0 else {}
     writer = SummaryWriter(str(out / "tensorboard")) if rank == 0 else None
     began = time.perf_counter()
     bar = tqdm(total=config.iterations, initial=start, desc="train", unit="it",
