@@ -1,11 +1,15 @@
-# The CPU default: ResNet-18 from scratch, full frame at 256x320, evidential head.
+# The CPU default, chosen by measurement (docs/RESULTS.md): ResNet-18 from scratch on a 128x128
+# context crop around the query box, cut from the 256x320 frame; evidential head.
 # evar recognizer train --config configs/recognizer/default.yaml --out runs/recognizer-evidential
 data: runs/frames-256x320
 val_episodes: data/episodes/val.json.gz
 backbone: resnet18
 head: evidential
-iterations: 12000
-time_budget_min: 110
+input: crop
+crop_size: 128
+crop_context: 2.0
+iterations: 100000
+time_budget_min: 110    # about 2 hours of the 2-core machine, resumes included
 batch_size: 30          # the paper's
 lr: 0.005               # the paper's SGD
 momentum: 0.9
@@ -13,7 +17,7 @@ weight_decay: 0.0005
 lr_step: 5000           # StepLR 5000 / 0.9 as the paper
 lr_gamma: 0.9
 kl_annealing_steps: 2000
-eval_every: 1000
+eval_every: 500
 checkpoint_every: 250
 channels_last: true
 bf16: true

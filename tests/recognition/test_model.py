@@ -94,3 +94,20 @@ def test_bad_weights_and_names(tmp_path):
         build_recognizer(backbone="vgg16")
     with pytest.raises(ConfigError):
         build_recognizer(num_classes=1)
+
+
+def test_crop_input_resamples_a_context_window():
+    torch.manual_seed(0)
+    model = build_recognizer(input="crop", crop_size=64, crop_context=2.0, crop_min=8).eval()
+    images = torch.zeros(1, 3, 64, 80)
+    images[0, :, 20:30, 30:40] = 1.0  # a 10x10 white square, box at x 30-40, y 20-30
+    boxes = torch.tensor([[30.0, 20.0, 40.0, 30.0]])
+    crops, local = model.context_crops(images, boxes)
+    # a 20x20 window centred on the box, resampled to 64x64: the box is its middle half
+    assert crops.shape == (1, 3, 64, 64)
+    assert torch.allclose(local, torch.tensor([[16.0, 16.0, 48.0, 48.0]]))
+    assert crops[0, 0, 20:44, 20:44].min() > 0.99 and crops[0, 0, :8, :8].max() < 0.01
+    out = model(images, boxes)
+    assert torch.allclose(out.belief.sum(-1) + out.uncertainty, torch.ones(1), atol=1e-5)
+    empty = model(images, torch.tensor([[30.0, 20.0, 30.0, 30.0]]))
+    assert empty.uncertainty.item() == 1.0

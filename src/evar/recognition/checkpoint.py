@@ -104,10 +104,7 @@ def load_recognizer(path: str | Path, *, num_classes: int | None = None,
     if resolution is not None and tuple(meta["resolution"]) != tuple(resolution):
         raise DataFileError(f"{path}: checkpoint was trained at {meta['resolution'][0]}x"
                             f"{meta['resolution'][1]}, expected {resolution[0]}x{resolution[1]}")
-    model = build_recognizer(backbone=config.backbone, head=config.head,
-                             num_classes=config.num_classes,
-                             evidence_clamp=config.evidence_clamp,
-                             frozen_stages=config.frozen_stages)
+    model = build_recognizer(**asdict(config))
     state = {k.removeprefix("model."): v.float() if v.is_floating_point() else v
              for k, v in tensors.items() if k.startswith("model.")}
     try:

@@ -10,7 +10,7 @@ from typing import Any
 import yaml
 
 from evar.errors import ConfigError
-from evar.recognition.model import BACKBONES, HEADS
+from evar.recognition.model import BACKBONES, HEADS, INPUTS
 
 
 @dataclass(frozen=True)
@@ -24,6 +24,8 @@ class TrainConfig:
         backbone: ``resnet18`` or ``resnet50``.
         head: ``evidential`` (EDL loss with annealed KL) or ``softmax`` (cross-entropy).
         backbone_weights: optional local ImageNet state dict (then stages 1-3 are frozen).
+        input, crop_size, crop_context: ``full`` frame or a ``crop`` around the query box
+            (see :class:`~evar.recognition.model.RecognizerConfig`).
         iterations: optimiser steps.
         time_budget_min: stop (with a checkpoint) once the run, resumes included, has
             trained this many minutes; None: no limit.
@@ -46,6 +48,9 @@ class TrainConfig:
     backbone: str = "resnet18"
     head: str = "evidential"
     backbone_weights: str | None = None
+    input: str = "full"
+    crop_size: int = 128
+    crop_context: float = 2.0
     iterations: int = 12000
     time_budget_min: float | None = None
     batch_size: int = 30
@@ -71,6 +76,8 @@ class TrainConfig:
         if self.backbone not in BACKBONES:
             raise ConfigError(f"backbone must be one of {', '.join(BACKBONES)}, got "
                               f"{self.backbone!r}")
+        if self.input not in INPUTS:
+            raise ConfigError(f"input must be one of {', '.join(INPUTS)}, got {self.input!r}")
         if self.head not in HEADS:
             raise ConfigError(f"head must be one of {', '.join(HEADS)}, got {self.head!r}")
         for name in ("iterations", "batch_size", "lr_step", "kl_annealing_steps", "eval_every",

@@ -23,6 +23,7 @@ from evar.evidence import evidence_from_logits, opinion
 
 BACKBONES: tuple[str, ...] = ("resnet18", "resnet50")
 HEADS: tuple[str, ...] = ("evidential", "softmax")
+INPUTS: tuple[str, ...] = ("full", "crop")
 STRIDE = 16
 ROI_SIZE = 14
 
@@ -48,6 +49,10 @@ class RecognizerConfig:
         evidence_clamp: logits are clamped to +-clamp before ``exp``.
         frozen_stages: ResNet stages (0-3, stem included in stage 1) kept fixed in training;
             the paper freezes 3 with ImageNet weights; from scratch we train everything (0).
+        input: ``full`` runs the trunk on the whole image (the paper); ``crop`` first
+            resamples a square context window around the query box (``crop_context`` times
+            the box's longer side, at least ``crop_min`` pixels of the input image) to
+            ``crop_size`` x ``crop_size`` and runs the trunk on that.
     """
 
     backbone: str = "resnet18"
@@ -55,6 +60,10 @@ class RecognizerConfig:
     num_classes: int = 27
     evidence_clamp: float = 10.0
     frozen_stages: int = 0
+    input: str = "full"
+    crop_size: int = 128
+    crop_context: float = 2.0
+    crop_min: float = 48.0
 
     def __post_init__(self) -> None:
         if self.backbone not in BACKBONES:
@@ -67,6 +76,10 @@ class RecognizerConfig:
             raise ConfigError(f"frozen_stages must be in 0-3, got {self.frozen_stages}")
         if not self.evidence_clamp > 0:
             raise ConfigError(f"evidence_clamp must be > 0, got {self.evidence_clamp}")
+        if self.input not in INPUTS:
+            raise UnknownNameError("recognizer input", self.input, INPUTS)
+        if self.crop_size < 32 or self.crop_context < 1 or self.crop_min < 1:
+            raise ConfigError("crop_size must be >= 32, crop_context >= 1 and crop_min >= 1")
 
 
 class QueryBoxRecognizer(nn.Module):
@@ -106,6 +119,8 @@ class QueryBoxRecognizer(nn.Module):
                                boxes[:, 2].clamp(0, width), boxes[:, 3].clamp(0, height)], 1)
         valid = (clipped[:, 2] > clipped[:, 0]) & (clipped[:, 3] > clipped[:, 1])
         x = (images - self.mean) / self.std
+        if self.config.input == "crop":
+            x, clipped = self.context_crops(x, clipped)
         fmap = self.trunk(x)
         rois = torch.cat([torch.arange(len(boxes), device=boxes.device,
                                        dtype=clipped.dtype)[:, None], clipped], 1)
@@ -113,6 +128,24 @@ class QueryBoxRecognizer(nn.Module):
                            spatial_scale=1.0 / STRIDE, sampling_ratio=2, aligned=True)
         head = self.roi_head(pooled)
         return head.mean(dim=(2, 3)), valid
+
+    def context_crops(self, images: Tensor, boxes: Tensor) -> tuple[Tensor, Tensor]:
+        """Resample a square context window around each box to ``crop_size`` pixels.
+
+        Returns the crops [B, 3, S, S] and the boxes in crop pixels. Windows may extend past
+        the image border (zero padding, i.e. the mean colour after normalisation).
+        """
+        size = self.config.crop_size
+        cx, cy = (boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2
+        side = torch.maximum((boxes[:, 2:] - boxes[:, :2]).amax(dim=1) * self.config.crop_context,
+                             torch.full_like(cx, self.config.crop_min))
+        windows = torch.stack([cx - side / 2, cy - side / 2, cx + side / 2, cy + side / 2], 1)
+        index = torch.arange(len(boxes), device=boxes.device, dtype=boxes.dtype)[:, None]
+        crops = roi_align(images, torch.cat([index, windows], 1).to(images.dtype),
+                          output_size=size, spatial_scale=1.0, sampling_ratio=2, aligned=True)
+        scale = (size / side)[:, None]
+        local = (boxes - windows[:, :2].repeat(1, 2)) * scale
+        return crops, local
 
     def forward(self, images: Tensor, boxes: Tensor) -> RecognizerOutput:
         """Logits, evidence and the opinion for each (image, box)."""
@@ -145,8 +178,9 @@ class QueryBoxRecognizer(nn.Module):
 
 def build_recognizer(*, backbone: str = "resnet18", head: str = "evidential",
                      num_classes: int = 27, evidence_clamp: float = 10.0,
-                     frozen_stages: int = 0, backbone_weights: str | Path | None = None
-                     ) -> QueryBoxRecognizer:
+                     frozen_stages: int = 0, backbone_weights: str | Path | None = None,
+                     input: str = "full", crop_size: int = 128, crop_context: float = 2.0,
+                     crop_min: float = 48.0) -> QueryBoxRecognizer:
     """Build a recognizer from scratch or from a local ImageNet state dict.
 
     ``backbone_weights`` is a torchvision ResNet ``state_dict`` file (``.pth`` or
@@ -159,7 +193,8 @@ def build_recognizer(*, backbone: str = "resnet18", head: str = "evidential",
     """
     if backbone_weights is not None and frozen_stages == 0:
         frozen_stages = 3
-    config = RecognizerConfig(backbone, head, num_classes, evidence_clamp, frozen_stages)
+    config = RecognizerConfig(backbone, head, num_classes, evidence_clamp, frozen_stages, input,
+                              crop_size, crop_context, crop_min)
     resnet = getattr(torchvision.models, backbone)(weights=None)
     if backbone_weights is not None:
         load_backbone_weights(resnet, backbone_weights)

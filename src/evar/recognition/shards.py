@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -116,11 +117,16 @@ def open_frames(root: Path) -> FrameSet:
                 raise DataFileError(f"{shard}: missing or altered since it was written "
                                     "(sha256 mismatch); re-run the collection")
             arrays = read_shard(shard)
-            tmp = cached.with_suffix(".tmp.npy")
+            # unique temporary names: several runs may unpack the same cache at once
+            tag = f".{os.getpid()}.tmp"
+            meta_path = cache / (cached.stem + "-meta.npz")
+            meta_tmp = meta_path.with_suffix(f"{tag}.npz")
+            tmp = cached.with_suffix(f"{tag}.npy")
             np.save(tmp, arrays.pop("images"))
             meta_arrays: dict[str, Any] = arrays
-            np.savez(cache / (cached.stem + "-meta.npz"), **meta_arrays)
-            tmp.replace(cached)
+            np.savez(meta_tmp, **meta_arrays)
+            os.replace(meta_tmp, meta_path)
+            os.replace(tmp, cached)
         images.append(np.load(cached, mmap_mode="r"))
         for name in ARRAYS[1:]:
             rest[name].append(arrays[name])

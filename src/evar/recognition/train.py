@@ -92,7 +92,8 @@ def build_training(config: TrainConfig) -> tuple[QueryBoxRecognizer, torch.optim
     """The model, its SGD optimiser and the StepLR schedule of a config."""
     model = build_recognizer(backbone=config.backbone, head=config.head,
                              evidence_clamp=config.evidence_clamp,
-                             backbone_weights=config.backbone_weights)
+                             backbone_weights=config.backbone_weights, input=config.input,
+                             crop_size=config.crop_size, crop_context=config.crop_context)
     if config.channels_last:
         model = model.to(memory_format=torch.channels_last)
     params = [p for p in model.parameters() if p.requires_grad]
@@ -112,7 +113,7 @@ def _resume(out: Path, config: TrainConfig, model: QueryBoxRecognizer,
     if not resume:
         raise ConfigError(f"{out} already holds a run; pass --resume or use a new --out")
     tensors, meta = read_checkpoint(out / LAST)
-    extendable = ("iterations", "time_budget_min")
+    extendable = ("iterations", "time_budget_min", "threads")
     before = {k: v for k, v in meta["train_config"].get("config", {}).items()
               if k not in extendable}
     now = {k: v for k, v in asdict(config).items() if k not in extendable}
@@ -120,7 +121,7 @@ def _resume(out: Path, config: TrainConfig, model: QueryBoxRecognizer,
         changed = sorted(k for k in now if before.get(k) != now[k])
         raise ConfigError(f"{out / LAST} was trained with another config (differs in "
                           f"{', '.join(changed)}); resume needs the same one, except "
-                          "iterations and time_budget_min, or a new --out")
+                          "iterations, time_budget_min and threads, or a new --out")
     model.load_state_dict({k.removeprefix("model."): v for k, v in tensors.items()
                            if k.startswith("model.")})
     restore_optimizer(tensors, optimizer)

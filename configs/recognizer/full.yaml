@@ -1,0 +1,22 @@
+# The full-frame alternative to the CPU default: ResNet-18 on the whole 256x320 frame (the
+# paper's layout at a CPU resolution); evidential head. Compared with default.yaml in
+# docs/RESULTS.md: evar recognizer train --config configs/recognizer/full.yaml --out runs/recognizer-full
+data: runs/frames-256x320
+val_episodes: data/episodes/val.json.gz
+backbone: resnet18
+head: evidential
+input: full
+iterations: 100000
+time_budget_min: 110    # about 2 hours of the 2-core machine, resumes included
+batch_size: 30          # the paper's
+lr: 0.005               # the paper's SGD
+momentum: 0.9
+weight_decay: 0.0005
+lr_step: 5000           # StepLR 5000 / 0.9 as the paper
+lr_gamma: 0.9
+kl_annealing_steps: 2000
+eval_every: 500
+checkpoint_every: 250
+channels_last: true
+bf16: true
+seed: 0
