@@ -1,13 +1,11 @@
-# The CPU default, chosen by measurement (docs/RESULTS.md): ResNet-18 from scratch on a 128x128
-# context crop around the query box, cut from the 256x320 frame; evidential head.
+# The CPU default, chosen by measurement (docs/RESULTS.md): ResNet-18 from scratch on the whole
+# 256x320 frame (the paper's layout at a CPU resolution), evidential head.
 # evar recognizer train --config configs/recognizer/default.yaml --out runs/recognizer-evidential
 data: runs/frames-256x320
 val_episodes: data/episodes/val.json.gz
 backbone: resnet18
 head: evidential
-input: crop
-crop_size: 128
-crop_context: 2.0
+input: full
 iterations: 100000
 time_budget_min: 110    # about 2 hours of the 2-core machine, resumes included
 batch_size: 30          # the paper's

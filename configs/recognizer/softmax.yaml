@@ -1,13 +1,12 @@
-# The CPU default, chosen by measurement (docs/RESULTS.md): ResNet-18 from scratch on a 128x128
-# context crop around the query box, cut from the 256x320 frame; softmax head (cross-entropy).
+# The CPU default, chosen by measurement (docs/RESULTS.md): ResNet-18 from scratch on the whole
+# 256x320 frame (the paper's layout at a CPU resolution), softmax head (cross-entropy): the
+# baseline trained exactly like default.yaml.
 # evar recognizer train --config configs/recognizer/softmax.yaml --out runs/recognizer-softmax
 data: runs/frames-256x320
 val_episodes: data/episodes/val.json.gz
 backbone: resnet18
 head: softmax
-input: crop
-crop_size: 128
-crop_context: 2.0
+input: full
 iterations: 100000
 time_budget_min: 110    # about 2 hours of the 2-core machine, resumes included
 batch_size: 30          # the paper's

@@ -111,3 +111,20 @@ def test_crop_input_resamples_a_context_window():
     assert torch.allclose(out.belief.sum(-1) + out.uncertainty, torch.ones(1), atol=1e-5)
     empty = model(images, torch.tensor([[30.0, 20.0, 30.0, 30.0]]))
     assert empty.uncertainty.item() == 1.0
+
+
+def test_fused_copy_matches_and_is_inference_only():
+    torch.manual_seed(0)
+    model = build_recognizer().eval()
+    for module in model.modules():
+        if isinstance(module, torch.nn.BatchNorm2d):
+            module.running_mean.uniform_(-0.2, 0.2)
+            module.running_var.uniform_(0.5, 1.5)
+    fused = model.fused()
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fused.modules())
+    images, boxes = _inputs()
+    assert torch.allclose(model(images, boxes).logits, fused(images, boxes).logits, atol=1e-4)
+    with pytest.raises(RuntimeError, match="inference only"):
+        fused.train()
+    assert model.training is False and any(
+        isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())

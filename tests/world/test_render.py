@@ -102,3 +102,16 @@ def test_bad_renderer_arguments(apartment):
     with pytest.raises(ConfigError, match="out of range"):
         renderer.set_target(5)
     renderer.close()
+
+
+def test_closing_one_renderer_keeps_others_working(apartment):
+    pose = next(_poses(apartment, 1, seed=8))
+    first = Renderer(apartment, 64, 80)
+    expected = first.render(pose).rgb
+    second = Renderer(apartment, 64, 80)  # now current
+    first.close()  # freeing the older context must not break the newer one
+    assert np.array_equal(second.render(pose).rgb, expected)
+    third = Renderer(apartment, 64, 80)
+    second.close()
+    assert np.array_equal(third.render(pose).rgb, expected)
+    third.close()

@@ -26,10 +26,11 @@ def _rate(fn: Any, images: int, repeats: int) -> float:
 
 def bench_profile(name: str, *, batches: Sequence[int] = (1, 32), train_batch: int = 16,
                   repeats: int = 3, fast: bool = True) -> dict[str, Any]:
-    """Rates of one profile; ``fast`` uses channels_last + bf16 autocast."""
+    """Rates of one profile; ``fast`` uses channels_last + bf16 autocast. Inference uses the
+    BatchNorm-folded model (as ``evar`` does); the torchvision reference is unfolded."""
     backbone, height, width = PROFILES[name]
     torch.manual_seed(0)
-    model = build_recognizer(backbone=backbone).eval()
+    model = build_recognizer(backbone=backbone).eval().fused()  # evar's inference path
     plain = getattr(torchvision.models, backbone)(weights=None).eval()
     plain.fc = torch.nn.Identity()
     if fast:
@@ -55,7 +56,9 @@ def bench_profile(name: str, *, batches: Sequence[int] = (1, 32), train_batch: i
         row[f"torchvision_per_s_b{batch}"] = _rate(reference, batch, repeats)
         row[f"ratio_b{batch}"] = row[f"inference_per_s_b{batch}"] / row[
             f"torchvision_per_s_b{batch}"]
-    model.train()
+    model = build_recognizer(backbone=backbone).train()
+    if fast:
+        model = model.to(memory_format=torch.channels_last)
     optimizer = torch.optim.SGD(model.parameters(), lr=1e-3, momentum=0.9)
     images = torch.rand(train_batch, 3, height, width)
     if fast:

@@ -88,17 +88,17 @@ def bench_world(*, seed: int = 2, split: str = "train", height: int = 256, width
     cameras = [_free_camera(pose, ours.agent.camera_height) for pose, _ in poses]
     bare.update_scene(data, camera=cameras[0])
     bare.render()
-    start = time.perf_counter()
-    for cam in cameras:
-        bare.update_scene(data, camera=cam)
-        bare.render()
-    bare_rgb_s = time.perf_counter() - start
+
+    def sweep() -> float:
+        start = time.perf_counter()
+        for cam in cameras:
+            bare.update_scene(data, camera=cam)
+            bare.render()
+        return time.perf_counter() - start
+
+    bare_rgb_s = sweep()
     bare.enable_segmentation_rendering()
-    start = time.perf_counter()
-    for cam in cameras:
-        bare.update_scene(data, camera=cam)
-        bare.render()
-    bare_seg_s = time.perf_counter() - start
+    bare_seg_s = sweep()
     bare.close()
 
     render_fps = frames / ours_s

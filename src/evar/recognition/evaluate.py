@@ -18,12 +18,14 @@ def predict(model: QueryBoxRecognizer, images: np.ndarray, boxes: np.ndarray, *,
             ) -> dict[str, np.ndarray]:
     """Opinions for uint8 images [N, H, W, 3] and boxes [N, 4].
 
+    Runs a :meth:`~QueryBoxRecognizer.fused` copy (``model`` itself is left as it is).
     Returns ``belief`` [N, K], ``uncertainty`` [N], ``probability`` [N, K] (evidential:
     alpha / S; softmax: the softmax) and ``error_score`` [N] (evidential: u; softmax: one
     minus the top probability), all float32.
     """
-    was_training = model.training
-    model.eval()
+    net = model if model.is_fused else model.fused()  # BatchNorm folded: ~1.4x faster
+    if channels_last:
+        net = net.to(memory_format=torch.channels_last)
     parts: dict[str, list[np.ndarray]] = {"belief": [], "uncertainty": [], "probability": []}
     for start in range(0, len(images), batch_size):
         x = torch.from_numpy(np.ascontiguousarray(images[start:start + batch_size]))
@@ -32,7 +34,7 @@ def predict(model: QueryBoxRecognizer, images: np.ndarray, boxes: np.ndarray, *,
             x = x.contiguous(memory_format=torch.channels_last)
         b = torch.from_numpy(np.asarray(boxes[start:start + batch_size], np.float32))
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            out = model(x, b)
+            out = net(x, b)
         if out.evidence is not None:
             alpha = out.evidence.float() + 1
             probability = alpha / alpha.sum(-1, keepdim=True)
@@ -41,7 +43,6 @@ def predict(model: QueryBoxRecognizer, images: np.ndarray, boxes: np.ndarray, *,
         parts["belief"].append(out.belief.float().numpy())
         parts["uncertainty"].append(out.uncertainty.float().numpy())
         parts["probability"].append(probability.numpy())
-    model.train(was_training)
     result = {k: np.concatenate(v) for k, v in parts.items()}
     if model.config.head == "softmax":
         result["error_score"] = 1.0 - result["probability"].max(axis=1)

@@ -9,6 +9,8 @@ to probabilities. Both return the same :class:`RecognizerOutput` in train and ev
 
 from __future__ import annotations
 
+import itertools
+from copy import deepcopy
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -16,6 +18,7 @@ from typing import NamedTuple
 import torch
 import torchvision
 from torch import Tensor, nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
 from torchvision.ops import roi_align
 
 from evar.errors import ConfigError, DataFileError, UnknownNameError
@@ -95,6 +98,8 @@ class QueryBoxRecognizer(nn.Module):
     mean: Tensor
     std: Tensor
 
+    is_fused = False
+
     def __init__(self, trunk: nn.Module, roi_head: nn.Module, classifier: nn.Linear,
                  config: RecognizerConfig) -> None:
         super().__init__()
@@ -160,8 +165,22 @@ class QueryBoxRecognizer(nn.Module):
         belief, uncertainty = opinion(evidence)
         return RecognizerOutput(logits, evidence, belief, uncertainty)
 
+    def fused(self) -> QueryBoxRecognizer:
+        """An inference copy with every BatchNorm folded into the convolution before it.
+
+        Same outputs (to float rounding) in eval mode, fewer kernels per image; training the
+        copy is not supported.
+        """
+        copy = deepcopy(self).eval()
+        for module in copy.modules():
+            _fold_batchnorms(module)
+        copy.is_fused = True
+        return copy
+
     def train(self, mode: bool = True) -> QueryBoxRecognizer:
         """Train mode, keeping frozen stages (and their BatchNorm statistics) fixed."""
+        if mode and self.is_fused:
+            raise RuntimeError("a fused() recognizer is for inference only")
         super().train(mode)
         if mode:
             for module in self.frozen_modules():
@@ -174,6 +193,16 @@ class QueryBoxRecognizer(nn.Module):
         stem, layers = stages[:4], stages[4:]
         count = self.config.frozen_stages
         return (stem + layers[:count]) if count else []
+
+
+def _fold_batchnorms(module: nn.Module) -> None:
+    """Fold each BatchNorm2d child that follows a Conv2d child into it (in place)."""
+    names = list(module._modules)
+    for first, second in itertools.pairwise(names):
+        conv, norm = module._modules[first], module._modules[second]
+        if isinstance(conv, nn.Conv2d) and isinstance(norm, nn.BatchNorm2d):
+            module._modules[first] = fuse_conv_bn_eval(conv, norm)
+            module._modules[second] = nn.Identity()
 
 
 def build_recognizer(*, backbone: str = "resnet18", head: str = "evidential",

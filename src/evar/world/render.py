@@ -132,11 +132,13 @@ class Renderer:
     def close(self) -> None:
         """Release the GL context (also done when the renderer is garbage collected)."""
         if getattr(self, "_gl", None) is not None:
+            # free the GL objects in their own context (freeing them while another renderer's
+            # context is current would delete that one's textures and buffers instead)
+            self._gl.make_current()
             self._context.free()
             self._gl.free()
             self._gl = None
-            if _current[0] is self:
-                _current[0] = None
+            _current[0] = None  # the next render of any renderer binds its own context
 
     # -- target -----------------------------------------------------------------------------
 

@@ -1,11 +1,13 @@
-# The full-frame alternative to the CPU default: ResNet-18 on the whole 256x320 frame (the
-# paper's layout at a CPU resolution); evidential head. Compared with default.yaml in
-# docs/RESULTS.md: evar recognizer train --config configs/recognizer/full.yaml --out runs/recognizer-full
+# The context-crop alternative (docs/RESULTS.md compares it with default.yaml): ResNet-18 on a 128x128
+# context crop around the query box, cut from the 256x320 frame; evidential head.
+# evar recognizer train --config configs/recognizer/default.yaml --out runs/compare-crop
 data: runs/frames-256x320
 val_episodes: data/episodes/val.json.gz
 backbone: resnet18
 head: evidential
-input: full
+input: crop
+crop_size: 128
+crop_context: 2.0
 iterations: 100000
 time_budget_min: 110    # about 2 hours of the 2-core machine, resumes included
 batch_size: 30          # the paper's
