@@ -95,6 +95,47 @@ def world_tour(out: Path) -> None:
     print(f"replayed {episode.episode_id} (a hard {episode.target_category}, "
           f"{episode.euclidean_distance:.1f} m away); final distance {info['distance']:.1f} m; "
           f"frames: {strip}\n")
+    recognize_steps(episode.episode_id, test_file)
+
+
+def recognize_steps(episode_id: str, episodes_file: Path) -> None:
+    """The shipped recognizer on each of an episode's ten views, fused step by step."""
+    import numpy as np
+
+    from evar.evidence import RunningFusion
+    from evar.recognition.checkpoint import load_recognizer
+    from evar.recognition.evaluate import predict
+    from evar.world.categories import CATEGORIES
+    from evar.world.env import make_env
+
+    checkpoint = REPO_ROOT / "checkpoints" / "recognizer-evidential.safetensors"
+    if not checkpoint.exists():
+        print(f"(no shipped recognizer at {checkpoint}; skipping recognition)\n")
+        return
+    model, meta = load_recognizer(checkpoint, num_classes=len(CATEGORIES))
+    height, width = meta["resolution"]
+    env = make_env(episodes_file, height=height, width=width)
+    obs, info = env.reset(options={"episode_id": episode_id})
+    images, boxes = [], []
+    for action in (0, 0, 3, 1, 0, 0, 2, 0, 0, None):
+        images.append(obs["rgb"])
+        boxes.append(obs["query_box"])
+        if action is not None:
+            obs, _, _, _, _ = env.step(action)
+    env.close()
+    out = predict(model, np.stack(images), np.stack(boxes))
+    fusion = RunningFusion("ds")
+    truth = info["target_category"]
+    print(f"== The shipped evidential recognizer on that episode (truth: {truth}) ==")
+    print(f"{'step':>4}  {'this view':<18}{'u':>6}   {'fused (ds)':<18}{'u':>6}")
+    for t in range(len(images)):
+        belief = torch.from_numpy(out["belief"][t])
+        unc = torch.tensor(float(out["uncertainty"][t]))
+        fused = fusion.update(belief, unc)
+        k, j = int(belief.argmax()), int(fused.belief.argmax())
+        print(f"{t + 1:>4}  {CATEGORIES[k]:<12}{float(belief[k]):.2f}  {float(unc):6.2f}   "
+              f"{CATEGORIES[j]:<12}{float(fused.belief[j]):.2f}  {float(fused.uncertainty):6.2f}")
+    print()
 
 
 def run_demo(args: argparse.Namespace) -> int:
