@@ -128,3 +128,14 @@ def test_fused_copy_matches_and_is_inference_only():
         fused.train()
     assert model.training is False and any(
         isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
+
+
+@pytest.mark.slow
+def test_paper_profile_trains_a_step():
+    model = build_recognizer(backbone="resnet50").train()
+    images = torch.rand(2, 3, 640, 800)
+    boxes = torch.tensor([[100.0, 120.0, 300.0, 400.0], [500.0, 50.0, 700.0, 600.0]])
+    out = model(images, boxes)
+    out.logits.sum().backward()
+    assert out.belief.shape == (2, 27)
+    assert all(p.grad is not None for p in model.classifier.parameters())

@@ -1,0 +1,60 @@
+"""``evar eval``: roll agents over episodes and write the metrics JSON."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from evar.cli.parsing import seed_list
+
+DEFAULT_CHECKPOINTS = {"evidential": Path("checkpoints/recognizer-evidential.safetensors"),
+                       "softmax": Path("checkpoints/recognizer-softmax.safetensors")}
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``evar eval``."""
+    parser = subparsers.add_parser(
+        "eval", help="roll agents over episodes; top-1/top-3 by difficulty and by step",
+        description=(
+            "Roll each agent over every episode for T = 10 steps, record each step's opinion, "
+            "visibility, pixels and distance, and derive every fusion rule from the same "
+            "rollout. Writes one JSON object per (recognizer, agent, fusion). Finished chunks "
+            "are kept in JSON.parts/ so an interrupted run resumes; the JSON is written "
+            "atomically at the end."),
+    )
+    parser.add_argument("--episodes", required=True, type=Path, help="episodes file")
+    parser.add_argument("--agents", default="single-view,random,fixation",
+                        help="comma-separated agents (default single-view,random,fixation)")
+    parser.add_argument("--recognizer", choices=sorted(DEFAULT_CHECKPOINTS),
+                        default="evidential", help="shipped recognizer (default evidential)")
+    parser.add_argument("--recognizer-checkpoint", type=Path,
+                        help="checkpoint instead of the shipped one")
+    parser.add_argument("--fusions", default="ds,max,last,average,vote",
+                        help="comma-separated fusion rules (default all)")
+    parser.add_argument("--seeds", type=seed_list, default=[0],
+                        help="comma-separated seeds, e.g. 0,1,2,3,4 (default 0)")
+    parser.add_argument("--limit", type=int, help="first N episodes only")
+    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument("--json", required=True, type=Path, help="output JSON")
+    parser.set_defaults(func=run_eval)
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    """Evaluate and print a summary table."""
+    from evar.evaluation.runner import evaluate
+    from evar.fileio import atomic_write_json
+
+    checkpoint = args.recognizer_checkpoint or DEFAULT_CHECKPOINTS[args.recognizer]
+    rows = evaluate(args.episodes, [a for a in args.agents.split(",") if a], checkpoint,
+                    seeds=args.seeds, fusions=[f for f in args.fusions.split(",") if f],
+                    limit=args.limit, workers=max(1, args.workers),
+                    parts_dir=args.json.with_name(args.json.name + ".parts"))
+    atomic_write_json(args.json, rows)
+    print(f"{'agent':<12}{'fusion':<9}{'easy':>7}{'moderate':>9}{'hard':>7}{'all':>7}"
+          f"{'change':>8}")
+    for row in rows:
+        t = row["top1"]
+        print(f"{row['agent']:<12}{row['fusion']:<9}{t['easy']:>7.1f}{t['moderate']:>9.1f}"
+              f"{t['hard']:>7.1f}{t['all']:>7.1f}{row['change']['all']:>+8.1f}")
+    print(f"wrote {args.json}")
+    return 0

@@ -1,0 +1,113 @@
+"""Roll agents over episodes and record, per step, the recognizer's opinion and the view.
+
+Heuristic agents act on observations alone, so an episode is rolled out first and its ten
+views are then recognised in one batch. Records are plain arrays, saved per chunk of episodes
+(``.npz``), so an interrupted evaluation resumes and every metric is computed from files.
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from evar.agents.policies import make_agent
+from evar.recognition.evaluate import predict
+from evar.recognition.model import QueryBoxRecognizer
+from evar.world.env import EPISODE_STEPS, make_env
+from evar.world.episodes import Episode
+
+RECORD_FIELDS = ("belief", "uncertainty", "visible", "pixels", "distance", "actions", "labels",
+                 "difficulty")
+
+
+@dataclass
+class Records:
+    """Per-episode, per-step records of one (agent, seed).
+
+    ``belief`` float32[E, T, K], ``uncertainty`` float32[E, T], ``visible`` bool[E, T],
+    ``pixels`` int32[E, T] (target pixels at the agent's resolution), ``distance``
+    float32[E, T] (m), ``actions`` int8[E, T - 1], ``labels`` and ``difficulty`` int64[E].
+    """
+
+    belief: np.ndarray
+    uncertainty: np.ndarray
+    visible: np.ndarray
+    pixels: np.ndarray
+    distance: np.ndarray
+    actions: np.ndarray
+    labels: np.ndarray
+    difficulty: np.ndarray
+
+    def save(self, path: Path) -> None:
+        """Write as ``.npz`` (through a temporary file, then renamed)."""
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, **{name: getattr(self, name) for name in RECORD_FIELDS})
+        tmp.replace(path)
+
+    @classmethod
+    def load(cls, path: Path) -> Records:
+        """Read records written by :meth:`save`."""
+        with np.load(path) as data:
+            return cls(**{name: data[name] for name in RECORD_FIELDS})
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[Records]) -> Records:
+        """Records of several chunks, in order."""
+        return cls(**{name: np.concatenate([getattr(p, name) for p in parts])
+                      for name in RECORD_FIELDS})
+
+
+def agent_rng(agent: str, seed: int, episode_id: str) -> np.random.Generator:
+    """The generator of one agent in one episode: independent of chunking and workers."""
+    return np.random.default_rng(np.random.SeedSequence(
+        [zlib.crc32(agent.encode()), seed, zlib.crc32(episode_id.encode())]))
+
+
+def rollout(episodes: Sequence[Episode], agent_name: str, seed: int,
+            recognizer: QueryBoxRecognizer, height: int, width: int) -> Records:
+    """Roll ``agent_name`` over ``episodes`` (grouped by apartment) and recognise every view.
+
+    ``single-view`` stops after the first observation; its later steps repeat the first.
+    """
+    env = make_env(list(episodes), height=height, width=width, cache_apartments=1)
+    steps = 1 if agent_name == "single-view" else EPISODE_STEPS
+    count = len(episodes)
+    images = np.zeros((count, steps, height, width, 3), np.uint8)
+    boxes = np.zeros((count, steps, 4), np.float32)
+    visible = np.zeros((count, EPISODE_STEPS), bool)
+    pixels = np.zeros((count, EPISODE_STEPS), np.int32)
+    distance = np.zeros((count, EPISODE_STEPS), np.float32)
+    actions = np.zeros((count, EPISODE_STEPS - 1), np.int8)
+    order = sorted(range(count), key=lambda i: (episodes[i].split, episodes[i].apartment_seed))
+    try:
+        for i in order:
+            episode = episodes[i]
+            agent = make_agent(agent_name, agent_rng(agent_name, seed, episode.episode_id))
+            obs, info = env.reset(options={"episode_id": episode.episode_id})
+            agent.reset(obs)
+            for t in range(steps):
+                images[i, t], boxes[i, t] = obs["rgb"], obs["query_box"]
+                visible[i, t], pixels[i, t] = bool(obs["target_visible"]), obs["target_mask"].sum()
+                distance[i, t] = info["distance"]
+                if t < steps - 1:
+                    actions[i, t] = agent.act(obs)
+                    obs, _, _, _, info = env.step(int(actions[i, t]))
+    finally:
+        env.close()
+    out = predict(recognizer, images.reshape(-1, height, width, 3), boxes.reshape(-1, 4))
+    num_classes = out["belief"].shape[1]
+    belief = out["belief"].reshape(count, steps, num_classes)
+    uncertainty = out["uncertainty"].reshape(count, steps)
+    if steps == 1:
+        belief = np.repeat(belief, EPISODE_STEPS, axis=1)
+        uncertainty = np.repeat(uncertainty, EPISODE_STEPS, axis=1)
+        for array in (visible, pixels, distance):
+            array[:, 1:] = array[:, :1]
+    return Records(belief.astype(np.float32), uncertainty.astype(np.float32), visible, pixels,
+                   distance, actions,
+                   np.array([e.target_category_index for e in episodes], np.int64),
+                   np.array([e.difficulty for e in episodes], np.int64))

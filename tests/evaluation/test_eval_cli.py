@@ -1,0 +1,64 @@
+import json
+
+import pytest
+import torch
+
+from evar.cli.main import main
+from evar.recognition.checkpoint import save_checkpoint
+from evar.recognition.model import build_recognizer
+from evar.world.episodes import save_episodes
+from evar.world.sampling import make_episodes
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    root = tmp_path_factory.mktemp("eval")
+    torch.manual_seed(0)
+    checkpoint = save_checkpoint(root / "tiny.safetensors", build_recognizer().eval(),
+                                 resolution=(64, 80))
+    episodes = root / "val.json.gz"
+    save_episodes(episodes, make_episodes("val", count=4, apartments=1, seed=2,
+                                          progress=False))
+    return root, checkpoint, episodes
+
+
+def test_eval_writes_the_contract_and_resumes(tiny, capsys):
+    root, checkpoint, episodes = tiny
+    out = root / "results.json"
+    args = ["eval", "--episodes", str(episodes), "--agents", "single-view,fixation",
+            "--recognizer-checkpoint", str(checkpoint), "--seeds", "0,1", "--json", str(out)]
+    assert main(args) == 0
+    rows = json.loads(out.read_text())
+    assert [(r["agent"], r["fusion"]) for r in rows] == [("single-view", "ds")] + [
+        ("fixation", f) for f in ("ds", "max", "last", "average", "vote")]
+    for row in rows:
+        for key in ("recognizer", "agent", "fusion", "episodes", "seeds", "top1", "top3",
+                    "top1_by_step", "top3_by_step", "change", "uncertainty_by_step",
+                    "stderr_top1_all"):
+            assert key in row
+        assert row["episodes"] == 4 and row["seeds"] == 2
+        assert len(row["top1_by_step"]["all"]) == 10
+    single = rows[0]
+    assert len(set(single["top1_by_step"]["all"])) == 1 and single["change"]["all"] == 0.0
+    parts = sorted((root / "results.json.parts").glob("*.npz"))
+    assert len(parts) == 4  # 2 agents x 2 seeds x 1 chunk
+    stamp = [p.stat().st_mtime_ns for p in parts]
+    assert main(args) == 0  # resumes: nothing is rolled out again
+    assert [p.stat().st_mtime_ns for p in parts] == stamp
+    assert json.loads(out.read_text()) == rows
+
+
+def test_bad_input_is_caught_before_rollouts(tiny, capsys):
+    root, checkpoint, episodes = tiny
+    out = root / "keep.json"
+    out.write_text("[]")
+    for agents, ckpt, message in (("fixation,ours", checkpoint, "unknown agent 'ours'"),
+                                  ("fixation", root / "none.safetensors", "does not exist")):
+        capsys.readouterr()
+        code = main(["eval", "--episodes", str(episodes), "--agents", agents,
+                     "--recognizer-checkpoint", str(ckpt), "--json", str(out)])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1 and message in err
+    assert out.read_text() == "[]"
+    assert not (root / "keep.json.parts").exists() or not any(
+        (root / "keep.json.parts").iterdir())

@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from evar.evaluation.metrics import fused_by_step, summarize
+from evar.evaluation.rollout import Records
+
+T, K = 10, 27
+
+
+def _records(first_step_right: bool = False) -> Records:
+    """Episode 0 (easy, label 0): step 1 weakly says class 1, steps 2-10 strongly class 0.
+    Episode 1 (hard, label 2): every step says class 2."""
+    belief = np.zeros((2, T, K), np.float32)
+    unc = np.zeros((2, T), np.float32)
+    belief[0, 0, 0 if first_step_right else 1], unc[0, 0] = 0.2, 0.8
+    belief[0, 1:, 0], unc[0, 1:] = 0.7, 0.3
+    belief[1, :, 2], unc[1, :] = 0.6, 0.4
+    return Records(belief, unc, np.ones((2, T), bool), np.full((2, T), 500, np.int32),
+                   np.tile(np.linspace(4.0, 3.1, T, dtype=np.float32), (2, 1)),
+                   np.zeros((2, T - 1), np.int8), np.array([0, 2]), np.array([0, 2]))
+
+
+@pytest.mark.parametrize("rule", ["ds", "last", "average", "max", "vote"])
+def test_by_step_accuracy_and_change(rule):
+    row = summarize([_records()], agent="fixation", recognizer="evidential", fusion=rule)
+    assert row["top1_by_step"]["hard"] == [100.0] * T
+    assert row["top1_by_step"]["easy"][0] == 0.0
+    assert row["top1"]["easy"] == 100.0 and row["top1"]["all"] == 100.0
+    assert row["change"]["all"] == 50.0 and row["change"]["hard"] == 0.0
+    assert np.isnan(row["top1"]["moderate"])
+    assert row["by_category"]["door"] == {"count": 1, "top1": 100.0}
+    assert row["distance_by_step"][0] == pytest.approx(4.0)
+
+
+def test_ds_fusion_lowers_uncertainty_by_step():
+    _, unc = fused_by_step(_records(), "ds")
+    assert np.all(np.diff(unc, axis=1) <= 1e-12)
+    # hand-computed second step of episode 0: b0 = 0.7 * 0.8, b1 = 0.2 * 0.3, u = 0.8 * 0.3
+    assert unc[0, 1] == pytest.approx(0.24 / (0.56 + 0.06 + 0.24))
+
+
+def test_seeds_mean_and_standard_error():
+    runs = [_records(), _records()]
+    runs[1].belief[1, -1] = 0
+    runs[1].belief[1, -1, 5] = 0.9  # seed 1: episode 1 wrong at the last step
+    row = summarize(runs, agent="random", recognizer="evidential", fusion="last")
+    assert row["seeds"] == 2 and row["top1"]["all"] == 75.0
+    # final top-1 (all) per seed: 100 and 50 -> std 35.36, stderr 25
+    assert row["stderr_top1_all"] == pytest.approx(25.0)
+    assert len(row["action_shares_by_step"]) == T - 1
+    assert row["action_shares_by_step"][0][0] == 1.0  # every recorded action is move_forward
+
+
+def test_records_round_trip(tmp_path):
+    records = _records()
+    records.save(tmp_path / "r.npz")
+    loaded = Records.load(tmp_path / "r.npz")
+    assert np.array_equal(loaded.belief, records.belief)
+    both = Records.concatenate([records, loaded])
+    assert both.belief.shape == (4, T, K)
