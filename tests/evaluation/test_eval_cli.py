@@ -62,3 +62,21 @@ def test_bad_input_is_caught_before_rollouts(tiny, capsys):
     assert out.read_text() == "[]"
     assert not (root / "keep.json.parts").exists() or not any(
         (root / "keep.json.parts").iterdir())
+
+
+def test_report_tables(tiny, capsys):
+    root, checkpoint, episodes = tiny
+    results = root / "results.json"
+    if not results.exists():
+        assert main(["eval", "--episodes", str(episodes), "--agents", "single-view,fixation",
+                     "--recognizer-checkpoint", str(checkpoint), "--json", str(results)]) == 0
+    assert main(["report", str(results), "--out", str(root / "report")]) == 0
+    text = (root / "report" / "tables.md").read_text()
+    assert "| Ours + Single-View (ours, 4 episodes" in text
+    assert "| Ours + Fixation (paper, MP3D) | 66.2 | 88.0" in text
+    assert "| vote (Ours + Fixation, ours)" in text
+    bad = root / "bad.json"
+    bad.write_text("{}")
+    capsys.readouterr()
+    assert main(["report", str(bad), "--out", str(root / "r2")]) == 2
+    assert "not an `evar eval` results list" in capsys.readouterr().err

@@ -6,11 +6,11 @@ import sys
 from collections.abc import Sequence
 
 from evar import __version__
-from evar.cli import bench, demo, episodes, evaluate, recognizer, world
+from evar.cli import bench, demo, episodes, evaluate, recognizer, report, world
 from evar.cli.parsing import Parser
 from evar.errors import EvarError
 
-COMMANDS = (demo, world, episodes, recognizer, evaluate, bench)
+COMMANDS = (demo, world, episodes, recognizer, evaluate, report, bench)
 
 
 def build_parser() -> Parser:

@@ -1,0 +1,110 @@
+"""The paper's Tables 1 and 2 in its layout, our rows beside the paper's (Markdown).
+
+The paper's numbers were measured on Matterport3D with a policy trained for a day on GPUs;
+they are shown for orientation, not as comparable absolute values.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+LEVEL_COLUMNS = ("easy", "moderate", "hard", "all")
+
+PAPER_TABLE1: dict[str, tuple[float, ...]] = {
+    # method: easy top1, top3, moderate top1, top3, hard top1, top3, all top1, top3,
+    #         then change easy, moderate, hard, all (nan: not applicable)
+    "Amodal-Rec + Single-View": (65.1, 84.3, 55.3, 77.1, 43.3, 66.5, 57.4, 78.0,
+                                 float("nan"), float("nan"), float("nan"), float("nan")),
+    "Amodal-Rec + Random": (64.7, 83.2, 55.2, 76.8, 42.4, 66.3, 57.0, 77.6,
+                            -0.4, -0.1, -0.9, -0.4),
+    "Amodal-Rec + Fixation": (64.8, 83.3, 55.1, 76.7, 44.4, 67.4, 57.1, 77.6,
+                              -0.3, -0.2, 1.1, -0.3),
+    "Amodal-Rec": (65.0, 83.5, 55.1, 76.6, 42.9, 66.5, 57.2, 77.7, -0.1, -0.2, -0.4, -0.2),
+    "Ours + Single-View": (67.9, 86.2, 57.1, 77.8, 49.7, 70.8, 60.9, 80.7,
+                           float("nan"), float("nan"), float("nan"), float("nan")),
+    "Ours + Random": (62.0, 86.0, 49.0, 74.9, 39.2, 67.6, 53.4, 78.8, -5.9, -8.1, -10.5, -7.5),
+    "Ours + Fixation": (66.2, 88.0, 58.0, 79.0, 56.1, 78.3, 61.8, 83.7, -1.7, 0.9, 6.4, 0.9),
+    "Ours": (69.9, 88.3, 59.7, 80.4, 58.0, 80.2, 64.4, 84.3, 2.0, 2.6, 8.3, 3.5),
+}
+"""Paper Table 1 (success rates, %, on its MP3D test set)."""
+
+PAPER_TABLE2: dict[str, tuple[float, ...]] = {
+    # fusion or ablation: easy, moderate, hard top-1, all top-1, all top-3
+    "ds": (69.9, 59.7, 58.0, 64.4, 84.3),
+    "max": (69.3, 56.8, 56.4, 62.9, 80.3),
+    "last": (66.2, 55.2, 55.7, 60.7, 79.5),
+    "average": (68.5, 57.8, 57.5, 63.0, 82.6),
+    "vote": (68.6, 57.8, 56.3, 62.8, 83.1),
+    "w/o u-aware reward": (67.5, 57.8, 53.4, 61.6, 81.3),
+}
+"""Paper Table 2 (fusion rules with its trained policy, and the binary-reward ablation)."""
+
+AGENT_TITLES = {"single-view": "Single-View", "random": "Random", "fixation": "Fixation",
+                "ours": "", "ours-binary": "binary reward", "amodal-rec": ""}
+RECOGNIZER_TITLES = {"evidential": "Ours", "softmax": "Softmax", "amodal-rec": "Amodal-Rec"}
+
+
+def _fmt(value: float, signed: bool = False) -> str:
+    if value != value:  # nan
+        return "-"
+    return f"{value:+.1f}" if signed else f"{value:.1f}"
+
+
+def method_name(row: dict[str, Any]) -> str:
+    """Paper-style method name: recognizer (+ policy)."""
+    recognizer = RECOGNIZER_TITLES.get(row["recognizer"], row["recognizer"])
+    policy = AGENT_TITLES.get(row["agent"], row["agent"])
+    return f"{recognizer} + {policy}" if policy else recognizer
+
+
+def table1(rows: Sequence[dict[str, Any]]) -> str:
+    """Table 1: one line per (recognizer, agent) with ``ds`` fusion, then the paper's."""
+    header = ("| Method | Easy top-1 | top-3 | Moderate top-1 | top-3 | Hard top-1 | top-3 | "
+              "All top-1 | top-3 | Δ Easy | Δ Moderate | Δ Hard | Δ All |")
+    lines = [header, "|" + "---|" * 13]
+    for row in rows:
+        if row["fusion"] != "ds":
+            continue
+        cells = [f"{_fmt(row['top1'][g])} | {_fmt(row['top3'][g])}" for g in LEVEL_COLUMNS]
+        change = ["-"] * 4 if row["agent"] == "single-view" else [
+            _fmt(row["change"][g], signed=True) for g in LEVEL_COLUMNS]
+        lines.append(f"| {method_name(row)} (ours, {row['episodes']} episodes, "
+                     f"{row['seeds']} seed{'s' if row['seeds'] > 1 else ''}) | "
+                     + " | ".join(cells) + " | " + " | ".join(change) + " |")
+    for name, values in PAPER_TABLE1.items():
+        cells = [_fmt(v) for v in values[:8]] + [_fmt(v, signed=True) for v in values[8:]]
+        lines.append(f"| {name} (paper, MP3D) | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def table2(rows: Sequence[dict[str, Any]], agent: str) -> str:
+    """Table 2: the fusion rules for one agent's rollouts, then the paper's."""
+    lines = ["| Fusion | Easy top-1 | Moderate top-1 | Hard top-1 | All top-1 | All top-3 |",
+             "|" + "---|" * 6]
+    for row in rows:
+        if row["agent"] != agent:
+            continue
+        t1, t3 = row["top1"], row["top3"]
+        lines.append(f"| {row['fusion']} ({method_name(row)}, ours) | {_fmt(t1['easy'])} | "
+                     f"{_fmt(t1['moderate'])} | {_fmt(t1['hard'])} | {_fmt(t1['all'])} | "
+                     f"{_fmt(t3['all'])} |")
+    for name, values in PAPER_TABLE2.items():
+        lines.append(f"| {name} (paper, MP3D, its PPO policy) | "
+                     + " | ".join(_fmt(v) for v in values) + " |")
+    return "\n".join(lines)
+
+
+def report_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """Both tables with a note on comparability."""
+    agents = [r["agent"] for r in rows if r["fusion"] != "ds"]
+    fusion_agent = "ours" if "ours" in agents else (agents[0] if agents else "fixation")
+    return "\n\n".join([
+        "# Results", "Success rates (%) at t = T = 10. Rows marked *paper* were measured on "
+        "Matterport3D by the paper's authors; they are shown for orientation and are not "
+        "comparable in absolute terms with ours (a procedural MuJoCo world, our recognizer).",
+        "## Table 1: recognition by difficulty, and the change from t = 1 to t = 10",
+        table1(rows),
+        f"## Table 2: fusion rules (rollouts of `{fusion_agent}`)",
+        table2(rows, fusion_agent),
+    ]) + "\n"
