@@ -36,3 +36,11 @@ def test_every_agent_acts_in_range(name):
 def test_unknown_agent():
     with pytest.raises(UnknownNameError, match="valid: single-view, random, fixation"):
         make_agent("ours")
+
+
+def test_fixation_settles_instead_of_oscillating():
+    # at the default FOV one 10 deg tilt moves the image ~29 % vertically; the vertical
+    # tolerance must exceed half of that or the agent alternates look_up / look_down
+    agent = FixationAgent()
+    assert agent.act(_obs((90, 57, 110, 70))) == MOVE_FORWARD  # 13.5 % low: centred enough
+    assert agent.act(_obs((90, 60, 110, 75))) == LOOK_DOWN  # 17.5 % low

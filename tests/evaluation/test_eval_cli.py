@@ -75,6 +75,9 @@ def test_report_tables(tiny, capsys):
     assert "| Ours + Single-View (ours, 4 episodes" in text
     assert "| Ours + Fixation (paper, MP3D) | 66.2 | 88.0" in text
     assert "| vote (Ours + Fixation, ours)" in text
+    for name in ("success_by_step", "uncertainty_by_difficulty", "uncertainty_by_step",
+                 "success_by_category", "distance_and_actions"):
+        assert (root / "report" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
     bad = root / "bad.json"
     bad.write_text("{}")
     capsys.readouterr()

@@ -59,13 +59,15 @@ class FixationAgent(Agent):
 
     With ``random_forward`` > 0, that share of steps is a ``move_forward`` regardless (the
     paper collects recognizer data with 20 %). The box is centred when its centre is within
-    ``tolerance`` of the image size from the middle (horizontally; vertically the same).
+    ``tolerance`` = (horizontal, vertical) fractions of the image from the middle. The
+    defaults are a little over half of what one 10 deg turn or tilt shifts the image at the
+    default field of view (41.8 x 34 deg), so the agent settles instead of oscillating.
     """
 
     name = "fixation"
 
     def __init__(self, rng: np.random.Generator | None = None, *, random_forward: float = 0.0,
-                 tolerance: float = 0.12) -> None:
+                 tolerance: tuple[float, float] = (0.13, 0.16)) -> None:
         if not 0 <= random_forward <= 1:
             raise ValueError(f"random_forward must be in [0, 1], got {random_forward}")
         self.rng = rng or np.random.default_rng(0)
@@ -80,8 +82,9 @@ class FixationAgent(Agent):
         x0, y0, x1, y1 = (float(v) for v in observation["query_box"])
         dx = ((x0 + x1) / 2 - width / 2) / width
         dy = ((y0 + y1) / 2 - height / 2) / height
-        if abs(dx) > self.tolerance or abs(dy) > self.tolerance:
-            if abs(dx) >= abs(dy):
+        off_x, off_y = abs(dx) > self.tolerance[0], abs(dy) > self.tolerance[1]
+        if off_x or off_y:
+            if off_x and (abs(dx) >= abs(dy) or not off_y):
                 return TURN_RIGHT if dx > 0 else TURN_LEFT
             return LOOK_DOWN if dy > 0 else LOOK_UP
         return MOVE_FORWARD

@@ -14,7 +14,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Write Table 1 (recognizer x policy by difficulty, top-1/top-3, change t=1 -> 10) "
             "and Table 2 (fusion rules) in the paper's layout, with the paper's numbers beside "
-            "ours, to OUT/tables.md, and print them."),
+            "ours, to OUT/tables.md, print them, and draw the paper's figures (success and "
+            "uncertainty by step and difficulty, per category, distance and action shares) as "
+            "PNGs in OUT."),
     )
     parser.add_argument("results", type=Path, help="JSON written by `evar eval`")
     parser.add_argument("--out", required=True, type=Path, help="output directory")
@@ -35,8 +37,12 @@ def run_report(args: argparse.Namespace) -> int:
         raise DataFileError(f"{args.results}: not valid JSON ({error})") from None
     if not isinstance(rows, list) or not all(isinstance(r, dict) and "top1" in r for r in rows):
         raise DataFileError(f"{args.results}: not an `evar eval` results list")
+    from evar.evaluation.figures import write_figures
+
     text = report_markdown(rows)
     path = atomic_write_bytes(args.out / "tables.md", text.encode())
     print(text)
     print(f"wrote {path}")
+    for figure in write_figures(rows, args.out):
+        print(f"wrote {figure}")
     return 0

@@ -51,9 +51,10 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
     Accuracies are percent; means over seeds; ``stderr_top1_all`` is the standard error of
     top-1 (all) at t = T over seeds (0 with one seed).
     """
-    top1, top3, fused_u, final_hits = [], [], [], []
+    top1, top3, fused_u, final_hits, final_u = [], [], [], [], []
     for records in runs:
         belief, unc = fused_by_step(records, fusion)
+        final_u.append(_by_group(unc[:, -1], records.difficulty))
         hits = _correct(belief, records.labels, 1)
         final_hits.append(hits[:, -1])
         top1.append(_by_group(hits * 100.0, records.difficulty))
@@ -88,6 +89,7 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
                                 "per_step": np.mean([r.uncertainty.mean(0) for r in runs],
                                                     0).tolist()},
         "stderr_top1_all": stderr,
+        "uncertainty_by_level": {g: float(np.mean([u[g] for u in final_u])) for g in GROUPS},
         "by_category": by_category,
         "distance_by_step": np.mean([r.distance.mean(0) for r in runs], 0).tolist(),
         "visible_by_step": np.mean([r.visible.mean(0) for r in runs], 0).tolist(),

@@ -1,0 +1,134 @@
+"""The paper's figures from ``evar eval`` rows (matplotlib, PNG)."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evar.evaluation.tables import method_name
+from evar.fileio import atomic_write_bytes
+from evar.world.difficulty import LEVELS
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: Path) -> Path:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    _pyplot().close(fig)
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+def success_by_step(rows: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Fig. 4: top-1 (all) by step for each (recognizer, agent) with ``ds`` fusion."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for row in rows:
+        if row["fusion"] == "ds":
+            values = row["top1_by_step"]["all"]
+            ax.plot(range(1, len(values) + 1), values, marker="o", label=method_name(row))
+    ax.set_xlabel("step t")
+    ax.set_ylabel("top-1 success (%)")
+    ax.set_title("Success rate by step (ds fusion)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def uncertainty_by_difficulty(row: dict[str, Any], path: Path) -> Path:
+    """Fig. 5 left: final fused uncertainty and success for each difficulty level."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5, 4))
+    x = np.arange(len(LEVELS))
+    ax.bar(x - 0.2, [row["top1"][lv] / 100 for lv in LEVELS], 0.4, label="top-1 success")
+    unc = row.get("uncertainty_by_level")
+    if unc:
+        ax.bar(x + 0.2, [unc[lv] for lv in LEVELS], 0.4, label="fused uncertainty")
+    ax.set_xticks(x, LEVELS)
+    ax.set_ylim(0, 1)
+    ax.set_title(f"{method_name(row)}: success and uncertainty by difficulty")
+    ax.legend()
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def uncertainty_by_step(row: dict[str, Any], path: Path) -> Path:
+    """Fig. 5 right: mean fused vs per-step uncertainty by step."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5, 4))
+    for key, label in (("fused", "fused (steps 1..t)"), ("per_step", "step t alone")):
+        values = row["uncertainty_by_step"][key]
+        ax.plot(range(1, len(values) + 1), values, marker="o", label=label)
+    ax.set_xlabel("step t")
+    ax.set_ylabel("mean uncertainty u")
+    ax.set_title(f"{method_name(row)}: uncertainty by step")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def success_by_category(row: dict[str, Any], path: Path) -> Path:
+    """Supplementary Fig. 3: final top-1 per category (with counts)."""
+    plt = _pyplot()
+    items = sorted(row["by_category"].items(), key=lambda kv: -kv[1]["count"])
+    fig, ax = plt.subplots(figsize=(10, 4))
+    ax.bar(range(len(items)), [v["top1"] for _, v in items], color="tab:green")
+    ax.set_xticks(range(len(items)), [f"{k} ({v['count']})" for k, v in items], rotation=75,
+                  fontsize=7)
+    ax.set_ylabel("top-1 success (%)")
+    ax.set_title(f"{method_name(row)}: success by category (episodes in brackets)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def distance_and_actions(rows: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Supplementary Figs. 4-5: mean distance to the target by step, and action shares."""
+    plt = _pyplot()
+    moving = [r for r in rows if r["fusion"] == "ds" and r["action_shares_by_step"]]
+    fig, axes = plt.subplots(1, 1 + len(moving), figsize=(4 * (1 + len(moving)), 3.5))
+    axes = np.atleast_1d(axes)
+    for row in (r for r in rows if r["fusion"] == "ds"):
+        values = row["distance_by_step"]
+        axes[0].plot(range(1, len(values) + 1), values, marker="o", label=method_name(row))
+    axes[0].set_xlabel("step t")
+    axes[0].set_ylabel("distance to target (m)")
+    axes[0].legend(fontsize=7)
+    for ax, row in zip(axes[1:], moving, strict=True):
+        shares = np.array(row["action_shares_by_step"])
+        bottom = np.zeros(len(shares))
+        for a, name in enumerate(row["action_names"]):
+            ax.bar(range(1, len(shares) + 1), shares[:, a], bottom=bottom, label=name)
+            bottom += shares[:, a]
+        ax.set_title(method_name(row), fontsize=9)
+        ax.set_xlabel("step t")
+        ax.set_ylim(0, 1)
+    if moving:
+        axes[-1].legend(fontsize=6, loc="lower right")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def write_figures(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
+    """Every figure under ``out``; per-agent figures use the last ``ds`` row."""
+    ds_rows = [r for r in rows if r["fusion"] == "ds"]
+    if not ds_rows:
+        return []
+    main_row = ds_rows[-1]
+    return [success_by_step(rows, out / "success_by_step.png"),
+            uncertainty_by_difficulty(main_row, out / "uncertainty_by_difficulty.png"),
+            uncertainty_by_step(main_row, out / "uncertainty_by_step.png"),
+            success_by_category(main_row, out / "success_by_category.png"),
+            distance_and_actions(rows, out / "distance_and_actions.png")]
