@@ -7,6 +7,7 @@ frame in which the target is visible is kept with its ground-truth box.
 
 from __future__ import annotations
 
+import json
 import zlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -32,6 +33,10 @@ class CollectConfig:
         episodes_per_apartment: episodes rolled out in each.
         height, width: frame size (the recognizer's input resolution).
         random_forward: share of random ``move_forward`` steps (paper: 0.2).
+        fixation_tolerance: the fixation policy's centring tolerance (horizontal, vertical
+            image fractions). The shipped recognizers' frames used (0.12, 0.12), which makes
+            the policy tilt up and down around small vertical offsets (more varied views);
+            :class:`FixationAgent`'s evaluation default is (0.13, 0.16).
         seed: collection seed; shard k depends only on (seed, k).
     """
 
@@ -41,6 +46,7 @@ class CollectConfig:
     height: int = 256
     width: int = 320
     random_forward: float = 0.2
+    fixation_tolerance: tuple[float, float] = (0.12, 0.12)
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -66,7 +72,8 @@ def collect_shard(config: CollectConfig, index: int) -> dict[str, np.ndarray]:
         if not episodes:
             continue
         env = make_env(episodes, height=config.height, width=config.width)
-        agent = FixationAgent(rng, random_forward=config.random_forward)
+        agent = FixationAgent(rng, random_forward=config.random_forward,
+                              tolerance=config.fixation_tolerance)
         for episode in episodes:
             obs, info = env.reset(options={"episode_id": episode.episode_id})
             agent.reset(obs)
@@ -97,7 +104,7 @@ def collect(root: str | Path, config: CollectConfig, *, progress: bool = True) -
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     manifest = load_manifest(root)
-    wanted = asdict(config)
+    wanted = json.loads(json.dumps(asdict(config)))  # as the manifest stores it
     if manifest["config"] not in (None, wanted):
         raise ConfigError(f"{root} holds frames of another collection config "
                           f"{manifest['config']}; use a new directory")
