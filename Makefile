@@ -11,12 +11,12 @@ STAMP  := $(VENV)/.evar-installed
 APT_PACKAGES := libegl1 libgl1-mesa-dri libegl-mesa0 libosmesa6
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test install system-deps lint clean
+.PHONY: demo test install system-deps browser clean
 
 demo: install
 	$(BIN)/evar demo
 
-test: install
+test: install browser
 	$(BIN)/ruff check src tests
 	$(BIN)/mypy src
 	@$(BIN)/python -m pytest; rc=$$?; \
@@ -44,6 +44,17 @@ system-deps:
 	  else \
 	    echo "MuJoCo rendering needs Debian packages; run: sudo apt-get install -y $$missing"; \
 	    exit 1; \
+	  fi; \
+	fi
+
+# Debian's Chromium for the HTML report test (never a browser downloaded by playwright).
+browser:
+	@if ! command -v chromium >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "installing Debian's chromium for the report test"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "the report test needs Chromium; run: sudo apt-get install -y chromium (it is skipped without it)"; \
 	  fi; \
 	fi
 

@@ -14,12 +14,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Write Table 1 (recognizer x policy by difficulty, top-1/top-3, change t=1 -> 10) "
             "and Table 2 (fusion rules) in the paper's layout, with the paper's numbers beside "
-            "ours, to OUT/tables.md, print them, and draw the paper's figures (success and "
-            "uncertainty by step and difficulty, per category, distance and action shares) as "
-            "PNGs in OUT."),
+            "ours, to OUT/tables.md, print them, draw the paper's figures (success and "
+            "uncertainty by step and difficulty, per category, distance and action shares), "
+            "replay a few episodes per difficulty as filmstrips (PNG and GIF), and write the "
+            "static OUT/index.html."),
     )
     parser.add_argument("results", type=Path, help="JSON written by `evar eval`")
     parser.add_argument("--out", required=True, type=Path, help="output directory")
+    parser.add_argument("--filmstrips", type=int, default=2,
+                        help="episode filmstrips per difficulty level (default 2; 0: none)")
     parser.set_defaults(func=run_report)
 
 
@@ -27,7 +30,6 @@ def run_report(args: argparse.Namespace) -> int:
     """Write and print the tables."""
     from evar.errors import DataFileError
     from evar.evaluation.tables import report_markdown
-    from evar.fileio import atomic_write_bytes
 
     try:
         rows = json.loads(args.results.read_text())
@@ -37,12 +39,9 @@ def run_report(args: argparse.Namespace) -> int:
         raise DataFileError(f"{args.results}: not valid JSON ({error})") from None
     if not isinstance(rows, list) or not all(isinstance(r, dict) and "top1" in r for r in rows):
         raise DataFileError(f"{args.results}: not an `evar eval` results list")
-    from evar.evaluation.figures import write_figures
+    from evar.evaluation.report import build_report
 
-    text = report_markdown(rows)
-    path = atomic_write_bytes(args.out / "tables.md", text.encode())
-    print(text)
-    print(f"wrote {path}")
-    for figure in write_figures(rows, args.out):
-        print(f"wrote {figure}")
+    print(report_markdown(rows))
+    written = build_report(rows, args.out, filmstrips_per_level=args.filmstrips)
+    print(f"wrote {len(written)} files; open {written[-1]}")
     return 0

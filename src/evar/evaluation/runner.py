@@ -92,5 +92,8 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoint: Path, *,
                                      for i in range(len(chunks))]) for seed in seeds]
         rules = ["ds"] if agent == "single-view" else list(fusions)
         for rule in rules:
-            rows.append(summarize(runs, agent=agent, recognizer=info["head"], fusion=rule))
+            row = summarize(runs, agent=agent, recognizer=info["head"], fusion=rule)
+            rows.append(row | {"episodes_file": str(episodes_path),
+                               "checkpoint": str(checkpoint), "seed_values": list(seeds),
+                               "episode_ids": [e.episode_id for c in chunks for e in c]})
     return rows

@@ -1,0 +1,80 @@
+"""Assemble the report directory from ``evar eval`` rows: tables, figures, filmstrips, HTML."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from evar.errors import DataFileError
+from evar.evaluation.figures import write_figures
+from evar.evaluation.filmstrip import replay, write_filmstrip
+from evar.evaluation.html import write_report
+from evar.evaluation.tables import method_name, report_markdown, table1, table2
+from evar.fileio import atomic_write_bytes
+from evar.recognition.checkpoint import load_recognizer
+from evar.world.difficulty import LEVELS
+from evar.world.episodes import load_episodes
+
+FIGURE_CAPTIONS = {
+    "success_by_step.png": "Top-1 success by step for each agent, ds fusion (paper Fig. 4).",
+    "uncertainty_by_difficulty.png": "Final top-1 success and fused uncertainty by difficulty "
+                                     "(paper Fig. 5 left).",
+    "uncertainty_by_step.png": "Mean fused uncertainty (steps 1..t) against the uncertainty of "
+                               "step t alone (paper Fig. 5 right).",
+    "success_by_category.png": "Final top-1 success per category, episodes in brackets "
+                               "(supplementary Fig. 3).",
+    "distance_and_actions.png": "Mean distance to the target and the share of each action by "
+                                "step (supplementary Figs. 4-5).",
+}
+
+
+def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
+                ) -> list[tuple[str, str, str]]:
+    moving = [r for r in rows if r["fusion"] == "ds" and r["agent"] != "single-view"]
+    if not moving or per_level < 1:
+        return []
+    row = moving[-1]
+    try:
+        episodes = {e.episode_id: e for e in load_episodes(row["episodes_file"])}
+        model, meta = load_recognizer(row["checkpoint"])
+    except DataFileError as error:
+        raise DataFileError(f"filmstrips need the evaluation's inputs: {error}") from None
+    height, width = meta["resolution"]
+    chosen = []
+    for level in range(len(LEVELS)):
+        ids = [i for i in row["episode_ids"] if episodes[i].difficulty == level][:per_level]
+        chosen += ids
+    strips = []
+    for episode_id in chosen:
+        episode = episodes[episode_id]
+        replayed = replay(episode, row["agent"], row["seed_values"][0], model, height, width)
+        png, gif = write_filmstrip(replayed, episode.target_category_index,
+                                   out / "episodes" / episode_id)
+        strips.append((str(png.relative_to(out)), str(gif.relative_to(out)),
+                       f"{episode_id}: a {LEVELS[episode.difficulty]} "
+                       f"{episode.target_category}, {episode.euclidean_distance:.1f} m away, "
+                       f"{method_name(row)}"))
+    return strips
+
+
+def build_report(rows: Sequence[dict[str, Any]], out: Path, *, filmstrips_per_level: int = 2
+                 ) -> list[Path]:
+    """Write tables.md, the figures, filmstrips and index.html under ``out``."""
+    written = [atomic_write_bytes(out / "tables.md", report_markdown(rows).encode())]
+    figures = write_figures(rows, out)
+    written += figures
+    strips = _filmstrips(rows, out, filmstrips_per_level)
+    agents = [r["agent"] for r in rows if r["fusion"] != "ds"]
+    fusion_agent = agents[0] if agents else "fixation"
+    tables = [
+        ("Table 1: recognition by difficulty",
+         "Top-1 and top-3 success (%) at t = 10 with ds fusion, and the change in top-1 from "
+         "the first view to the last.", table1(rows)),
+        ("Table 2: fusion rules",
+         f"The same rollouts of {fusion_agent} fused by each rule.", table2(rows, fusion_agent)),
+    ]
+    written.append(write_report(out, tables=tables,
+                                figures=[(p.name, FIGURE_CAPTIONS.get(p.name, p.name))
+                                         for p in figures], filmstrips=strips))
+    return written
