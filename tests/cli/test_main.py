@@ -59,3 +59,14 @@ def test_installed_console_script_runs():
     result = subprocess.run([sys.executable, "-m", "evar.cli.main", "--version"],
                             capture_output=True, text=True, check=False)
     assert result.returncode == 0 and result.stdout.startswith("evar ")
+
+
+@pytest.mark.slow
+def test_demo_runs_end_to_end(tmp_path, capsys):
+    from pathlib import Path
+
+    if not Path("checkpoints/recognizer-evidential.safetensors").exists():
+        pytest.skip("no shipped recognizer")
+    assert main(["demo", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Table 1" in out and (tmp_path / "report" / "index.html").exists()

@@ -18,17 +18,25 @@ CLASSES = ("chair", "stool", "seating")
 REPO_ROOT = Path(__file__).resolve().parents[3]
 
 
+DEMO_EPISODES = 600  # the first 20 test apartments; --full runs all 2,700
+
+
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``evar demo``."""
     demo = subparsers.add_parser(
         "demo", help="run the main job on the embedded default world",
         description=(
-            "Print a worked fusion example (three views of one chair, every fusion rule), "
-            "write previews of the procedural world and a replayed test episode under --out, "
-            "print the shipped test split's statistics, and run a short fusion benchmark."),
+            "The main job: a worked fusion example; previews of the procedural world and a "
+            "replayed test episode with the shipped recognizer's per-step and fused opinions; "
+            f"then every agent (single-view, random, fixation) evaluated on the first "
+            f"{DEMO_EPISODES} shipped test episodes (20 apartments; --full: all 2,700) with "
+            "the shipped evidential recognizer, Tables 1 and 2 printed, and the HTML report "
+            "written to OUT/report/index.html."),
     )
     demo.add_argument("--out", type=Path, default=Path("out/demo"),
-                      help="where to write the PNGs (default out/demo)")
+                      help="output directory (default out/demo)")
+    demo.add_argument("--full", action="store_true", help="evaluate on the whole test split")
+    demo.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     demo.set_defaults(func=run_demo)
 
 
@@ -138,12 +146,34 @@ def recognize_steps(episode_id: str, episodes_file: Path) -> None:
     print()
 
 
-def run_demo(args: argparse.Namespace) -> int:
-    """Print the worked fusion example, tour the world, run a short benchmark."""
-    from evar.bench.fusion import bench_fusion, format_fusion
+def evaluate_agents(out: Path, *, full: bool, workers: int) -> None:
+    """Every heuristic agent on the test split (or its first DEMO_EPISODES), then the report."""
+    import time
 
+    from evar.evaluation.report import build_report
+    from evar.evaluation.runner import evaluate
+    from evar.evaluation.tables import report_markdown
+    from evar.fileio import atomic_write_json
+
+    checkpoint = REPO_ROOT / "checkpoints" / "recognizer-evidential.safetensors"
+    episodes = REPO_ROOT / "data" / "episodes" / "test.json.gz"
+    limit = None if full else DEMO_EPISODES
+    print(f"== Evaluation: {'all' if full else f'the first {DEMO_EPISODES}'} test episodes, "
+          "agents single-view, random, fixation ==")
+    start = time.perf_counter()
+    results = out / ("results-full.json" if full else "results.json")
+    rows = evaluate(episodes, ["single-view", "random", "fixation"], checkpoint, limit=limit,
+                    workers=max(1, workers), parts_dir=results.with_name(results.name + ".parts"))
+    atomic_write_json(results, rows)
+    print(report_markdown(rows))
+    written = build_report(rows, out / "report")
+    print(f"evaluated in {time.perf_counter() - start:.0f} s; results {results}")
+    print(f"report: {written[-1]}")
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """Fusion example, world tour, evaluation of every agent, report."""
     fusion_example()
     world_tour(args.out)
-    print("== Fusion throughput ==")
-    print(format_fusion(bench_fusion(batches=[1, 1_000, 100_000], min_total_s=0.2)))
+    evaluate_agents(args.out, full=args.full, workers=args.workers)
     return 0
