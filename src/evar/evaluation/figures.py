@@ -30,21 +30,26 @@ def _save(fig: Any, path: Path) -> Path:
     return atomic_write_bytes(path, buffer.getvalue())
 
 
-def success_by_step(rows: Sequence[dict[str, Any]], path: Path) -> Path:
-    """Fig. 4: top-1 (all) by step for each (recognizer, agent) with ``ds`` fusion."""
+def _by_step(series: Sequence[tuple[str, Sequence[float]]], ylabel: str, title: str,
+             path: Path) -> Path:
+    """Lines over steps 1..T, one per (label, values)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
-    for row in rows:
-        if row["fusion"] == "ds":
-            values = row["top1_by_step"]["all"]
-            ax.plot(range(1, len(values) + 1), values, marker="o", label=method_name(row))
+    for label, values in series:
+        ax.plot(range(1, len(values) + 1), values, marker="o", label=label)
     ax.set_xlabel("step t")
-    ax.set_ylabel("top-1 success (%)")
-    ax.set_title("Success rate by step (ds fusion)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def success_by_step(rows: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Fig. 4: top-1 (all) by step for each (recognizer, agent) with ``ds`` fusion."""
+    series = [(method_name(r), r["top1_by_step"]["all"]) for r in rows if r["fusion"] == "ds"]
+    return _by_step(series, "top-1 success (%)", "Success rate by step (ds fusion)", path)
 
 
 def uncertainty_by_difficulty(row: dict[str, Any], path: Path) -> Path:
@@ -66,18 +71,10 @@ def uncertainty_by_difficulty(row: dict[str, Any], path: Path) -> Path:
 
 def uncertainty_by_step(row: dict[str, Any], path: Path) -> Path:
     """Fig. 5 right: mean fused vs per-step uncertainty by step."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(5, 4))
-    for key, label in (("fused", "fused (steps 1..t)"), ("per_step", "step t alone")):
-        values = row["uncertainty_by_step"][key]
-        ax.plot(range(1, len(values) + 1), values, marker="o", label=label)
-    ax.set_xlabel("step t")
-    ax.set_ylabel("mean uncertainty u")
-    ax.set_title(f"{method_name(row)}: uncertainty by step")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    return _save(fig, path)
+    series = [("fused (steps 1..t)", row["uncertainty_by_step"]["fused"]),
+              ("step t alone", row["uncertainty_by_step"]["per_step"])]
+    return _by_step(series, "mean uncertainty u", f"{method_name(row)}: uncertainty by step",
+                    path)
 
 
 def success_by_category(row: dict[str, Any], path: Path) -> Path:
