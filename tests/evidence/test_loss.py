@@ -53,9 +53,12 @@ def test_loss_decreases_when_true_evidence_grows(evidence, target, extra, step):
         edl_loss(e, y, step, activation="none"))
 
 
-def test_exp_activation_is_clamped():
-    e = evidence_from_logits(torch.tensor([1000.0, -1000.0]), "exp", clamp=10)
-    assert torch.allclose(e, torch.tensor([math.exp(10), math.exp(-10)]))
+def test_exp_activation_is_clamped_above_only():
+    e = evidence_from_logits(torch.tensor([1000.0, -20.0]), "exp", clamp=10)
+    assert torch.allclose(e, torch.tensor([math.exp(10), math.exp(-20)]))
+    x = torch.tensor([[-30.0, -30.0, -30.0]], requires_grad=True)
+    edl_loss(x, torch.tensor([0]), 0).backward()
+    assert x.grad[0, 0] < 0  # a very negative true-class logit still gets pushed up
 
 
 def test_bad_arguments():

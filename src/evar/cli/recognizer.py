@@ -62,6 +62,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     evaluate.add_argument("--limit", type=int, help="first N episodes only")
     evaluate.add_argument("--json", required=True, type=Path, help="output JSON")
     evaluate.set_defaults(func=run_eval)
+    export = actions.add_parser(
+        "export", help="write a shippable checkpoint (weights only, fp16 by default)",
+        description=(
+            "Copy a training checkpoint's weights, config and history without the optimiser "
+            "state, as fp16 unless --fp32; check the result with `evar recognizer eval`."),
+    )
+    export.add_argument("--checkpoint", required=True, type=Path, help="training checkpoint")
+    export.add_argument("--out", required=True, type=Path, help="output .safetensors")
+    export.add_argument("--fp32", action="store_true", help="keep fp32 weights")
+    export.set_defaults(func=run_export)
 
 
 def run_collect(args: argparse.Namespace) -> int:
@@ -118,4 +128,17 @@ def run_eval(args: argparse.Namespace) -> int:
           f"{unc['moderate']:.3f} / {unc['hard']:.3f}; AUROC(u -> error) "
           f"{metrics['auroc_uncertainty_error']:.3f}; ECE {metrics['ece']:.3f}")
     print(f"wrote {args.json} and {plot}")
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    """Export a checkpoint for shipping."""
+    from evar.recognition.checkpoint import load_recognizer, save_checkpoint
+
+    model, meta = load_recognizer(args.checkpoint)
+    path = save_checkpoint(args.out, model, resolution=tuple(meta["resolution"]),
+                           iteration=meta["iteration"], train_config=meta["train_config"],
+                           half=not args.fp32)
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB, "
+          f"{'fp32' if args.fp32 else 'fp16'}, iteration {meta['iteration']})")
     return 0

@@ -19,17 +19,20 @@ def evidence_from_logits(
 ) -> Tensor:
     """Map network outputs to non-negative evidence.
 
-    ``exp`` (the paper's choice) is applied to logits clamped to ``[-clamp, clamp]``, so evidence
-    stays below ``e^clamp`` (22026 for the default 10) and never overflows; ``softplus`` and
-    ``relu`` need no clamp; ``none`` means the input already is evidence (it is only checked).
+    ``exp`` (the paper's choice) is applied to logits clamped from above at ``clamp``, so
+    evidence stays below ``e^clamp`` (22026 for the default 10) and never overflows. There is
+    no lower clamp on purpose: a clamp at ``-clamp`` has zero gradient below it, and the KL
+    term then pushes a class's logit under it for good (we saw a from-scratch run collapse to
+    zero evidence for every class that way). ``softplus`` and ``relu`` need no clamp;
+    ``none`` means the input already is evidence.
 
     Args:
         logits: Tensor[..., K].
         activation: one of :data:`EDL_ACTIVATIONS`.
-        clamp: bound on the logits before ``exp``.
+        clamp: upper bound on the logits before ``exp``.
     """
     if activation == "exp":
-        return torch.exp(logits.clamp(-clamp, clamp))
+        return torch.exp(logits.clamp(max=clamp))
     if activation == "softplus":
         return F.softplus(logits)
     if activation == "relu":
