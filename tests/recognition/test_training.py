@@ -145,6 +145,13 @@ def test_cli_train_and_eval(frames_dir, val_file, tmp_path, capsys):
         assert key in metrics
     assert set(metrics["top1"]) == {"easy", "moderate", "hard", "all"}
     assert result.with_suffix(".png").stat().st_size > 1000
+    shipped = tmp_path / "shipped.safetensors"
+    assert main(["recognizer", "export", "--checkpoint", str(out / "last.safetensors"),
+                 "--out", str(shipped)]) == 0
+    tensors, meta = read_checkpoint(shipped)
+    assert not any(k.startswith("optim.") for k in tensors)
+    assert tensors["model.classifier.weight"].dtype == torch.float16
+    assert meta["iteration"] == 2 and meta["train_config"]["config"]["iterations"] == 2
     capsys.readouterr()
     bad = tmp_path / "bad.safetensors"
     bad.write_text("hello")
