@@ -12,6 +12,9 @@ from pathlib import Path
 
 import torch
 
+# torchvision must load its extension before MuJoCo creates an EGL context (after, it segfaults)
+import torchvision  # noqa: F401
+
 from evar.evidence import FUSION_RULES, fuse, opinion
 
 CLASSES = ("chair", "stool", "seating")
