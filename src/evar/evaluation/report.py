@@ -10,7 +10,13 @@ from evar.errors import DataFileError
 from evar.evaluation.figures import write_figures
 from evar.evaluation.filmstrip import replay, write_filmstrip
 from evar.evaluation.html import write_report
-from evar.evaluation.tables import method_name, report_markdown, table1, table2
+from evar.evaluation.tables import (
+    fusion_table_agent,
+    method_name,
+    report_markdown,
+    table1,
+    table2,
+)
 from evar.fileio import atomic_write_bytes
 from evar.recognition.checkpoint import load_recognizer
 from evar.world.difficulty import LEVELS
@@ -65,8 +71,7 @@ def build_report(rows: Sequence[dict[str, Any]], out: Path, *, filmstrips_per_le
     figures = write_figures(rows, out)
     written += figures
     strips = _filmstrips(rows, out, filmstrips_per_level)
-    agents = [r["agent"] for r in rows if r["fusion"] != "ds"]
-    fusion_agent = agents[0] if agents else "fixation"
+    fusion_agent = fusion_table_agent(rows)
     tables = [
         ("Table 1: recognition by difficulty",
          "Top-1 and top-3 success (%) at t = 10 with ds fusion, and the change in top-1 from "

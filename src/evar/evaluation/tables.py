@@ -95,10 +95,15 @@ def table2(rows: Sequence[dict[str, Any]], agent: str) -> str:
     return "\n".join(lines)
 
 
+def fusion_table_agent(rows: Sequence[dict[str, Any]]) -> str:
+    """The agent whose rollouts Table 2 shows: ``ours`` if present, else the last moving one."""
+    agents = [r["agent"] for r in rows if r["fusion"] != "ds"]
+    return "ours" if "ours" in agents else (agents[-1] if agents else "fixation")
+
+
 def report_markdown(rows: Sequence[dict[str, Any]]) -> str:
     """Both tables with a note on comparability."""
-    agents = [r["agent"] for r in rows if r["fusion"] != "ds"]
-    fusion_agent = "ours" if "ours" in agents else (agents[0] if agents else "fixation")
+    fusion_agent = fusion_table_agent(rows)
     return "\n\n".join([
         "# Results", "Success rates (%) at t = T = 10. Rows marked *paper* were measured on "
         "Matterport3D by the paper's authors; they are shown for orientation and are not "
