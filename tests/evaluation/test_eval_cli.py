@@ -64,3 +64,31 @@ def test_report_tables(tiny, capsys):
     capsys.readouterr()
     assert main(["report", str(bad), "--out", str(root / "r2")]) == 2
     assert "not an `evar eval` results list" in capsys.readouterr().err
+
+
+def test_unwritable_output_is_refused_before_rollouts(tiny, tmp_path, capsys):
+    _, checkpoint, episodes = tiny
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code = main(["eval", "--episodes", str(episodes), "--agents", "fixation",
+                 "--recognizer-checkpoint", str(checkpoint), "--json",
+                 str(blocker / "out.json")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("evar: error: cannot write to") and err.count("\n") == 1
+
+
+def test_interrupt_keeps_finished_results(tiny, capsys, monkeypatch):
+    import evar.evaluation.runner as runner
+
+    root, checkpoint, episodes = tiny
+    out = root / "interrupted.json"
+    out.write_text("[]")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "_job", interrupted)
+    code = main(["eval", "--episodes", str(episodes), "--agents", "fixation",
+                 "--recognizer-checkpoint", str(checkpoint), "--json", str(out)])
+    assert code == 130 and "interrupted" in capsys.readouterr().err
+    assert out.read_text() == "[]"

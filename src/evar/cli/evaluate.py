@@ -42,8 +42,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run_eval(args: argparse.Namespace) -> int:
     """Evaluate and print a summary table."""
     from evar.evaluation.runner import evaluate
-    from evar.fileio import atomic_write_json
+    from evar.fileio import atomic_write_json, check_writable
 
+    check_writable(args.json.parent)  # before any rollout
     checkpoint = args.recognizer_checkpoint or DEFAULT_CHECKPOINTS[args.recognizer]
     rows = evaluate(args.episodes, [a for a in args.agents.split(",") if a], checkpoint,
                     seeds=args.seeds, fusions=[f for f in args.fusions.split(",") if f],
