@@ -43,6 +43,18 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
     return atomic_write_bytes(path, (json.dumps(obj, indent=2) + "\n").encode())
 
 
+def atomic_write_npz(path: str | os.PathLike[str], arrays: dict[str, Any], *,
+                     compressed: bool = False) -> Path:
+    """Write numpy arrays as ``.npz`` atomically (see :func:`atomic_write_bytes`)."""
+    import io
+
+    import numpy as np
+
+    buffer = io.BytesIO()
+    (np.savez_compressed if compressed else np.savez)(buffer, **arrays)
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
 def check_writable(directory: str | os.PathLike[str]) -> Path:
     """Create ``directory`` if needed and check that files can be written in it.
 

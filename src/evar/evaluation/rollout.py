@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from evar.agents.policies import make_agent
+from evar.fileio import atomic_write_npz
 from evar.recognition.evaluate import predict
 from evar.recognition.model import QueryBoxRecognizer
 from evar.world.env import EPISODE_STEPS, make_env
@@ -43,10 +44,8 @@ class Records:
     difficulty: np.ndarray
 
     def save(self, path: Path) -> None:
-        """Write as ``.npz`` (through a temporary file, then renamed)."""
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(tmp, **{name: getattr(self, name) for name in RECORD_FIELDS})
-        tmp.replace(path)
+        """Write as ``.npz``, atomically."""
+        atomic_write_npz(path, {name: getattr(self, name) for name in RECORD_FIELDS})
 
     @classmethod
     def load(cls, path: Path) -> Records:

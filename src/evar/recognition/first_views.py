@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from evar.fileio import atomic_write_npz
 from evar.world.env import make_env
 from evar.world.episodes import Episode, load_episodes
 
@@ -48,9 +49,5 @@ def cached_first_views(path: str | Path, height: int, width: int, *, limit: int 
         with np.load(cached) as data:
             return {k: data[k] for k in data.files}
     views = render_first_views(episodes, height, width, progress=progress)
-    cached.parent.mkdir(parents=True, exist_ok=True)
-    tmp = cached.with_suffix(".tmp.npz")
-    np.savez(tmp, images=views["images"], boxes=views["boxes"], labels=views["labels"],
-             difficulty=views["difficulty"])
-    tmp.replace(cached)
+    atomic_write_npz(cached, dict(views))
     return views

@@ -11,7 +11,6 @@ data set in memory).
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import os
 import zipfile
@@ -22,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from evar.errors import DataFileError
-from evar.fileio import atomic_write_bytes, atomic_write_json
+from evar.fileio import atomic_write_json, atomic_write_npz
 
 MANIFEST = "manifest.json"
 FORMAT = "evar-frames-1"
@@ -34,12 +33,8 @@ def write_shard(path: Path, arrays: dict[str, np.ndarray]) -> str:
     missing = [name for name in ARRAYS if name not in arrays]
     if missing:
         raise ValueError(f"shard arrays missing {missing}")
-    buffer = io.BytesIO()
-    payload: dict[str, Any] = {name: arrays[name] for name in ARRAYS}
-    np.savez_compressed(buffer, **payload)
-    data = buffer.getvalue()
-    atomic_write_bytes(path, data)
-    return hashlib.sha256(data).hexdigest()
+    written = atomic_write_npz(path, {name: arrays[name] for name in ARRAYS}, compressed=True)
+    return hashlib.sha256(written.read_bytes()).hexdigest()
 
 
 def read_shard(path: Path) -> dict[str, np.ndarray]:
