@@ -22,3 +22,14 @@ class UnknownNameError(EvarError, KeyError):
 
 class DataFileError(EvarError):
     """A data file (episodes, shard, checkpoint) is missing, truncated or malformed."""
+
+
+def require_fields(config: object, names: tuple[str, ...], *, at_least: float | None = None
+                   ) -> None:
+    """Raise :class:`ConfigError` for the first field of ``config`` below ``at_least``
+    (``None``: not > 0), naming the class, the field and its value."""
+    for name in names:
+        value = getattr(config, name)
+        if not (value >= at_least if at_least is not None else value > 0):
+            bound = f">= {at_least}" if at_least is not None else "> 0"
+            raise ConfigError(f"{type(config).__name__}.{name} must be {bound}, got {value!r}")

@@ -6,12 +6,13 @@ from evar.cli.main import main
 def test_eval_writes_the_contract_and_resumes(tiny, capsys):
     root, checkpoint, episodes = tiny
     out = root / "results.json"
-    args = ["eval", "--episodes", str(episodes), "--agents", "single-view,fixation",
+    args = ["eval", "--episodes", str(episodes), "--agents", "single-view,random,fixation",
             "--recognizer-checkpoint", str(checkpoint), "--seeds", "0,1", "--json", str(out)]
     assert main(args) == 0
     rows = json.loads(out.read_text())
+    rules = ("ds", "max", "last", "average", "vote")
     assert [(r["agent"], r["fusion"]) for r in rows] == [("single-view", "ds")] + [
-        ("fixation", f) for f in ("ds", "max", "last", "average", "vote")]
+        (agent, f) for agent in ("random", "fixation") for f in rules]
     for row in rows:
         for key in ("recognizer", "agent", "fusion", "episodes", "seeds", "top1", "top3",
                     "top1_by_step", "top3_by_step", "change", "uncertainty_by_step",
@@ -21,8 +22,13 @@ def test_eval_writes_the_contract_and_resumes(tiny, capsys):
         assert len(row["top1_by_step"]["all"]) == 10
     single = rows[0]
     assert len(set(single["top1_by_step"]["all"])) == 1 and single["change"]["all"] == 0.0
+    # agents whose actions ignore the seed are rolled out once and stand for every seed
+    shared = {r["agent"]: r["seeds_share_rollout"] for r in rows}
+    assert shared == {"single-view": True, "random": False, "fixation": True}
+    assert all(r["stderr_top1_all"] == 0.0 for r in rows if r["agent"] != "random")
     parts = sorted((root / "results.json.parts").glob("*.npz"))
-    assert len(parts) == 4  # 2 agents x 2 seeds x 1 chunk
+    assert [p.name for p in parts] == ["fixation-s0-c0000.npz", "random-s0-c0000.npz",
+                                       "random-s1-c0000.npz", "single-view-s0-c0000.npz"]
     stamp = [p.stat().st_mtime_ns for p in parts]
     assert main(args) == 0  # resumes: nothing is rolled out again
     assert [p.stat().st_mtime_ns for p in parts] == stamp

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from evar.errors import ConfigError
+from evar.errors import ConfigError, EvarError
 from evar.world.agent import InvalidActionError
 from evar.world.env import (
     ENV_ID,
@@ -85,6 +85,8 @@ def test_measure_info(episodes):
     _, info = environment.reset(options={"episode_id": episodes[0].episode_id})
     assert 0 < info["visibility"] <= 1 and info["visible_pixels"] <= info["amodal_pixels"]
     environment.close()
+    with pytest.raises(EvarError, match="before reset"):  # its renderers are freed
+        environment.step(0)
 
 
 def test_bad_input(env, episodes, tmp_path):

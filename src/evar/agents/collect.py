@@ -16,7 +16,7 @@ import numpy as np
 from tqdm import tqdm
 
 from evar.agents.policies import FixationAgent
-from evar.errors import ConfigError
+from evar.errors import ConfigError, require_fields
 from evar.recognition.shards import load_manifest, save_manifest, write_shard
 from evar.world.apartment import build_apartment
 from evar.world.env import EPISODE_STEPS, TRAIN_APARTMENTS, make_env
@@ -50,11 +50,8 @@ class CollectConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("shards", "apartments_per_shard", "episodes_per_apartment", "height",
-                     "width"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"CollectConfig.{name} must be >= 1, got "
-                                  f"{getattr(self, name)}")
+        require_fields(self, ("shards", "apartments_per_shard", "episodes_per_apartment",
+                              "height", "width"), at_least=1)
 
 
 def collect_shard(config: CollectConfig, index: int) -> dict[str, np.ndarray]:

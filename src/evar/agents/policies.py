@@ -22,6 +22,11 @@ class Agent(ABC):
 
     name: str = ""
 
+    @property
+    def stochastic(self) -> bool:
+        """Whether the seed changes the actions (if not, one rollout serves every seed)."""
+        return False
+
     def reset(self, observation: dict[str, Any]) -> None:  # noqa: B027 - optional hook
         """Start an episode from its first observation."""
 
@@ -49,6 +54,11 @@ class RandomAgent(Agent):
     def __init__(self, rng: np.random.Generator | None = None) -> None:
         self.rng = rng or np.random.default_rng(0)
 
+    @property
+    def stochastic(self) -> bool:
+        """Always: the actions are the seed's draws."""
+        return True
+
     def act(self, observation: dict[str, Any]) -> int:
         """One of the five actions, uniformly."""
         return int(self.rng.integers(len(ACTIONS)))
@@ -73,6 +83,11 @@ class FixationAgent(Agent):
         self.rng = rng or np.random.default_rng(0)
         self.random_forward = random_forward
         self.tolerance = tolerance
+
+    @property
+    def stochastic(self) -> bool:
+        """Only with random forward moves; plain fixation is a function of the views."""
+        return self.random_forward > 0
 
     def act(self, observation: dict[str, Any]) -> int:
         """Centre the box, then approach."""

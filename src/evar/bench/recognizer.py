@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
+import numpy as np
 import torch
 import torchvision
 
+from evar.recognition.inference import Predictor
 from evar.recognition.model import build_recognizer
 
 PROFILES: dict[str, tuple[str, int, int]] = {"default": ("resnet18", 256, 320),
@@ -25,37 +28,50 @@ def _rate(fn: Any, images: int, repeats: int) -> float:
 
 
 def bench_profile(name: str, *, batches: Sequence[int] = (1, 32), train_batch: int = 16,
-                  repeats: int = 3, fast: bool = True) -> dict[str, Any]:
-    """Rates of one profile; ``fast`` uses channels_last + bf16 autocast. Inference uses the
-    BatchNorm-folded model (as ``evar`` does); the torchvision reference is unfolded."""
+                  repeats: int = 3, fast: bool = True, compile: bool = False
+                  ) -> dict[str, Any]:
+    """Rates of one profile; ``fast`` uses channels_last + bf16 autocast.
+
+    Inference is timed through :class:`~evar.recognition.inference.Predictor` on uint8 frames
+    (evar's own path: BatchNorm folded, conversion included), eager and, with ``compile``,
+    compiled (``compile_s``: the first call, compilation included); the torchvision
+    reference is the unfolded eager ResNet on float input.
+    """
     backbone, height, width = PROFILES[name]
     torch.manual_seed(0)
-    model = build_recognizer(backbone=backbone).eval().fused()  # evar's inference path
+    model = build_recognizer(backbone=backbone).eval()
     plain = getattr(torchvision.models, backbone)(weights=None).eval()
     plain.fc = torch.nn.Identity()
     if fast:
-        model = model.to(memory_format=torch.channels_last)
         plain = plain.to(memory_format=torch.channels_last)
     row: dict[str, Any] = {"profile": name, "backbone": backbone, "height": height,
                            "width": width, "channels_last_bf16": fast}
+    rng = np.random.default_rng(0)
     for batch in batches:
+        frames = rng.integers(0, 256, (batch, height, width, 3), dtype=np.uint8)
+        boxes = np.array([[width * 0.3, height * 0.3, width * 0.6, height * 0.7]] * batch,
+                         np.float32)
         images = torch.rand(batch, 3, height, width)
         if fast:
             images = images.contiguous(memory_format=torch.channels_last)
-        boxes = torch.tensor([[width * 0.3, height * 0.3, width * 0.6, height * 0.7]] * batch)
-
-        def ours(x: torch.Tensor = images, b: torch.Tensor = boxes) -> None:
-            with torch.no_grad(), torch.autocast("cpu", torch.bfloat16, enabled=fast):
-                model(x, b)
+        eager = Predictor(model, batch_size=batch, channels_last=fast, bf16=fast)
 
         def reference(x: torch.Tensor = images) -> None:
             with torch.no_grad(), torch.autocast("cpu", torch.bfloat16, enabled=fast):
                 plain(x)
 
-        row[f"inference_per_s_b{batch}"] = _rate(ours, batch, repeats)
+        row[f"inference_per_s_b{batch}"] = _rate(partial(eager, frames, boxes), batch, repeats)
         row[f"torchvision_per_s_b{batch}"] = _rate(reference, batch, repeats)
         row[f"ratio_b{batch}"] = row[f"inference_per_s_b{batch}"] / row[
             f"torchvision_per_s_b{batch}"]
+        if compile:
+            compiled = Predictor(model, batch_size=batch, channels_last=fast, bf16=fast,
+                                 compile="on")
+            start = time.perf_counter()
+            compiled(frames, boxes)
+            row[f"compile_s_b{batch}"] = time.perf_counter() - start
+            row[f"compiled_per_s_b{batch}"] = _rate(partial(compiled, frames, boxes), batch,
+                                                    repeats)
     model = build_recognizer(backbone=backbone).train()
     if fast:
         model = model.to(memory_format=torch.channels_last)
@@ -63,12 +79,13 @@ def bench_profile(name: str, *, batches: Sequence[int] = (1, 32), train_batch: i
     images = torch.rand(train_batch, 3, height, width)
     if fast:
         images = images.contiguous(memory_format=torch.channels_last)
-    boxes = torch.tensor([[width * 0.3, height * 0.3, width * 0.6, height * 0.7]] * train_batch)
+    train_boxes = torch.tensor([[width * 0.3, height * 0.3, width * 0.6, height * 0.7]]
+                               * train_batch)
     labels = torch.randint(0, 27, (train_batch,))
 
     def step() -> None:
         with torch.autocast("cpu", torch.bfloat16, enabled=fast):
-            out = model(images, boxes)
+            out = model(images, train_boxes)
         loss = torch.nn.functional.cross_entropy(out.logits.float(), labels)
         optimizer.zero_grad()
         loss.backward()
@@ -80,10 +97,11 @@ def bench_profile(name: str, *, batches: Sequence[int] = (1, 32), train_batch: i
 
 
 def bench_recognizer(profiles: Sequence[str] = ("default", "paper"), *, repeats: int = 3,
-                     fast: bool = True) -> dict[str, Any]:
+                     fast: bool = True, compile: bool = False) -> dict[str, Any]:
     """:func:`bench_profile` for each profile (paper: fewer repeats, training batch 4)."""
     rows = [bench_profile(name, repeats=repeats if name == "default" else 1,
-                          train_batch=16 if name == "default" else 4, fast=fast)
+                          train_batch=16 if name == "default" else 4, fast=fast,
+                          compile=compile)
             for name in profiles]
     return {"benchmark": "recognizer", "threads": torch.get_num_threads(),
             "torch": torch.__version__, "results": rows}
@@ -100,4 +118,10 @@ def format_recognizer(result: dict[str, Any]) -> str:
             f"{row['inference_per_s_b32']:.1f} at 32 (torchvision trunk "
             f"{row['torchvision_per_s_b32']:.1f}, ratio {row['ratio_b32']:.2f}); "
             f"training {row['train_per_s']:.1f} img/s (batch {row['train_batch']})")
+        if "compiled_per_s_b32" in row:
+            lines.append(
+                f"    compiled: {row['compiled_per_s_b1']:.1f} img/s at batch 1, "
+                f"{row['compiled_per_s_b32']:.1f} at 32 (ratio to torchvision "
+                f"{row['compiled_per_s_b32'] / row['torchvision_per_s_b32']:.2f}; compile "
+                f"{row['compile_s_b1']:.0f} s + {row['compile_s_b32']:.0f} s)")
     return "\n".join(lines)

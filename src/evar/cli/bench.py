@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from evar.cli.parsing import int_list, positive_float
+from evar.cli.parsing import add_compile_argument, compile_mode, int_list, positive_float
 from evar.evidence import FUSION_RULES
 from evar.fileio import atomic_write_json
 
@@ -57,8 +57,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     recognizer = kinds.add_parser(
         "recognizer", help="recognizer images/s (inference, training) vs plain torchvision",
         description=(
-            "Images per second of the query-box recognizer for inference (batch 1 and 32) and "
-            "a training step, at the default (ResNet-18, 256x320) and paper (ResNet-50, "
+            "Images per second of the query-box recognizer for inference (batch 1 and 32, "
+            "through evar's predictor on uint8 frames; eager and, with --compile, compiled) "
+            "and a training step, at the default (ResNet-18, 256x320) and paper (ResNet-50, "
             "640x800) profiles, next to the plain torchvision ResNet on the same input."),
     )
     recognizer.add_argument("--profiles", default="default,paper",
@@ -66,6 +67,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     recognizer.add_argument("--fp32", action="store_true",
                             help="plain fp32 instead of channels_last + bf16 autocast")
     recognizer.add_argument("--repeats", type=int, default=3, help="timed repeats (default 3)")
+    add_compile_argument(recognizer)
     recognizer.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
     recognizer.set_defaults(func=run_recognizer)
 
@@ -102,12 +104,14 @@ def run_recognizer(args: argparse.Namespace) -> int:
     """Run the recognizer benchmark."""
     from evar.bench.recognizer import PROFILES, bench_recognizer, format_recognizer
     from evar.errors import UnknownNameError
+    from evar.recognition.inference import resolve_compile
 
     profiles = [p for p in args.profiles.split(",") if p]
     for name in profiles:
         if name not in PROFILES:
             raise UnknownNameError("profile", name, list(PROFILES))
-    result = bench_recognizer(profiles, repeats=max(1, args.repeats), fast=not args.fp32)
+    result = bench_recognizer(profiles, repeats=max(1, args.repeats), fast=not args.fp32,
+                              compile=resolve_compile(compile_mode(args)))
     print(format_recognizer(result))
     if args.json:
         print(f"wrote {atomic_write_json(args.json, result)}")

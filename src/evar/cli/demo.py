@@ -1,8 +1,9 @@
 """``evar demo``: the main job on the embedded default.
 
-Until the agents and the evaluator exist it shows what does: a worked fusion example, the
-procedural world (preview PNGs, the shipped test split's statistics, one replayed episode) and
-a short fusion benchmark.
+A worked fusion example; the procedural world (preview PNGs, the shipped test split's
+statistics, one replayed episode with the shipped recognizer's per-step and fused opinions);
+then every agent with both shipped recognizers on the shipped test episodes, Tables 1 and 2,
+and the HTML report.
 """
 
 from __future__ import annotations
@@ -15,12 +16,14 @@ import torch
 # torchvision must load its extension before MuJoCo creates an EGL context (after, it segfaults)
 import torchvision  # noqa: F401
 
+from evar.cli.parsing import add_compile_argument, compile_mode, seed_list
 from evar.evidence import FUSION_RULES, fuse, opinion
 
 CLASSES = ("chair", "stool", "seating")
 REPO_ROOT = Path(__file__).resolve().parents[3]
 
 
+SHIPPED_RECOGNIZERS = ("evidential", "softmax")
 DEMO_EPISODES = 600  # the first 20 test apartments; --full runs all 2,700
 
 
@@ -33,13 +36,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "replayed test episode with the shipped recognizer's per-step and fused opinions; "
             f"then every agent (single-view, random, fixation) evaluated on the first "
             f"{DEMO_EPISODES} shipped test episodes (20 apartments; --full: all 2,700) with "
-            "the shipped evidential recognizer, Tables 1 and 2 printed, and the HTML report "
-            "written to OUT/report/index.html."),
+            "the shipped evidential and softmax recognizers, Tables 1 and 2 printed, and the "
+            "HTML report written to OUT/report/index.html."),
     )
     demo.add_argument("--out", type=Path, default=Path("out/demo"),
                       help="output directory (default out/demo)")
     demo.add_argument("--full", action="store_true", help="evaluate on the whole test split")
+    demo.add_argument("--seeds", type=seed_list, default=[0],
+                      help="comma-separated seeds, e.g. 0,1,2,3,4 (default 0)")
     demo.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    add_compile_argument(demo)
     demo.set_defaults(func=run_demo)
 
 
@@ -115,7 +121,7 @@ def recognize_steps(episode_id: str, episodes_file: Path) -> None:
 
     from evar.evidence import RunningFusion
     from evar.recognition.checkpoint import load_recognizer
-    from evar.recognition.evaluate import predict
+    from evar.recognition.inference import predict
     from evar.world.categories import CATEGORIES
     from evar.world.env import make_env
 
@@ -149,8 +155,10 @@ def recognize_steps(episode_id: str, episodes_file: Path) -> None:
     print()
 
 
-def evaluate_agents(out: Path, *, full: bool, workers: int) -> None:
-    """Every heuristic agent on the test split (or its first DEMO_EPISODES), then the report."""
+def evaluate_agents(out: Path, *, full: bool, workers: int, seeds: list[int],
+                    compile: str) -> None:
+    """Every heuristic agent with each shipped recognizer on the test split (or its first
+    DEMO_EPISODES), then the report."""
     import time
 
     from evar.evaluation.report import build_report
@@ -158,15 +166,19 @@ def evaluate_agents(out: Path, *, full: bool, workers: int) -> None:
     from evar.evaluation.tables import report_markdown
     from evar.fileio import atomic_write_json
 
-    checkpoint = REPO_ROOT / "checkpoints" / "recognizer-evidential.safetensors"
     episodes = REPO_ROOT / "data" / "episodes" / "test.json.gz"
     limit = None if full else DEMO_EPISODES
     print(f"== Evaluation: {'all' if full else f'the first {DEMO_EPISODES}'} test episodes, "
-          "agents single-view, random, fixation ==")
+          f"agents single-view, random, fixation, seeds {','.join(map(str, seeds))} ==")
     start = time.perf_counter()
     results = out / ("results-full.json" if full else "results.json")
-    rows = evaluate(episodes, ["single-view", "random", "fixation"], checkpoint, limit=limit,
-                    workers=max(1, workers), parts_dir=results.with_name(results.name + ".parts"))
+    rows = []
+    for recognizer in SHIPPED_RECOGNIZERS:
+        checkpoint = REPO_ROOT / "checkpoints" / f"recognizer-{recognizer}.safetensors"
+        parts = results.with_name(f"{results.name}.{recognizer}.parts")
+        rows += evaluate(episodes, ["single-view", "random", "fixation"], checkpoint,
+                         limit=limit, seeds=seeds, workers=max(1, workers), parts_dir=parts,
+                         compile=compile)
     atomic_write_json(results, rows)
     print(report_markdown(rows))
     written = build_report(rows, out / "report")
@@ -176,7 +188,9 @@ def evaluate_agents(out: Path, *, full: bool, workers: int) -> None:
 
 def run_demo(args: argparse.Namespace) -> int:
     """Fusion example, world tour, evaluation of every agent, report."""
+    mode = compile_mode(args)
     fusion_example()
     world_tour(args.out)
-    evaluate_agents(args.out, full=args.full, workers=args.workers)
+    evaluate_agents(args.out, full=args.full, workers=args.workers, seeds=args.seeds,
+                    compile=mode)
     return 0

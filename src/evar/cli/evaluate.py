@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from evar.cli.parsing import seed_list
+from evar.cli.parsing import add_compile_argument, compile_mode, seed_list
 
 DEFAULT_CHECKPOINTS = {"evidential": Path("checkpoints/recognizer-evidential.safetensors"),
                        "softmax": Path("checkpoints/recognizer-softmax.safetensors")}
@@ -36,6 +36,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--limit", type=int, help="first N episodes only")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--json", required=True, type=Path, help="output JSON")
+    add_compile_argument(parser)
     parser.set_defaults(func=run_eval)
 
 
@@ -44,11 +45,12 @@ def run_eval(args: argparse.Namespace) -> int:
     from evar.evaluation.runner import evaluate
     from evar.fileio import atomic_write_json, check_writable
 
+    mode = compile_mode(args)
     check_writable(args.json.parent)  # before any rollout
     checkpoint = args.recognizer_checkpoint or DEFAULT_CHECKPOINTS[args.recognizer]
     rows = evaluate(args.episodes, [a for a in args.agents.split(",") if a], checkpoint,
                     seeds=args.seeds, fusions=[f for f in args.fusions.split(",") if f],
-                    limit=args.limit, workers=max(1, args.workers),
+                    limit=args.limit, workers=max(1, args.workers), compile=mode,
                     parts_dir=args.json.with_name(args.json.name + ".parts"))
     atomic_write_json(args.json, rows)
     print(f"{'agent':<12}{'fusion':<9}{'easy':>7}{'moderate':>9}{'hard':>7}{'all':>7}"

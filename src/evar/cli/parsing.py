@@ -47,3 +47,21 @@ def positive_float(text: str) -> float:
     if not value > 0:
         raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
     return value
+
+
+def add_compile_argument(parser: argparse.ArgumentParser) -> None:
+    """``--compile auto|on|off`` (default ``$EVAR_COMPILE``, else ``auto``)."""
+    parser.add_argument(
+        "--compile", metavar="auto|on|off", default=None,
+        help="torch.compile the recognizer: ~3x faster inference after a ~30 s compile per "
+             "process; auto = when a C++ compiler is installed (default $EVAR_COMPILE, else "
+             "auto)")
+
+
+def compile_mode(args: argparse.Namespace) -> str:
+    """The ``--compile`` value, checked (``ConfigError`` names the valid ones)."""
+    from evar.recognition.inference import compile_mode_default, resolve_compile
+
+    mode = args.compile or compile_mode_default()
+    resolve_compile(mode)  # validates
+    return mode

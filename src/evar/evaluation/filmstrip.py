@@ -15,7 +15,7 @@ from evar.agents.policies import make_agent
 from evar.evaluation.rollout import agent_rng
 from evar.evidence import RunningFusion
 from evar.fileio import atomic_write_bytes
-from evar.recognition.evaluate import predict
+from evar.recognition.inference import predict
 from evar.recognition.model import QueryBoxRecognizer
 from evar.world.categories import CATEGORIES
 from evar.world.env import EPISODE_STEPS, make_env

@@ -16,8 +16,7 @@ import numpy as np
 
 from evar.agents.policies import make_agent
 from evar.fileio import atomic_write_npz
-from evar.recognition.evaluate import predict
-from evar.recognition.model import QueryBoxRecognizer
+from evar.recognition.inference import Predictor
 from evar.world.env import EPISODE_STEPS, make_env
 from evar.world.episodes import Episode
 
@@ -67,7 +66,7 @@ def agent_rng(agent: str, seed: int, episode_id: str) -> np.random.Generator:
 
 
 def rollout(episodes: Sequence[Episode], agent_name: str, seed: int,
-            recognizer: QueryBoxRecognizer, height: int, width: int) -> Records:
+            predictor: Predictor, height: int, width: int) -> Records:
     """Roll ``agent_name`` over ``episodes`` (grouped by apartment) and recognise every view.
 
     ``single-view`` stops after the first observation; its later steps repeat the first.
@@ -97,7 +96,7 @@ def rollout(episodes: Sequence[Episode], agent_name: str, seed: int,
                     obs, _, _, _, info = env.step(int(actions[i, t]))
     finally:
         env.close()
-    out = predict(recognizer, images.reshape(-1, height, width, 3), boxes.reshape(-1, 4))
+    out = predictor(images.reshape(-1, height, width, 3), boxes.reshape(-1, 4))
     num_classes = out["belief"].shape[1]
     belief = out["belief"].reshape(count, steps, num_classes)
     uncertainty = out["uncertainty"].reshape(count, steps)

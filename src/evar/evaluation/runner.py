@@ -1,8 +1,10 @@
 """``evar eval``: every agent over every episode for every seed, in resumable chunks.
 
 Inputs are validated before any rollout starts. Each (agent, seed, chunk) is saved under
-``PARTS_DIR/`` as it finishes; a rerun skips finished chunks. The results JSON is written
-atomically at the end, so an interrupted run never corrupts a finished file.
+``PARTS_DIR/`` as it finishes; a rerun skips finished chunks. An agent whose actions do not
+depend on the seed (single-view, fixation) is rolled out once, under the first seed, and
+that rollout stands for every seed (its standard error is then 0). The results JSON is
+written atomically at the end, so an interrupted run never corrupts a finished file.
 """
 
 from __future__ import annotations
@@ -15,12 +17,13 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
-from evar.agents.policies import AGENTS
+from evar.agents.policies import AGENTS, make_agent
 from evar.errors import DataFileError, UnknownNameError
 from evar.evaluation.metrics import summarize
 from evar.evaluation.rollout import Records, rollout
 from evar.evidence import FUSION_RULES
 from evar.recognition.checkpoint import load_recognizer
+from evar.recognition.inference import Predictor
 from evar.world.categories import CATEGORIES, NUM_CLASSES
 from evar.world.episodes import Episode, load_episodes
 
@@ -32,12 +35,23 @@ def _chunks(episodes: Sequence[Episode]) -> list[list[Episode]]:
     return [ordered[i:i + CHUNK] for i in range(0, len(ordered), CHUNK)]
 
 
-def _job(args: tuple[str, list[Episode], str, int, Path]) -> Path:
-    checkpoint, episodes, agent, seed, path = args
+_PREDICTORS: dict[tuple[str, str], tuple[Predictor, tuple[int, int]]] = {}
+
+
+def _predictor(checkpoint: str, compile: str) -> tuple[Predictor, tuple[int, int]]:
+    """This process's predictor for ``checkpoint``: loaded (and compiled) once, not per chunk."""
+    key = (checkpoint, compile)
+    if key not in _PREDICTORS:
+        model, meta = load_recognizer(checkpoint)
+        _PREDICTORS[key] = Predictor(model, compile=compile), tuple(meta["resolution"])
+    return _PREDICTORS[key]
+
+
+def _job(args: tuple[str, str, list[Episode], str, int, Path]) -> Path:
+    checkpoint, compile, episodes, agent, seed, path = args
     torch.set_num_threads(1)
-    model, meta = load_recognizer(checkpoint)
-    height, width = meta["resolution"]
-    rollout(episodes, agent, seed, model, height, width).save(path)
+    predictor, (height, width) = _predictor(checkpoint, compile)
+    rollout(episodes, agent, seed, predictor, height, width).save(path)
     return path
 
 
@@ -61,21 +75,28 @@ def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoint: Path
 def evaluate(episodes_path: Path, agents: Sequence[str], checkpoint: Path, *,
              seeds: Sequence[int] = (0,), fusions: Sequence[str] = tuple(FUSION_RULES),
              limit: int | None = None, workers: int = 1, parts_dir: Path,
-             progress: bool = True) -> list[dict[str, Any]]:
-    """Roll out, then summarise one row per (recognizer, agent, fusion)."""
+             compile: str = "off", progress: bool = True) -> list[dict[str, Any]]:
+    """Roll out, then summarise one row per (recognizer, agent, fusion).
+
+    ``compile`` (``auto``/``on``/``off``) is :class:`Predictor`'s: compiled inference is
+    ~3x faster and agrees with eager to bf16 rounding.
+    """
     episodes, info = validate_inputs(episodes_path, agents, checkpoint, fusions)
     episodes = episodes[:limit] if limit else episodes
     chunks = _chunks(episodes)
     parts_dir.mkdir(parents=True, exist_ok=True)
     jobs, paths = [], {}
     for agent in agents:
+        stochastic = make_agent(agent).stochastic
         for seed in seeds:
+            rollout_seed = seed if stochastic else seeds[0]
             for index, chunk in enumerate(chunks):
-                path = parts_dir / f"{agent}-s{seed}-c{index:04d}.npz"
+                path = parts_dir / f"{agent}-s{rollout_seed}-c{index:04d}.npz"
                 paths[(agent, seed, index)] = path
-                if not path.exists():
-                    jobs.append((str(checkpoint), chunk, agent, seed, path))
-    bar = tqdm(total=len(paths), initial=len(paths) - len(jobs), desc="eval chunks",
+                if rollout_seed == seed and not path.exists():
+                    jobs.append((str(checkpoint), compile, chunk, agent, seed, path))
+    total = len(set(paths.values()))
+    bar = tqdm(total=total, initial=total - len(jobs), desc="eval chunks",
                unit="chunk", disable=not progress)
     if workers > 1 and jobs:
         with multiprocessing.get_context("spawn").Pool(workers) as pool:
@@ -95,5 +116,6 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoint: Path, *,
             row = summarize(runs, agent=agent, recognizer=info["head"], fusion=rule)
             rows.append(row | {"episodes_file": str(episodes_path),
                                "checkpoint": str(checkpoint), "seed_values": list(seeds),
+                               "seeds_share_rollout": not make_agent(agent).stochastic,
                                "episode_ids": [e.episode_id for c in chunks for e in c]})
     return rows

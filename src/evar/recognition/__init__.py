@@ -1,5 +1,6 @@
 """The query-box recognizer: model, training data shards, training, checkpoints, evaluation."""
 
+from evar.recognition.inference import Predictor, predict
 from evar.recognition.model import (
     BACKBONES,
     HEADS,
@@ -12,8 +13,10 @@ from evar.recognition.model import (
 __all__ = [
     "BACKBONES",
     "HEADS",
+    "Predictor",
     "QueryBoxRecognizer",
     "RecognizerConfig",
     "RecognizerOutput",
     "build_recognizer",
+    "predict",
 ]

@@ -9,7 +9,7 @@ from typing import Any
 
 import yaml
 
-from evar.errors import ConfigError
+from evar.errors import ConfigError, require_fields
 from evar.recognition.model import BACKBONES, HEADS, INPUTS
 
 
@@ -80,13 +80,10 @@ class TrainConfig:
             raise ConfigError(f"input must be one of {', '.join(INPUTS)}, got {self.input!r}")
         if self.head not in HEADS:
             raise ConfigError(f"head must be one of {', '.join(HEADS)}, got {self.head!r}")
-        for name in ("iterations", "batch_size", "lr_step", "kl_annealing_steps", "eval_every",
-                     "checkpoint_every", "log_every", "val_limit"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        for name in ("lr", "lr_gamma", "evidence_clamp"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+        require_fields(self, ("iterations", "batch_size", "lr_step", "kl_annealing_steps",
+                              "eval_every", "checkpoint_every", "log_every", "val_limit"),
+                       at_least=1)
+        require_fields(self, ("lr", "lr_gamma", "evidence_clamp"))
         if not 0 <= self.hflip <= 1 or self.box_jitter < 0 or self.color_jitter < 0:
             raise ConfigError("hflip must be in [0, 1]; box_jitter and color_jitter >= 0")
         if self.time_budget_min is not None and self.time_budget_min <= 0:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from evar.errors import ConfigError, EvarError
+from evar.errors import ConfigError, EvarError, require_fields
 from evar.world.occupancy import OccupancyGrid
 
 ACTIONS: tuple[str, ...] = ("move_forward", "turn_left", "turn_right", "look_up", "look_down")
@@ -41,9 +41,7 @@ class AgentConfig:
     camera_height: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("forward_m", "turn_deg", "tilt_deg", "radius", "camera_height"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"AgentConfig.{name} must be > 0, got {getattr(self, name)}")
+        require_fields(self, ("forward_m", "turn_deg", "tilt_deg", "radius", "camera_height"))
         if not 0 <= self.max_tilt_deg < 90:
             raise ConfigError(f"AgentConfig.max_tilt_deg must be in [0, 90), got "
                               f"{self.max_tilt_deg}")

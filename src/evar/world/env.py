@@ -129,6 +129,7 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         })
         self.action_space = spaces.Discrete(len(ACTIONS))
         self.episode: Episode | None = None
+        self._scene: tuple[Apartment, Renderer] | None = None
         self._pose = AgentPose(0.0, 0.0, 0.0)
         self._step = 0
         self._box = np.zeros(4, dtype=np.float32)
@@ -199,6 +200,7 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
                             "file was made by another generator version")
         self.episode = episode
         renderer.set_target(episode.target_id)
+        self._scene = (apartment, renderer)  # fixed for the episode: no lookup per step
         x, y, _ = episode.start_position
         self._pose = AgentPose(x, y, episode.start_yaw, 0.0)
         self._step = 0
@@ -212,8 +214,8 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         if self._step >= EPISODE_STEPS - 1:
             raise EvarError("step() called after the episode terminated; call reset()")
         index = action_index(action.item() if isinstance(action, np.ndarray) else action)
-        apartment, renderer = self._apartment(self.episode.split, self.episode.apartment_seed)
-        renderer.set_target(self.episode.target_id)
+        assert self._scene is not None
+        apartment, renderer = self._scene
         self._pose, collided = step_pose(self._pose, index, apartment.grid, self.agent)
         self._step += 1
         observation, info = self._observe(renderer, apartment, collided=collided)
@@ -254,7 +256,8 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         return self._rgb if self.render_mode == "rgb_array" else None
 
     def close(self) -> None:
-        """Free every renderer."""
+        """Free every renderer; the next call must be :meth:`reset`."""
+        self.episode, self._scene = None, None
         for _, renderer in self._cache.values():
             renderer.close()
         self._cache.clear()

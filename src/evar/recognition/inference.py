@@ -1,0 +1,133 @@
+"""Batch inference of a recognizer on uint8 frames: the one path that evaluation, the demo
+and the filmstrips use.
+
+:class:`Predictor` folds BatchNorm, switches to channels_last + bf16 autocast and, when asked,
+compiles the network with ``torch.compile`` (Inductor with weight freezing: about 3x the eager
+rate on a CPU with AMX, after a one-off compile of ~30 s per process). Compiled inference runs
+fixed-size batches (the last one padded) so that the graph compiles once.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import warnings
+from typing import Literal
+
+import numpy as np
+import torch
+
+from evar.errors import ConfigError
+from evar.recognition.model import QueryBoxRecognizer, RecognizerOutput
+
+CompileMode = Literal["auto", "on", "off"]
+COMPILE_MODES: tuple[str, ...] = ("auto", "on", "off")
+COMPILE_ENV = "EVAR_COMPILE"
+
+
+def compile_mode_default() -> str:
+    """``$EVAR_COMPILE`` if set (``auto``, ``on`` or ``off``), else ``auto``."""
+    mode = os.environ.get(COMPILE_ENV, "auto").strip().lower()
+    if mode not in COMPILE_MODES:
+        raise ConfigError(f"{COMPILE_ENV}={mode!r}: expected one of {', '.join(COMPILE_MODES)}")
+    return mode
+
+
+def resolve_compile(mode: str) -> bool:
+    """Whether to compile: ``on``/``off`` as said; ``auto`` when a C++ compiler is on PATH
+    (Inductor generates C++ on the CPU)."""
+    if mode not in COMPILE_MODES:
+        raise ConfigError(f"compile mode {mode!r}: expected one of {', '.join(COMPILE_MODES)}")
+    if mode == "auto":
+        return any(shutil.which(name) for name in ("g++", "c++", "clang++"))
+    return mode == "on"
+
+
+class Predictor:
+    """Opinions of one recognizer for batches of uint8 images [N, H, W, 3] and boxes [N, 4].
+
+    Runs a :meth:`~QueryBoxRecognizer.fused` copy (``model`` itself is left as it is).
+    With ``compile="auto"`` a failed compilation falls back to eager with one warning.
+    """
+
+    def __init__(self, model: QueryBoxRecognizer, *, batch_size: int = 32,
+                 channels_last: bool = True, bf16: bool = True,
+                 compile: CompileMode | str = "off") -> None:
+        if batch_size < 1:
+            raise ConfigError(f"batch_size must be >= 1, got {batch_size}")
+        self.head = model.config.head
+        self.batch_size = batch_size
+        self.channels_last = channels_last
+        self.bf16 = bf16
+        self._strict = compile == "on"
+        net = model if model.is_fused else model.fused()  # BatchNorm folded: ~1.4x faster
+        self._eager = net.to(memory_format=torch.channels_last) if channels_last else net
+        self._compiled = (torch.compile(self._eager, dynamic=False, options={"freezing": True})
+                          if resolve_compile(compile) else None)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether batches go through the compiled graph."""
+        return self._compiled is not None
+
+    @torch.no_grad()
+    def __call__(self, images: np.ndarray, boxes: np.ndarray) -> dict[str, np.ndarray]:
+        """``belief`` [N, K], ``uncertainty`` [N], ``probability`` [N, K] (evidential:
+        alpha / S; softmax: the softmax) and ``error_score`` [N] (evidential: u; softmax:
+        one minus the top probability), all float32."""
+        parts: dict[str, list[np.ndarray]] = {"belief": [], "uncertainty": [], "probability": []}
+        for start in range(0, len(images), self.batch_size):
+            x = torch.from_numpy(np.ascontiguousarray(images[start:start + self.batch_size]))
+            b = torch.from_numpy(np.asarray(boxes[start:start + self.batch_size], np.float32))
+            out = self._forward(x.permute(0, 3, 1, 2).float() / 255.0, b)
+            if out.evidence is not None:
+                alpha = out.evidence.float() + 1
+                probability = alpha / alpha.sum(-1, keepdim=True)
+            else:
+                probability = out.belief.float()
+            parts["belief"].append(out.belief.float().numpy())
+            parts["uncertainty"].append(out.uncertainty.float().numpy())
+            parts["probability"].append(probability.numpy())
+        result = {k: np.concatenate(v) for k, v in parts.items()}
+        if self.head == "softmax":
+            result["error_score"] = 1.0 - result["probability"].max(axis=1)
+        else:
+            result["error_score"] = result["uncertainty"]
+        return result
+
+    def _forward(self, x: torch.Tensor, boxes: torch.Tensor) -> RecognizerOutput:
+        count = len(x)
+        if self._compiled is not None and count < self.batch_size:  # one static shape
+            pad = self.batch_size - count
+            x = torch.cat([x, x[-1:].expand(pad, -1, -1, -1)])
+            boxes = torch.cat([boxes, boxes[-1:].expand(pad, -1)])
+        if self.channels_last:
+            x = x.contiguous(memory_format=torch.channels_last)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
+            out = self._run(x, boxes)
+        evidence = None if out.evidence is None else out.evidence[:count]
+        return RecognizerOutput(out.logits[:count], evidence, out.belief[:count],
+                                out.uncertainty[:count])
+
+    def _run(self, x: torch.Tensor, boxes: torch.Tensor) -> RecognizerOutput:
+        if self._compiled is None:
+            return self._eager(x, boxes)
+        try:
+            return self._compiled(x, boxes)
+        except ValueError:  # bad input (NaN, shapes): the model's own message
+            raise
+        except Exception as error:  # any compiler failure: eager is exact
+            if self._strict:
+                raise
+            warnings.warn(f"torch.compile failed ({type(error).__name__}); running eager",
+                          RuntimeWarning, stacklevel=3)
+            self._compiled = None
+            return self._eager(x, boxes)
+
+
+def predict(model: QueryBoxRecognizer, images: np.ndarray, boxes: np.ndarray, *,
+            batch_size: int = 32, channels_last: bool = True, bf16: bool = True
+            ) -> dict[str, np.ndarray]:
+    """One-off eager :class:`Predictor` call (see its ``__call__`` for the outputs)."""
+    return Predictor(model, batch_size=batch_size, channels_last=channels_last,
+                     bf16=bf16)(images, boxes)

@@ -1,0 +1,109 @@
+import numpy as np
+import pytest
+import torch
+
+from evar.errors import ConfigError
+from evar.recognition.inference import Predictor, compile_mode_default, predict, resolve_compile
+from evar.recognition.model import build_recognizer
+
+
+@pytest.fixture(scope="module")
+def frames():
+    rng = np.random.default_rng(0)
+    images = rng.integers(0, 256, (5, 64, 80, 3), dtype=np.uint8)
+    boxes = np.array([[10, 10, 40, 50], [0, 0, 80, 64], [30, 20, 31, 21], [5, 5, 5, 30],
+                      [60, 40, 79, 63]], np.float32)
+    return images, boxes
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return build_recognizer().eval()
+
+
+def test_outputs_do_not_depend_on_batching(model, frames):
+    whole = predict(model, *frames, batch_size=5, bf16=False)
+    split = predict(model, *frames, batch_size=2, bf16=False)
+    for key in ("belief", "uncertainty", "probability", "error_score"):
+        assert whole[key].dtype == np.float32 and len(whole[key]) == 5
+        np.testing.assert_allclose(split[key], whole[key], atol=1e-5)
+    assert whole["uncertainty"][3] == 1.0  # zero-area box: vacuous
+    np.testing.assert_allclose(whole["probability"].sum(1), 1.0, atol=1e-5)
+
+
+def test_static_batches_pad_the_last_one(model, frames):
+    """The compiled path pads to batch_size; padded rows never reach the caller."""
+    reference = predict(model, *frames, batch_size=4, bf16=False)
+    predictor = Predictor(model, batch_size=4, bf16=False)
+    calls = []
+
+    def static(x, b):
+        calls.append(len(x))
+        return predictor._eager(x, b)
+
+    predictor._compiled = static
+    out = predictor(*frames)
+    assert calls == [4, 4]  # 5 frames: one full batch and one padded from 1 to 4
+    np.testing.assert_allclose(out["belief"], reference["belief"], atol=1e-5)
+
+
+def test_a_failed_compile_falls_back_to_eager_once(model, frames):
+    reference = predict(model, *frames, bf16=False)
+    predictor = Predictor(model, bf16=False)
+
+    def broken(x, b):
+        raise RuntimeError("no compiler")
+
+    predictor._compiled = broken
+    with pytest.warns(RuntimeWarning, match="torch.compile failed"):
+        out = predictor(*frames)
+    assert not predictor.compiled
+    np.testing.assert_allclose(out["belief"], reference["belief"], atol=1e-5)
+    strict = Predictor(model, bf16=False)
+    strict._compiled, strict._strict = broken, True
+    with pytest.raises(RuntimeError, match="no compiler"):
+        strict(*frames)
+
+
+def test_nan_input_is_refused_not_swallowed(model, frames):
+    images, boxes = frames
+    predictor = Predictor(model, bf16=False)
+    predictor._compiled = predictor._eager
+    with pytest.raises(ValueError, match="NaN"):
+        predictor(images, np.full_like(boxes, np.nan))
+
+
+def test_compile_modes(monkeypatch):
+    assert resolve_compile("off") is False and resolve_compile("on") is True
+    with pytest.raises(ConfigError, match="auto, on, off"):
+        resolve_compile("fast")
+    monkeypatch.setenv("EVAR_COMPILE", "sometimes")
+    with pytest.raises(ConfigError, match="EVAR_COMPILE"):
+        compile_mode_default()
+    monkeypatch.setenv("EVAR_COMPILE", "OFF")
+    assert compile_mode_default() == "off"
+    monkeypatch.setenv("PATH", "")
+    assert resolve_compile("auto") is False  # no C++ compiler on PATH
+
+
+@pytest.mark.slow
+def test_compiled_matches_eager(model, frames):
+    eager = predict(model, *frames)
+    predictor = Predictor(model, batch_size=4, compile="on")
+    out = predictor(*frames)
+    assert predictor.compiled
+    np.testing.assert_allclose(out["belief"], eager["belief"], atol=2e-2)
+    np.testing.assert_allclose(out["uncertainty"], eager["uncertainty"], atol=2e-2)
+
+
+def test_bench_profile_reports_ours_and_torchvision(monkeypatch):
+    from evar.bench import recognizer as bench
+
+    monkeypatch.setitem(bench.PROFILES, "tiny", ("resnet18", 64, 80))
+    row = bench.bench_profile("tiny", batches=(1, 2), train_batch=2, repeats=1)
+    for batch in (1, 2):
+        assert row[f"inference_per_s_b{batch}"] > 0 and row[f"torchvision_per_s_b{batch}"] > 0
+        assert row[f"ratio_b{batch}"] == pytest.approx(
+            row[f"inference_per_s_b{batch}"] / row[f"torchvision_per_s_b{batch}"])
+    assert "compiled_per_s_b2" not in row and row["train_per_s"] > 0

@@ -1,0 +1,23 @@
+import pytest
+
+from evar.agents.collect import CollectConfig
+from evar.errors import ConfigError
+from evar.recognition.config import TrainConfig
+from evar.world.agent import AgentConfig
+
+
+@pytest.mark.parametrize(("build", "message"), [
+    (lambda: AgentConfig(turn_deg=0.0), "AgentConfig.turn_deg must be > 0, got 0.0"),
+    (lambda: AgentConfig(radius=-0.1), "AgentConfig.radius must be > 0, got -0.1"),
+    (lambda: CollectConfig(shards=0), "CollectConfig.shards must be >= 1, got 0"),
+    (lambda: TrainConfig(batch_size=0), "TrainConfig.batch_size must be >= 1, got 0"),
+    (lambda: TrainConfig(lr=float("nan")), "TrainConfig.lr must be > 0, got nan"),
+])
+def test_config_fields_are_checked_by_name(build, message):
+    with pytest.raises(ConfigError) as error:
+        build()
+    assert str(error.value) == message
+
+
+def test_valid_defaults_pass():
+    AgentConfig(), CollectConfig(), TrainConfig()
