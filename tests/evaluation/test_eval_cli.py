@@ -46,6 +46,11 @@ def test_bad_input_is_caught_before_rollouts(tiny, capsys):
                      "--recognizer-checkpoint", str(ckpt), "--json", str(out)])
         err = capsys.readouterr().err
         assert code == 2 and err.count("\n") == 1 and message in err
+    capsys.readouterr()
+    code = main(["eval", "--episodes", str(episodes), "--recognizer-checkpoint", str(checkpoint),
+                 "--json", str(out), "--compile", "always"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "compile mode 'always'" in err
     assert out.read_text() == "[]"
     assert not (root / "keep.json.parts").exists() or not any(
         (root / "keep.json.parts").iterdir())
@@ -65,11 +70,19 @@ def test_report_tables(tiny, capsys):
     for name in ("success_by_step", "uncertainty_by_difficulty", "uncertainty_by_step",
                  "success_by_category", "distance_and_actions"):
         assert (root / "report" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    softmax = root / "softmax.json"  # rows of another recognizer, as a second file
+    softmax.write_text(json.dumps([r | {"recognizer": "softmax"}
+                                   for r in json.loads(results.read_text())]))
+    assert main(["report", str(results), str(softmax), "--out", str(root / "both"),
+                 "--filmstrips", "0"]) == 0
+    both = (root / "both" / "tables.md").read_text()
+    assert "| Ours + Fixation (ours" in both and "| Softmax + Fixation (ours" in both
     bad = root / "bad.json"
     bad.write_text("{}")
     capsys.readouterr()
-    assert main(["report", str(bad), "--out", str(root / "r2")]) == 2
-    assert "not an `evar eval` results list" in capsys.readouterr().err
+    assert main(["report", str(results), str(bad), "--out", str(root / "r2")]) == 2
+    assert "bad.json: not an `evar eval` results list" in capsys.readouterr().err
+    assert not (root / "r2").exists()
 
 
 def test_unwritable_output_is_refused_before_rollouts(tiny, tmp_path, capsys):

@@ -1,4 +1,4 @@
-"""``evar report``: the paper's tables from an ``evar eval`` JSON."""
+"""``evar report``: the paper's tables from one or more ``evar eval`` JSON files."""
 
 from __future__ import annotations
 
@@ -19,7 +19,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "replay a few episodes per difficulty as filmstrips (PNG and GIF), and write the "
             "static OUT/index.html."),
     )
-    parser.add_argument("results", type=Path, help="JSON written by `evar eval`")
+    parser.add_argument("results", type=Path, nargs="+",
+                        help="JSON written by `evar eval` (several: their rows together, e.g. "
+                             "one per recognizer)")
     parser.add_argument("--out", required=True, type=Path, help="output directory")
     parser.add_argument("--filmstrips", type=int, default=2,
                         help="episode filmstrips per difficulty level (default 2; 0: none)")
@@ -31,14 +33,18 @@ def run_report(args: argparse.Namespace) -> int:
     from evar.errors import DataFileError
     from evar.evaluation.tables import report_markdown
 
-    try:
-        rows = json.loads(args.results.read_text())
-    except FileNotFoundError:
-        raise DataFileError(f"{args.results}: results file does not exist") from None
-    except json.JSONDecodeError as error:
-        raise DataFileError(f"{args.results}: not valid JSON ({error})") from None
-    if not isinstance(rows, list) or not all(isinstance(r, dict) and "top1" in r for r in rows):
-        raise DataFileError(f"{args.results}: not an `evar eval` results list")
+    rows = []
+    for path in args.results:
+        try:
+            part = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise DataFileError(f"{path}: results file does not exist") from None
+        except json.JSONDecodeError as error:
+            raise DataFileError(f"{path}: not valid JSON ({error})") from None
+        if not isinstance(part, list) or not all(isinstance(r, dict) and "top1" in r
+                                                 for r in part):
+            raise DataFileError(f"{path}: not an `evar eval` results list")
+        rows += part
     from evar.evaluation.report import build_report
 
     print(report_markdown(rows))
