@@ -11,9 +11,9 @@ STAMP  := $(VENV)/.evar-installed
 APT_PACKAGES := libegl1 libgl1-mesa-dri libegl-mesa0 libosmesa6
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test install system-deps browser clean
+.PHONY: demo test install system-deps compiler browser clean
 
-demo: install
+demo: install compiler
 	$(BIN)/evar demo
 
 test: install browser
@@ -44,6 +44,20 @@ system-deps:
 	  else \
 	    echo "MuJoCo rendering needs Debian packages; run: sudo apt-get install -y $$missing"; \
 	    exit 1; \
+	  fi; \
+	fi
+
+# A C++ compiler and Python's headers let torch.compile build the recognizer's CPU kernels
+# (~3x faster inference in `evar demo`/`evar eval`); without them evar runs eager.
+compiler:
+	@missing=$$(command -v g++ >/dev/null || echo g++; \
+	  $(BIN)/python -c "import sysconfig, os, sys; sys.exit(not os.path.isfile(sysconfig.get_paths()['include'] + '/Python.h'))" || echo python3-dev); \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "installing Debian packages for torch.compile:" $$missing; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	  else \
+	    echo "for faster inference (torch.compile) run: sudo apt-get install -y $$missing"; \
 	  fi; \
 	fi
 

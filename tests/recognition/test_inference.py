@@ -1,3 +1,5 @@
+import sysconfig
+
 import numpy as np
 import pytest
 import torch
@@ -74,7 +76,7 @@ def test_nan_input_is_refused_not_swallowed(model, frames):
         predictor(images, np.full_like(boxes, np.nan))
 
 
-def test_compile_modes(monkeypatch):
+def test_compile_modes(monkeypatch, tmp_path):
     assert resolve_compile("off") is False and resolve_compile("on") is True
     with pytest.raises(ConfigError, match="auto, on, off"):
         resolve_compile("fast")
@@ -83,6 +85,10 @@ def test_compile_modes(monkeypatch):
         compile_mode_default()
     monkeypatch.setenv("EVAR_COMPILE", "OFF")
     assert compile_mode_default() == "off"
+    real = sysconfig.get_paths
+    monkeypatch.setattr(sysconfig, "get_paths", lambda: real() | {"include": str(tmp_path)})
+    assert resolve_compile("auto") is False  # no Python.h
+    monkeypatch.undo()
     monkeypatch.setenv("PATH", "")
     assert resolve_compile("auto") is False  # no C++ compiler on PATH
 

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import os
 import shutil
+import sysconfig
 import warnings
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -34,12 +36,14 @@ def compile_mode_default() -> str:
 
 
 def resolve_compile(mode: str) -> bool:
-    """Whether to compile: ``on``/``off`` as said; ``auto`` when a C++ compiler is on PATH
-    (Inductor generates C++ on the CPU)."""
+    """Whether to compile: ``on``/``off`` as said; ``auto`` when a C++ compiler is on PATH and
+    Python's headers are installed (Inductor builds C++ kernels on the CPU)."""
     if mode not in COMPILE_MODES:
         raise ConfigError(f"compile mode {mode!r}: expected one of {', '.join(COMPILE_MODES)}")
     if mode == "auto":
-        return any(shutil.which(name) for name in ("g++", "c++", "clang++"))
+        headers = Path(sysconfig.get_paths()["include"]) / "Python.h"
+        return headers.is_file() and any(shutil.which(name)
+                                         for name in ("g++", "c++", "clang++"))
     return mode == "on"
 
 
