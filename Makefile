@@ -13,7 +13,7 @@ export MUJOCO_GL ?= egl
 
 .PHONY: demo test install system-deps compiler browser clean
 
-demo: install compiler
+demo: compiler
 	$(BIN)/evar demo
 
 test: install browser
@@ -48,14 +48,17 @@ system-deps:
 	fi
 
 # A C++ compiler and Python's headers let torch.compile build the recognizer's CPU kernels
-# (~3x faster inference in `evar demo`/`evar eval`); without them evar runs eager.
-compiler:
-	@missing=$$(command -v g++ >/dev/null || echo g++; \
-	  $(BIN)/python -c "import sysconfig, os, sys; sys.exit(not os.path.isfile(sysconfig.get_paths()['include'] + '/Python.h'))" || echo python3-dev); \
+# (~3x faster inference in `evar demo`/`evar eval`); without them evar runs eager, so a
+# failed install only warns.
+compiler: install
+	@missing=$$(command -v g++ >/dev/null || command -v c++ >/dev/null || echo g++; \
+	  $(BIN)/python -c "import sysconfig, os, sys; sys.exit(not os.path.isfile(sysconfig.get_paths()['include'] + '/Python.h'))" \
+	  || $(BIN)/python -c "import sys; print(f'python{sys.version_info[0]}.{sys.version_info[1]}-dev')"); \
 	if [ -n "$$missing" ]; then \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	    echo "installing Debian packages for torch.compile:" $$missing; \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null) \
+	      || echo "warning: could not install $$missing; evar will run the recognizer eager"; \
 	  else \
 	    echo "for faster inference (torch.compile) run: sudo apt-get install -y $$missing"; \
 	  fi; \

@@ -7,11 +7,12 @@ from evar.world.agent import AgentConfig
 
 
 @pytest.mark.parametrize(("build", "message"), [
-    (lambda: AgentConfig(turn_deg=0.0), "AgentConfig.turn_deg must be > 0, got 0.0"),
-    (lambda: AgentConfig(radius=-0.1), "AgentConfig.radius must be > 0, got -0.1"),
-    (lambda: CollectConfig(shards=0), "CollectConfig.shards must be >= 1, got 0"),
-    (lambda: TrainConfig(batch_size=0), "TrainConfig.batch_size must be >= 1, got 0"),
-    (lambda: TrainConfig(lr=float("nan")), "TrainConfig.lr must be > 0, got nan"),
+    (lambda: AgentConfig(turn_deg=0.0), "AgentConfig.turn_deg must be a number > 0, got 0.0"),
+    (lambda: AgentConfig(radius=-0.1), "AgentConfig.radius must be a number > 0, got -0.1"),
+    (lambda: CollectConfig(shards=0), "CollectConfig.shards must be a number >= 1, got 0"),
+    (lambda: TrainConfig(batch_size=0), "TrainConfig.batch_size must be a number >= 1, got 0"),
+    (lambda: TrainConfig(lr=float("nan")), "TrainConfig.lr must be a number > 0, got nan"),
+    (lambda: TrainConfig(lr="fast"), "TrainConfig.lr must be a number > 0, got 'fast'"),
 ])
 def test_config_fields_are_checked_by_name(build, message):
     with pytest.raises(ConfigError) as error:

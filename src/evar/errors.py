@@ -30,6 +30,11 @@ def require_fields(config: object, names: tuple[str, ...], *, at_least: float | 
     (``None``: not > 0), naming the class, the field and its value."""
     for name in names:
         value = getattr(config, name)
-        if not (value >= at_least if at_least is not None else value > 0):
-            bound = f">= {at_least}" if at_least is not None else "> 0"
-            raise ConfigError(f"{type(config).__name__}.{name} must be {bound}, got {value!r}")
+        bound = f">= {at_least}" if at_least is not None else "> 0"
+        try:
+            valid = value >= at_least if at_least is not None else value > 0
+        except TypeError:
+            valid = False
+        if not valid:
+            raise ConfigError(f"{type(config).__name__}.{name} must be a number {bound}, "
+                              f"got {value!r}")

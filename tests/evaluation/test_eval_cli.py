@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from evar.cli.main import main
 
 
@@ -51,6 +53,10 @@ def test_bad_input_is_caught_before_rollouts(tiny, capsys):
                  "--json", str(out), "--compile", "always"])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "compile mode 'always'" in err
+    with pytest.raises(SystemExit) as exit_info:
+        main(["eval", "--episodes", str(episodes), "--json", str(out), "--seeds", "0,1,0"])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "seeds repeat in '0,1,0'" in err
     assert out.read_text() == "[]"
     assert not (root / "keep.json.parts").exists() or not any(
         (root / "keep.json.parts").iterdir())

@@ -66,6 +66,21 @@ def test_a_failed_compile_falls_back_to_eager_once(model, frames):
     strict._compiled, strict._strict = broken, True
     with pytest.raises(RuntimeError, match="no compiler"):
         strict(*frames)
+    working = Predictor(model, bf16=False)  # once a compiled batch ran, errors are real
+    working._compiled = working._eager
+    working(*frames)
+    working._compiled = broken
+    with pytest.raises(RuntimeError, match="no compiler"):
+        working(*frames)
+
+
+def test_mismatched_or_empty_input(model, frames):
+    images, boxes = frames
+    predictor = Predictor(model)
+    with pytest.raises(ValueError, match="5 images but 4 boxes"):
+        predictor(images, boxes[:4])
+    empty = predictor(images[:0], boxes[:0])
+    assert empty["belief"].shape == (0, 27) and empty["uncertainty"].shape == (0,)
 
 
 def test_nan_input_is_refused_not_swallowed(model, frames):
@@ -94,13 +109,20 @@ def test_compile_modes(monkeypatch, tmp_path):
 
 
 @pytest.mark.slow
-def test_compiled_matches_eager(model, frames):
-    eager = predict(model, *frames)
-    predictor = Predictor(model, batch_size=4, compile="on")
-    out = predictor(*frames)
-    assert predictor.compiled
-    np.testing.assert_allclose(out["belief"], eager["belief"], atol=2e-2)
-    np.testing.assert_allclose(out["uncertainty"], eager["uncertainty"], atol=2e-2)
+def test_compiled_matches_eager_per_model(model, frames):
+    """Frozen weights are per model: two compiled in one process each match their eager."""
+    torch.manual_seed(1)
+    other = build_recognizer().eval()
+    for net in (model, other):
+        eager = predict(net, *frames)
+        predictor = Predictor(net, batch_size=4, compile="on")
+        out = predictor(*frames)
+        assert predictor.compiled
+        np.testing.assert_allclose(out["belief"], eager["belief"], atol=2e-2)
+        np.testing.assert_allclose(out["uncertainty"], eager["uncertainty"], atol=2e-2)
+    images, boxes = frames
+    with pytest.raises(ValueError, match="NaN"):  # through the compiled graph
+        predictor(images[:4], np.full_like(boxes[:4], np.nan))
 
 
 def test_bench_profile_reports_ours_and_torchvision(monkeypatch):

@@ -126,7 +126,7 @@ def test_config_errors(tmp_path):
     with pytest.raises(ConfigError, match="unknown config key 'learning_rate'"):
         load_train_config(path)
     path.write_text("lr: -1\n")
-    with pytest.raises(ConfigError, match="lr must be > 0"):
+    with pytest.raises(ConfigError, match="lr must be a number > 0"):
         load_train_config(path)
 
 

@@ -1,3 +1,5 @@
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -87,6 +89,17 @@ def test_measure_info(episodes):
     environment.close()
     with pytest.raises(EvarError, match="before reset"):  # its renderers are freed
         environment.step(0)
+
+
+def test_failed_reset_leaves_no_stale_episode(episodes):
+    wrong = dataclasses.replace(episodes[1], episode_id="wrong-target", target_id=10_000)
+    environment = make_env([episodes[0], wrong], height=64, width=80, cache_apartments=1)
+    environment.reset(options={"episode_id": episodes[0].episode_id})
+    with pytest.raises(EvarError, match="made by another generator version"):
+        environment.reset(options={"episode_id": "wrong-target"})
+    with pytest.raises(EvarError, match="before reset"):
+        environment.step(0)
+    environment.close()
 
 
 def test_bad_input(env, episodes, tmp_path):

@@ -45,6 +45,11 @@ def run_report(args: argparse.Namespace) -> int:
                                                  for r in part):
             raise DataFileError(f"{path}: not an `evar eval` results list")
         rows += part
+    keys = [(r.get("recognizer"), r.get("agent"), r.get("fusion")) for r in rows]
+    repeated = sorted({k for k in keys if keys.count(k) > 1}, key=str)
+    if repeated:
+        raise DataFileError(f"rows repeat across the results files: {repeated[0]} (give each "
+                            "recognizer's results once)")
     from evar.evaluation.report import build_report
 
     print(report_markdown(rows))

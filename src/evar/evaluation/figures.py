@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from evar.evaluation.tables import method_name
+from evar.evaluation.tables import method_name, primary_rows
 from evar.fileio import atomic_write_bytes
 from evar.world.difficulty import LEVELS
 
@@ -119,8 +119,10 @@ def distance_and_actions(rows: Sequence[dict[str, Any]], path: Path) -> Path:
 
 
 def write_figures(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
-    """Every figure under ``out``; per-agent figures use the last ``ds`` row."""
-    ds_rows = [r for r in rows if r["fusion"] == "ds"]
+    """Every figure under ``out``; per-agent figures use the last ``ds`` row of the
+    :func:`~evar.evaluation.tables.primary_rows` recognizer."""
+    primary = primary_rows(rows)
+    ds_rows = [r for r in primary if r["fusion"] == "ds"]
     if not ds_rows:
         return []
     main_row = ds_rows[-1]
@@ -128,4 +130,4 @@ def write_figures(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
             uncertainty_by_difficulty(main_row, out / "uncertainty_by_difficulty.png"),
             uncertainty_by_step(main_row, out / "uncertainty_by_step.png"),
             success_by_category(main_row, out / "success_by_category.png"),
-            distance_and_actions(rows, out / "distance_and_actions.png")]
+            distance_and_actions(primary, out / "distance_and_actions.png")]

@@ -13,6 +13,7 @@ from evar.evaluation.html import write_report
 from evar.evaluation.tables import (
     fusion_table_agent,
     method_name,
+    primary_rows,
     report_markdown,
     table1,
     table2,
@@ -37,7 +38,8 @@ FIGURE_CAPTIONS = {
 
 def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
                 ) -> list[tuple[str, str, str]]:
-    moving = [r for r in rows if r["fusion"] == "ds" and r["agent"] != "single-view"]
+    moving = [r for r in primary_rows(rows) if r["fusion"] == "ds"
+              and r["agent"] != "single-view"]
     if not moving or per_level < 1:
         return []
     row = moving[-1]

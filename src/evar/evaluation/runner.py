@@ -18,7 +18,7 @@ import torch
 from tqdm import tqdm
 
 from evar.agents.policies import AGENTS, make_agent
-from evar.errors import DataFileError, UnknownNameError
+from evar.errors import ConfigError, DataFileError, UnknownNameError
 from evar.evaluation.metrics import summarize
 from evar.evaluation.rollout import Records, rollout
 from evar.evidence import FUSION_RULES
@@ -35,12 +35,13 @@ def _chunks(episodes: Sequence[Episode]) -> list[list[Episode]]:
     return [ordered[i:i + CHUNK] for i in range(0, len(ordered), CHUNK)]
 
 
-_PREDICTORS: dict[tuple[str, str], tuple[Predictor, tuple[int, int]]] = {}
+_PREDICTORS: dict[tuple[str, int, str], tuple[Predictor, tuple[int, int]]] = {}
 
 
 def _predictor(checkpoint: str, compile: str) -> tuple[Predictor, tuple[int, int]]:
-    """This process's predictor for ``checkpoint``: loaded (and compiled) once, not per chunk."""
-    key = (checkpoint, compile)
+    """This process's predictor for ``checkpoint``: loaded (and compiled) once, not per chunk
+    (a rewritten file is loaded again)."""
+    key = (checkpoint, Path(checkpoint).stat().st_mtime_ns, compile)
     if key not in _PREDICTORS:
         model, meta = load_recognizer(checkpoint)
         _PREDICTORS[key] = Predictor(model, compile=compile), tuple(meta["resolution"])
@@ -81,6 +82,8 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoint: Path, *,
     ``compile`` (``auto``/``on``/``off``) is :class:`Predictor`'s: compiled inference is
     ~3x faster and agrees with eager to bf16 rounding.
     """
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ConfigError(f"seeds must be distinct and at least one, got {list(seeds)}")
     episodes, info = validate_inputs(episodes_path, agents, checkpoint, fusions)
     episodes = episodes[:limit] if limit else episodes
     chunks = _chunks(episodes)

@@ -51,6 +51,12 @@ def _fmt(value: float, signed: bool = False) -> str:
     return f"{value:+.1f}" if signed else f"{value:.1f}"
 
 
+def _seeds_label(row: dict[str, Any]) -> str:
+    if row["seeds"] > 1 and row.get("seeds_share_rollout"):
+        return "deterministic: 1 rollout"
+    return f"{row['seeds']} seed{'s' if row['seeds'] > 1 else ''}"
+
+
 def method_name(row: dict[str, Any]) -> str:
     """Paper-style method name: recognizer (+ policy)."""
     recognizer = RECOGNIZER_TITLES.get(row["recognizer"], row["recognizer"])
@@ -70,7 +76,7 @@ def table1(rows: Sequence[dict[str, Any]]) -> str:
         change = ["-"] * 4 if row["agent"] == "single-view" else [
             _fmt(row["change"][g], signed=True) for g in LEVEL_COLUMNS]
         lines.append(f"| {method_name(row)} (ours, {row['episodes']} episodes, "
-                     f"{row['seeds']} seed{'s' if row['seeds'] > 1 else ''}) | "
+                     f"{_seeds_label(row)}) | "
                      + " | ".join(cells) + " | " + " | ".join(change) + " |")
     for name, values in PAPER_TABLE1.items():
         cells = [_fmt(v) for v in values[:8]] + [_fmt(v, signed=True) for v in values[8:]]
@@ -93,6 +99,14 @@ def table2(rows: Sequence[dict[str, Any]], agent: str) -> str:
         lines.append(f"| {name} (paper, MP3D, its PPO policy) | "
                      + " | ".join(_fmt(v) for v in values) + " |")
     return "\n".join(lines)
+
+
+def primary_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows of the recognizer that per-agent figures and filmstrips show: the evidential
+    one when present (its uncertainty is what they are about), else the last row's."""
+    names = [r["recognizer"] for r in rows]
+    chosen = "evidential" if "evidential" in names else (names[-1] if names else "")
+    return [r for r in rows if r["recognizer"] == chosen]
 
 
 def fusion_table_agent(rows: Sequence[dict[str, Any]]) -> str:

@@ -18,6 +18,7 @@ from typing import Literal
 
 import numpy as np
 import torch
+from torch._inductor import config as inductor_config
 
 from evar.errors import ConfigError
 from evar.recognition.model import QueryBoxRecognizer, RecognizerOutput
@@ -51,7 +52,8 @@ class Predictor:
     """Opinions of one recognizer for batches of uint8 images [N, H, W, 3] and boxes [N, 4].
 
     Runs a :meth:`~QueryBoxRecognizer.fused` copy (``model`` itself is left as it is).
-    With ``compile="auto"`` a failed compilation falls back to eager with one warning.
+    With ``compile="auto"`` a compilation that fails (on the first batch) falls back to eager
+    with one warning; errors after that are raised.
     """
 
     def __init__(self, model: QueryBoxRecognizer, *, batch_size: int = 32,
@@ -60,14 +62,18 @@ class Predictor:
         if batch_size < 1:
             raise ConfigError(f"batch_size must be >= 1, got {batch_size}")
         self.head = model.config.head
+        self.num_classes = model.config.num_classes
         self.batch_size = batch_size
         self.channels_last = channels_last
         self.bf16 = bf16
         self._strict = compile == "on"
         net = model if model.is_fused else model.fused()  # BatchNorm folded: ~1.4x faster
         self._eager = net.to(memory_format=torch.channels_last) if channels_last else net
-        self._compiled = (torch.compile(self._eager, dynamic=False, options={"freezing": True})
+        # weights are frozen into the graph (oneDNN prepacks them): read by Dynamo from the
+        # global Inductor config at trace time, so it is patched around each call
+        self._compiled = (torch.compile(self._eager, dynamic=False)
                           if resolve_compile(compile) else None)
+        self._verified = False  # set once a compiled batch has run
 
     @property
     def compiled(self) -> bool:
@@ -79,6 +85,12 @@ class Predictor:
         """``belief`` [N, K], ``uncertainty`` [N], ``probability`` [N, K] (evidential:
         alpha / S; softmax: the softmax) and ``error_score`` [N] (evidential: u; softmax:
         one minus the top probability), all float32."""
+        if len(images) != len(boxes):
+            raise ValueError(f"{len(images)} images but {len(boxes)} boxes")
+        if len(images) == 0:
+            empty = np.zeros((0, self.num_classes), np.float32)
+            return {"belief": empty, "uncertainty": np.zeros(0, np.float32),
+                    "probability": empty.copy(), "error_score": np.zeros(0, np.float32)}
         parts: dict[str, list[np.ndarray]] = {"belief": [], "uncertainty": [], "probability": []}
         for start in range(0, len(images), self.batch_size):
             x = torch.from_numpy(np.ascontiguousarray(images[start:start + self.batch_size]))
@@ -117,16 +129,19 @@ class Predictor:
         if self._compiled is None:
             return self._eager(x, boxes)
         try:
-            return self._compiled(x, boxes)
+            with inductor_config.patch(freezing=True):
+                out = self._compiled(x, boxes)
         except ValueError:  # bad input (NaN, shapes): the model's own message
             raise
-        except Exception as error:  # any compiler failure: eager is exact
-            if self._strict:
+        except Exception as error:  # a compiler failure on the first batch: eager is exact
+            if self._strict or self._verified:
                 raise
-            warnings.warn(f"torch.compile failed ({type(error).__name__}); running eager",
-                          RuntimeWarning, stacklevel=3)
+            warnings.warn(f"torch.compile failed ({type(error).__name__}: {error}); running "
+                          "eager", RuntimeWarning, stacklevel=3)
             self._compiled = None
             return self._eager(x, boxes)
+        self._verified = True
+        return out
 
 
 def predict(model: QueryBoxRecognizer, images: np.ndarray, boxes: np.ndarray, *,

@@ -188,6 +188,7 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
             seed = self._seed
         super().reset(seed=seed)
         self._seeded = True
+        self.episode, self._scene = None, None  # a failed reset leaves no stale episode
         episode = self._next_episode(options)
         if episode.apartment_seed < 0:
             raise EvarError(f"episode {episode.episode_id} has no evar apartment "
