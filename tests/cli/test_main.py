@@ -70,3 +70,4 @@ def test_demo_runs_end_to_end(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "Table 1" in out and (tmp_path / "report" / "index.html").exists()
+    assert "| Ours + Fixation (ours, 600 episodes" in out and "| Softmax + Fixation (ours" in out

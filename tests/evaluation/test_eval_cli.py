@@ -1,8 +1,13 @@
 import json
 
+import numpy as np
 import pytest
+import torch
 
 from evar.cli.main import main
+from evar.evaluation.rollout import Records
+from evar.recognition.checkpoint import save_checkpoint
+from evar.recognition.model import build_recognizer
 
 
 def test_eval_writes_the_contract_and_resumes(tiny, capsys):
@@ -29,8 +34,8 @@ def test_eval_writes_the_contract_and_resumes(tiny, capsys):
     assert shared == {"single-view": True, "random": False, "fixation": True}
     assert all(r["stderr_top1_all"] == 0.0 for r in rows if r["agent"] != "random")
     parts = sorted((root / "results.json.parts").glob("*.npz"))
-    assert [p.name for p in parts] == ["fixation-s0-c0000.npz", "random-s0-c0000.npz",
-                                       "random-s1-c0000.npz", "single-view-s0-c0000.npz"]
+    assert [p.name for p in parts] == ["fixation-s0-c0000-r0.npz", "random-s0-c0000-r0.npz",
+                                       "random-s1-c0000-r0.npz", "single-view-s0-c0000-r0.npz"]
     stamp = [p.stat().st_mtime_ns for p in parts]
     assert main(args) == 0  # resumes: nothing is rolled out again
     assert [p.stat().st_mtime_ns for p in parts] == stamp
@@ -117,3 +122,34 @@ def test_interrupt_keeps_finished_results(tiny, capsys, monkeypatch):
                  "--recognizer-checkpoint", str(checkpoint), "--json", str(out)])
     assert code == 130 and "interrupted" in capsys.readouterr().err
     assert out.read_text() == "[]"
+
+
+def test_several_recognizers_share_one_rollout(tiny, capsys):
+    root, checkpoint, episodes = tiny
+    torch.manual_seed(1)
+    softmax = save_checkpoint(root / "tiny-softmax.safetensors",
+                              build_recognizer(head="softmax").eval(), resolution=(64, 80))
+    out = root / "two.json"
+    args = ["eval", "--episodes", str(episodes), "--agents", "fixation", "--fusions", "ds",
+            "--recognizer-checkpoint", f"{checkpoint},{softmax}", "--json", str(out)]
+    assert main(args) == 0
+    rows = json.loads(out.read_text())
+    assert [(r["recognizer"], r["checkpoint"]) for r in rows] == [
+        ("evidential", str(checkpoint)), ("softmax", str(softmax))]
+    parts = root / "two.json.parts"
+    first, second = (Records.load(parts / f"fixation-s0-c0000-r{k}.npz") for k in (0, 1))
+    np.testing.assert_array_equal(first.actions, second.actions)  # the same rollout
+    np.testing.assert_array_equal(first.pixels, second.pixels)
+    assert not np.allclose(first.belief, second.belief)  # recognised by each model
+    assert set(np.unique(second.uncertainty)) <= {0.0, 1.0} and first.uncertainty.min() > 0
+    capsys.readouterr()
+    code = main([*args[:-4], "--recognizer-checkpoint", str(softmax), "--json", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "holds the parts of an evaluation of other checkpoints" in err
+    assert json.loads(out.read_text()) == rows
+    wide = save_checkpoint(root / "wide.safetensors", build_recognizer().eval(),
+                           resolution=(64, 96))
+    code = main(["eval", "--episodes", str(episodes), "--agents", "fixation",
+                 "--recognizer-checkpoint", f"{checkpoint},{wide}", "--json",
+                 str(root / "wide.json")])
+    assert code == 2 and "different resolutions" in capsys.readouterr().err

@@ -172,13 +172,11 @@ def evaluate_agents(out: Path, *, full: bool, workers: int, seeds: list[int],
           f"agents single-view, random, fixation, seeds {','.join(map(str, seeds))} ==")
     start = time.perf_counter()
     results = out / ("results-full.json" if full else "results.json")
-    rows = []
-    for recognizer in SHIPPED_RECOGNIZERS:
-        checkpoint = REPO_ROOT / "checkpoints" / f"recognizer-{recognizer}.safetensors"
-        parts = results.with_name(f"{results.name}.{recognizer}.parts")
-        rows += evaluate(episodes, ["single-view", "random", "fixation"], checkpoint,
-                         limit=limit, seeds=seeds, workers=max(1, workers), parts_dir=parts,
-                         compile=compile)
+    checkpoints = [REPO_ROOT / "checkpoints" / f"recognizer-{name}.safetensors"
+                   for name in SHIPPED_RECOGNIZERS]
+    rows = evaluate(episodes, ["single-view", "random", "fixation"], checkpoints, limit=limit,
+                    seeds=seeds, workers=max(1, workers), compile=compile,
+                    parts_dir=results.with_name(results.name + ".parts"))
     atomic_write_json(results, rows)
     print(report_markdown(rows))
     written = build_report(rows, out / "report")

@@ -25,10 +25,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--episodes", required=True, type=Path, help="episodes file")
     parser.add_argument("--agents", default="single-view,random,fixation",
                         help="comma-separated agents (default single-view,random,fixation)")
-    parser.add_argument("--recognizer", choices=sorted(DEFAULT_CHECKPOINTS),
-                        default="evidential", help="shipped recognizer (default evidential)")
-    parser.add_argument("--recognizer-checkpoint", type=Path,
-                        help="checkpoint instead of the shipped one")
+    parser.add_argument("--recognizer", default="evidential",
+                        help="comma-separated shipped recognizers: evidential, softmax "
+                             "(default evidential); several recognise the same rollouts")
+    parser.add_argument("--recognizer-checkpoint",
+                        help="comma-separated checkpoint files instead of the shipped ones")
     parser.add_argument("--fusions", default="ds,max,last,average,vote",
                         help="comma-separated fusion rules (default all)")
     parser.add_argument("--seeds", type=seed_list, default=[0],
@@ -42,22 +43,31 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run_eval(args: argparse.Namespace) -> int:
     """Evaluate and print a summary table."""
+    from evar.errors import UnknownNameError
     from evar.evaluation.runner import evaluate
     from evar.fileio import atomic_write_json, check_writable
 
     mode = compile_mode(args)
     check_writable(args.json.parent)  # before any rollout
-    checkpoint = args.recognizer_checkpoint or DEFAULT_CHECKPOINTS[args.recognizer]
-    rows = evaluate(args.episodes, [a for a in args.agents.split(",") if a], checkpoint,
+    if args.recognizer_checkpoint:
+        checkpoints = [Path(c) for c in args.recognizer_checkpoint.split(",") if c]
+    else:
+        names = [n for n in args.recognizer.split(",") if n]
+        for name in names:
+            if name not in DEFAULT_CHECKPOINTS:
+                raise UnknownNameError("shipped recognizer", name, sorted(DEFAULT_CHECKPOINTS))
+        checkpoints = [DEFAULT_CHECKPOINTS[n] for n in names]
+    rows = evaluate(args.episodes, [a for a in args.agents.split(",") if a], checkpoints,
                     seeds=args.seeds, fusions=[f for f in args.fusions.split(",") if f],
                     limit=args.limit, workers=max(1, args.workers), compile=mode,
                     parts_dir=args.json.with_name(args.json.name + ".parts"))
     atomic_write_json(args.json, rows)
-    print(f"{'agent':<12}{'fusion':<9}{'easy':>7}{'moderate':>9}{'hard':>7}{'all':>7}"
-          f"{'change':>8}")
+    print(f"{'recognizer':<12}{'agent':<12}{'fusion':<9}{'easy':>7}{'moderate':>9}{'hard':>7}"
+          f"{'all':>7}{'change':>8}")
     for row in rows:
         t = row["top1"]
-        print(f"{row['agent']:<12}{row['fusion']:<9}{t['easy']:>7.1f}{t['moderate']:>9.1f}"
-              f"{t['hard']:>7.1f}{t['all']:>7.1f}{row['change']['all']:>+8.1f}")
+        print(f"{row['recognizer']:<12}{row['agent']:<12}{row['fusion']:<9}{t['easy']:>7.1f}"
+              f"{t['moderate']:>9.1f}{t['hard']:>7.1f}{t['all']:>7.1f}"
+              f"{row['change']['all']:>+8.1f}")
     print(f"wrote {args.json}")
     return 0

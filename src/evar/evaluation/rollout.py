@@ -1,8 +1,10 @@
 """Roll agents over episodes and record, per step, the recognizer's opinion and the view.
 
-Heuristic agents act on observations alone, so an episode is rolled out first and its ten
-views are then recognised in one batch. Records are plain arrays, saved per chunk of episodes
-(``.npz``), so an interrupted evaluation resumes and every metric is computed from files.
+Heuristic agents act on observations alone, so an episode is rolled out first
+(:func:`observe`) and its ten views are then recognised in one batch (:func:`recognise`),
+by as many recognizers as are evaluated: one rollout serves them all. Records are plain
+arrays, saved per chunk of episodes (``.npz``), so an interrupted evaluation resumes and
+every metric is computed from files.
 """
 
 from __future__ import annotations
@@ -65,9 +67,25 @@ def agent_rng(agent: str, seed: int, episode_id: str) -> np.random.Generator:
         [zlib.crc32(agent.encode()), seed, zlib.crc32(episode_id.encode())]))
 
 
-def rollout(episodes: Sequence[Episode], agent_name: str, seed: int,
-            predictor: Predictor, height: int, width: int) -> Records:
-    """Roll ``agent_name`` over ``episodes`` (grouped by apartment) and recognise every view.
+@dataclass
+class Views:
+    """What an agent saw in each episode: ``images`` uint8[E, S, H, W, 3] and ``boxes``
+    float32[E, S, 4] for its S recognised steps (1 for single-view, else T), and the
+    per-step records of :class:`Records` that do not depend on the recognizer."""
+
+    images: np.ndarray
+    boxes: np.ndarray
+    visible: np.ndarray
+    pixels: np.ndarray
+    distance: np.ndarray
+    actions: np.ndarray
+    labels: np.ndarray
+    difficulty: np.ndarray
+
+
+def observe(episodes: Sequence[Episode], agent_name: str, seed: int, height: int, width: int
+            ) -> Views:
+    """Roll ``agent_name`` over ``episodes`` (grouped by apartment), keeping every view.
 
     ``single-view`` stops after the first observation; its later steps repeat the first.
     """
@@ -96,16 +114,29 @@ def rollout(episodes: Sequence[Episode], agent_name: str, seed: int,
                     obs, _, _, _, info = env.step(int(actions[i, t]))
     finally:
         env.close()
-    out = predictor(images.reshape(-1, height, width, 3), boxes.reshape(-1, 4))
-    num_classes = out["belief"].shape[1]
-    belief = out["belief"].reshape(count, steps, num_classes)
+    if steps == 1:
+        for array in (visible, pixels, distance):
+            array[:, 1:] = array[:, :1]
+    return Views(images, boxes, visible, pixels, distance, actions,
+                 np.array([e.target_category_index for e in episodes], np.int64),
+                 np.array([e.difficulty for e in episodes], np.int64))
+
+
+def recognise(views: Views, predictor: Predictor) -> Records:
+    """The recognizer's opinion on every view (a single view stands for all T steps)."""
+    count, steps, height, width = views.images.shape[:4]
+    out = predictor(views.images.reshape(-1, height, width, 3), views.boxes.reshape(-1, 4))
+    belief = out["belief"].reshape(count, steps, -1)
     uncertainty = out["uncertainty"].reshape(count, steps)
     if steps == 1:
         belief = np.repeat(belief, EPISODE_STEPS, axis=1)
         uncertainty = np.repeat(uncertainty, EPISODE_STEPS, axis=1)
-        for array in (visible, pixels, distance):
-            array[:, 1:] = array[:, :1]
-    return Records(belief.astype(np.float32), uncertainty.astype(np.float32), visible, pixels,
-                   distance, actions,
-                   np.array([e.target_category_index for e in episodes], np.int64),
-                   np.array([e.difficulty for e in episodes], np.int64))
+    return Records(belief.astype(np.float32), uncertainty.astype(np.float32), views.visible,
+                   views.pixels, views.distance, views.actions, views.labels,
+                   views.difficulty)
+
+
+def rollout(episodes: Sequence[Episode], agent_name: str, seed: int, predictor: Predictor,
+            height: int, width: int) -> Records:
+    """:func:`observe`, then :func:`recognise` with one predictor."""
+    return recognise(observe(episodes, agent_name, seed, height, width), predictor)
