@@ -7,13 +7,14 @@ def _row(recognizer, agent, seeds=5, shared=False):
     return {"recognizer": recognizer, "agent": agent, "fusion": "ds", "episodes": 10,
             "seeds": seeds, "seeds_share_rollout": shared,
             "top1": dict.fromkeys(LEVELS, 50.0), "top3": dict.fromkeys(LEVELS, 75.0),
-            "change": dict.fromkeys(LEVELS, 1.5)}
+            "change": dict.fromkeys(LEVELS, 1.5), "stderr_top1_all": 0.25}
 
 
 def test_table1_says_when_seeds_share_one_rollout():
     text = table1([_row("evidential", "random"), _row("evidential", "fixation", shared=True),
                    _row("softmax", "fixation", seeds=1, shared=True)])
     assert "| Ours + Random (ours, 10 episodes, 5 seeds) | 50.0 | 75.0 |" in text
+    assert "| 50.0 ± 0.2 | 75.0 | +1.5 |" in text  # All top-1 with its standard error
     assert "| Ours + Fixation (ours, 10 episodes, deterministic: 1 rollout) |" in text
     assert "| Softmax + Fixation (ours, 10 episodes, 1 seed) |" in text
     assert text.count("| +1.5 | +1.5 | +1.5 | +1.5 |") == 3

@@ -134,17 +134,17 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
                 paths[(agent, seed, index)] = chunk_paths
                 if rollout_seed == seed and not all(p.exists() for p in chunk_paths):
                     jobs.append((names, compile, resolution, chunk, agent, seed, chunk_paths))
-    total = len({tuple(p) for p in paths.values()})
-    bar = tqdm(total=total, initial=total - len(jobs), desc="eval chunks",
-               unit="chunk", disable=not progress)
+    sizes = {tuple(p): len(chunks[index]) for (_, _, index), p in paths.items()}
+    todo = sum(len(job[3]) for job in jobs)
+    bar = tqdm(total=sum(sizes.values()), initial=sum(sizes.values()) - todo,
+               desc="eval rollouts", unit="ep", disable=not progress)
     if workers > 1 and jobs:
         with multiprocessing.get_context("spawn").Pool(workers) as pool:
-            for _ in pool.imap_unordered(_job, jobs):
-                bar.update(1)
+            for done in pool.imap_unordered(_job, jobs):
+                bar.update(sizes[tuple(done)])
     else:
         for job in jobs:
-            _job(job)
-            bar.update(1)
+            bar.update(sizes[tuple(_job(job))])
     bar.close()
     rows = []
     for k, (checkpoint, head) in enumerate(zip(checkpoints, heads, strict=True)):

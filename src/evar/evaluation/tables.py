@@ -65,7 +65,8 @@ def method_name(row: dict[str, Any]) -> str:
 
 
 def table1(rows: Sequence[dict[str, Any]]) -> str:
-    """Table 1: one line per (recognizer, agent) with ``ds`` fusion, then the paper's."""
+    """Table 1: one line per (recognizer, agent) with ``ds`` fusion, then the paper's. With
+    several seeds, All top-1 carries its standard error over seeds."""
     header = ("| Method | Easy top-1 | top-3 | Moderate top-1 | top-3 | Hard top-1 | top-3 | "
               "All top-1 | top-3 | Δ Easy | Δ Moderate | Δ Hard | Δ All |")
     lines = [header, "|" + "---|" * 13]
@@ -73,6 +74,9 @@ def table1(rows: Sequence[dict[str, Any]]) -> str:
         if row["fusion"] != "ds":
             continue
         cells = [f"{_fmt(row['top1'][g])} | {_fmt(row['top3'][g])}" for g in LEVEL_COLUMNS]
+        if row["seeds"] > 1 and not row.get("seeds_share_rollout"):
+            cells[-1] = (f"{_fmt(row['top1']['all'])} ± {row['stderr_top1_all']:.1f} | "
+                         f"{_fmt(row['top3']['all'])}")
         change = ["-"] * 4 if row["agent"] == "single-view" else [
             _fmt(row["change"][g], signed=True) for g in LEVEL_COLUMNS]
         lines.append(f"| {method_name(row)} (ours, {row['episodes']} episodes, "
