@@ -1,6 +1,6 @@
 # The context-crop alternative (docs/RESULTS.md compares it with default.yaml): ResNet-18 on a 128x128
 # context crop around the query box, cut from the 256x320 frame; evidential head.
-# evar recognizer train --config configs/recognizer/default.yaml --out runs/compare-crop
+# evar recognizer train --config configs/recognizer/crop.yaml --out runs/compare-crop
 data: runs/frames-256x320
 val_episodes: data/episodes/val.json.gz
 backbone: resnet18
