@@ -29,6 +29,9 @@ def test_eval_writes_the_contract_and_resumes(tiny, capsys):
         assert len(row["top1_by_step"]["all"]) == 10
     single = rows[0]
     assert len(set(single["top1_by_step"]["all"])) == 1 and single["change"]["all"] == 0.0
+    fused_u = single["uncertainty_by_step"]["fused"]  # one view is never fused with itself
+    assert fused_u == pytest.approx(single["uncertainty_by_step"]["per_step"], abs=1e-6)
+    assert len(set(fused_u)) == 1
     # agents whose actions ignore the seed are rolled out once and stand for every seed
     shared = {r["agent"]: r["seeds_share_rollout"] for r in rows}
     assert shared == {"single-view": True, "random": False, "fixation": True}

@@ -39,6 +39,16 @@ def test_ds_fusion_lowers_uncertainty_by_step():
     assert unc[0, 1] == pytest.approx(0.24 / (0.56 + 0.06 + 0.24))
 
 
+def test_one_observation_is_held_not_fused_with_itself():
+    records = _records()
+    belief, unc = fused_by_step(records, "ds", observed=1)
+    np.testing.assert_allclose(unc, np.repeat(records.uncertainty[:, :1], T, axis=1))
+    np.testing.assert_allclose(belief, np.repeat(records.belief[:, :1], T, axis=1))
+    row = summarize([records], agent="single-view", recognizer="evidential", fusion="ds")
+    assert row["uncertainty_by_step"]["fused"] == pytest.approx([0.6] * T)  # (0.8 + 0.4) / 2
+    assert row["top1_by_step"]["easy"] == [0.0] * T  # its first view was wrong
+
+
 def test_seeds_mean_and_standard_error():
     runs = [_records(), _records()]
     runs[1].belief[1, -1] = 0

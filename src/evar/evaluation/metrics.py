@@ -17,16 +17,24 @@ from evar.world.difficulty import LEVELS
 GROUPS = (*LEVELS, "all")
 
 
-def fused_by_step(records: Records, rule: str) -> tuple[np.ndarray, np.ndarray]:
-    """The opinion fused over steps 1..t for every t: beliefs [E, T, K], uncertainty [E, T]."""
+def fused_by_step(records: Records, rule: str, *, observed: int | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The opinion fused over steps 1..t for every t: beliefs [E, T, K], uncertainty [E, T].
+
+    Only the first ``observed`` steps are fused (default all); the opinion is then held, so a
+    single view repeated over T steps is not fused with itself.
+    """
     fusion = RunningFusion(rule)
     beliefs, uncertainties = [], []
     belief = torch.from_numpy(records.belief.astype(np.float64))
     unc = torch.from_numpy(records.uncertainty.astype(np.float64))
-    for t in range(belief.shape[1]):
+    steps = belief.shape[1]
+    for t in range(min(steps, observed or steps)):
         fused = fusion.update(belief[:, t], unc[:, t])
         beliefs.append(fused.belief.numpy())
         uncertainties.append(fused.uncertainty.numpy())
+    beliefs += beliefs[-1:] * (steps - len(beliefs))
+    uncertainties += uncertainties[-1:] * (steps - len(uncertainties))
     return np.stack(beliefs, 1), np.stack(uncertainties, 1)
 
 
@@ -53,7 +61,8 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
     """
     top1, top3, fused_u, final_hits, final_u = [], [], [], [], []
     for records in runs:
-        belief, unc = fused_by_step(records, fusion)
+        belief, unc = fused_by_step(records, fusion,
+                                    observed=1 if agent == "single-view" else None)
         final_u.append(_by_group(unc[:, -1], records.difficulty))
         hits = _correct(belief, records.labels, 1)
         final_hits.append(hits[:, -1])
