@@ -34,13 +34,13 @@ def _by_step(series: Sequence[tuple[str, Sequence[float]]], ylabel: str, title: 
              path: Path) -> Path:
     """Lines over steps 1..T, one per (label, values)."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(8, 4))
     for label, values in series:
         ax.plot(range(1, len(values) + 1), values, marker="o", label=label)
     ax.set_xlabel("step t")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
-    ax.legend()
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)  # never on a line
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
