@@ -15,9 +15,11 @@ def _records(first_step_right: bool = False) -> Records:
     belief[0, 0, 0 if first_step_right else 1], unc[0, 0] = 0.2, 0.8
     belief[0, 1:, 0], unc[0, 1:] = 0.7, 0.3
     belief[1, :, 2], unc[1, :] = 0.6, 0.4
-    return Records(belief, unc, np.ones((2, T), bool), np.full((2, T), 500, np.int32),
-                   np.tile(np.linspace(4.0, 3.1, T, dtype=np.float32), (2, 1)),
-                   np.zeros((2, T - 1), np.int8), np.array([0, 2]), np.array([0, 2]))
+    return Records(belief=belief, uncertainty=unc, visible=np.ones((2, T), bool),
+                   pixels=np.full((2, T), 500, np.int32),
+                   distance=np.tile(np.linspace(4.0, 3.1, T, dtype=np.float32), (2, 1)),
+                   actions=np.zeros((2, T - 1), np.int8), labels=np.array([0, 2]),
+                   difficulty=np.array([0, 2]))
 
 
 @pytest.mark.parametrize("rule", ["ds", "last", "average", "max", "vote"])

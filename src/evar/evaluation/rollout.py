@@ -22,27 +22,35 @@ from evar.recognition.inference import Predictor
 from evar.world.env import EPISODE_STEPS, make_env
 from evar.world.episodes import Episode
 
-RECORD_FIELDS = ("belief", "uncertainty", "visible", "pixels", "distance", "actions", "labels",
-                 "difficulty")
+TRACE_FIELDS = ("visible", "pixels", "distance", "actions", "labels", "difficulty")
+RECORD_FIELDS = ("belief", "uncertainty", *TRACE_FIELDS)
 
 
-@dataclass
-class Records:
-    """Per-episode, per-step records of one (agent, seed).
-
-    ``belief`` float32[E, T, K], ``uncertainty`` float32[E, T], ``visible`` bool[E, T],
+@dataclass(kw_only=True)
+class Trace:
+    """What a rollout records regardless of the recognizer: ``visible`` bool[E, T],
     ``pixels`` int32[E, T] (target pixels at the agent's resolution), ``distance``
-    float32[E, T] (m), ``actions`` int8[E, T - 1], ``labels`` and ``difficulty`` int64[E].
-    """
+    float32[E, T] (m), ``actions`` int8[E, T - 1], ``labels`` and ``difficulty`` int64[E]."""
 
-    belief: np.ndarray
-    uncertainty: np.ndarray
     visible: np.ndarray
     pixels: np.ndarray
     distance: np.ndarray
     actions: np.ndarray
     labels: np.ndarray
     difficulty: np.ndarray
+
+    def trace(self) -> dict[str, np.ndarray]:
+        """The :class:`Trace` fields by name."""
+        return {name: getattr(self, name) for name in TRACE_FIELDS}
+
+
+@dataclass(kw_only=True)
+class Records(Trace):
+    """Per-episode, per-step records of one (agent, seed, recognizer): the recognizer's
+    ``belief`` float32[E, T, K] and ``uncertainty`` float32[E, T], and the :class:`Trace`."""
+
+    belief: np.ndarray
+    uncertainty: np.ndarray
 
     def save(self, path: Path) -> None:
         """Write as ``.npz``, atomically."""
@@ -67,20 +75,14 @@ def agent_rng(agent: str, seed: int, episode_id: str) -> np.random.Generator:
         [zlib.crc32(agent.encode()), seed, zlib.crc32(episode_id.encode())]))
 
 
-@dataclass
-class Views:
+@dataclass(kw_only=True)
+class Views(Trace):
     """What an agent saw in each episode: ``images`` uint8[E, S, H, W, 3] and ``boxes``
     float32[E, S, 4] for its S recognised steps (1 for single-view, else T), and the
-    per-step records of :class:`Records` that do not depend on the recognizer."""
+    :class:`Trace`."""
 
     images: np.ndarray
     boxes: np.ndarray
-    visible: np.ndarray
-    pixels: np.ndarray
-    distance: np.ndarray
-    actions: np.ndarray
-    labels: np.ndarray
-    difficulty: np.ndarray
 
 
 def observe(episodes: Sequence[Episode], agent_name: str, seed: int, height: int, width: int
@@ -117,9 +119,10 @@ def observe(episodes: Sequence[Episode], agent_name: str, seed: int, height: int
     if steps == 1:
         for array in (visible, pixels, distance):
             array[:, 1:] = array[:, :1]
-    return Views(images, boxes, visible, pixels, distance, actions,
-                 np.array([e.target_category_index for e in episodes], np.int64),
-                 np.array([e.difficulty for e in episodes], np.int64))
+    return Views(images=images, boxes=boxes, visible=visible, pixels=pixels, distance=distance,
+                 actions=actions,
+                 labels=np.array([e.target_category_index for e in episodes], np.int64),
+                 difficulty=np.array([e.difficulty for e in episodes], np.int64))
 
 
 def recognise(views: Views, predictor: Predictor) -> Records:
@@ -131,9 +134,8 @@ def recognise(views: Views, predictor: Predictor) -> Records:
     if steps == 1:
         belief = np.repeat(belief, EPISODE_STEPS, axis=1)
         uncertainty = np.repeat(uncertainty, EPISODE_STEPS, axis=1)
-    return Records(belief.astype(np.float32), uncertainty.astype(np.float32), views.visible,
-                   views.pixels, views.distance, views.actions, views.labels,
-                   views.difficulty)
+    return Records(belief=belief.astype(np.float32), uncertainty=uncertainty.astype(np.float32),
+                   **views.trace())
 
 
 def rollout(episodes: Sequence[Episode], agent_name: str, seed: int, predictor: Predictor,
