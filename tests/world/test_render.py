@@ -1,4 +1,6 @@
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -115,3 +117,18 @@ def test_closing_one_renderer_keeps_others_working(apartment):
     second.close()
     assert np.array_equal(third.render(pose).rgb, expected)
     third.close()
+
+
+def test_recognising_after_rendering_does_not_crash():
+    """torchvision's extension loaded after an EGL context segfaults (exit -11 without the
+    Renderer's guard on Mesa); a fresh interpreter renders first, then runs RoIAlign."""
+    code = ("from evar.world.apartment import build_apartment\n"
+            "from evar.world.render import Renderer\n"
+            "Renderer(build_apartment(0, 'test'), 32, 40)\n"
+            "import torch, torchvision\n"
+            "print(torchvision.ops.roi_align(torch.rand(1, 3, 8, 8),\n"
+            "      torch.tensor([[0, 0, 0, 4, 4.0]]), 2).shape)\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=120, check=False)
+    assert result.returncode == 0, result.stderr[-500:]
+    assert "torch.Size([1, 3, 2, 2])" in result.stdout

@@ -13,9 +13,6 @@ from pathlib import Path
 
 import torch
 
-# torchvision must load its extension before MuJoCo creates an EGL context (after, it segfaults)
-import torchvision  # noqa: F401
-
 from evar.cli.parsing import add_compile_argument, compile_mode, seed_list
 from evar.evidence import FUSION_RULES, fuse, opinion
 

@@ -8,6 +8,7 @@ doorway, and objects outside the horizontal field of view, are culled before dra
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 from collections.abc import Sequence
@@ -31,6 +32,14 @@ RESOLUTIONS: dict[str, tuple[int, int]] = {"fast": (128, 160), "default": (256, 
                                            "paper": (640, 800)}
 """Named resolution profiles (H, W)."""
 
+
+
+def _load_torchvision_first() -> None:
+    """Load torchvision (when installed) before any GL context exists: loading its C
+    extension after MuJoCo has created an EGL context segfaults (Mesa llvmpipe), so a
+    process that renders first and recognises later would crash."""
+    if importlib.util.find_spec("torchvision") is not None:
+        import torchvision  # noqa: F401
 
 class SceneObject(Protocol):
     """What the renderer needs to know of one object."""
@@ -98,6 +107,7 @@ class Renderer:
         self.vfov_deg = vfov_deg
         self.agent = agent or AgentConfig()
         self.cull = cull
+        _load_torchvision_first()
         try:
             self._gl = mujoco.GLContext(MAX_OFFSCREEN[1], MAX_OFFSCREEN[0])
             self._gl.make_current()
