@@ -18,9 +18,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Roll each agent over every episode for T = 10 steps, record each step's opinion, "
             "visibility, pixels and distance, and derive every fusion rule from the same "
-            "rollout. Writes one JSON object per (recognizer, agent, fusion). Finished chunks "
-            "are kept in JSON.parts/ so an interrupted run resumes; the JSON is written "
-            "atomically at the end."),
+            "rollout; several recognizers recognise the same rollouts. Agents whose actions do "
+            "not depend on the seed (single-view, fixation) are rolled out once for all seeds. "
+            "Writes one JSON object per (recognizer, agent, fusion). Finished chunks are kept "
+            "in JSON.parts/ so an interrupted run resumes; the JSON is written atomically at "
+            "the end."),
     )
     parser.add_argument("--episodes", required=True, type=Path, help="episodes file")
     parser.add_argument("--agents", default="single-view,random,fixation",
