@@ -1,9 +1,12 @@
+import dataclasses
 import json
 import shutil
 
 import numpy as np
 import pytest
 import torch
+from safetensors import safe_open
+from safetensors.torch import load_file, save_file
 
 import evar.recognition.train as train_module
 from evar.cli.main import main
@@ -98,6 +101,16 @@ def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path,
     assert all(torch.equal(a[k], b[k]) for k in a)
     with pytest.raises(ConfigError, match="differs in lr"):
         train(_config(frames_dir, val_file, lr=0.1), killed, resume=True, progress=False)
+    # a checkpoint written before a config field existed resumes under that field's default
+    path = killed / "last.safetensors"
+    with safe_open(str(path), "pt") as handle:
+        metadata = handle.metadata()
+    tensors = load_file(str(path))
+    saved = json.loads(metadata["train_config"])
+    del saved["config"]["crop_min"]
+    save_file(tensors, str(path), metadata=metadata | {"train_config": json.dumps(saved)})
+    train(dataclasses.replace(config, iterations=5), killed, resume=True, progress=False)
+    assert read_checkpoint(path)[1]["iteration"] == 5
 
 
 def test_checkpoint_round_trip_and_bad_files(tmp_path):

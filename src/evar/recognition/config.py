@@ -24,8 +24,8 @@ class TrainConfig:
         backbone: ``resnet18`` or ``resnet50``.
         head: ``evidential`` (EDL loss with annealed KL) or ``softmax`` (cross-entropy).
         backbone_weights: optional local ImageNet state dict (then stages 1-3 are frozen).
-        input, crop_size, crop_context: ``full`` frame or a ``crop`` around the query box
-            (see :class:`~evar.recognition.model.RecognizerConfig`).
+        input, crop_size, crop_context, crop_min: ``full`` frame or a ``crop`` around the
+            query box (see :class:`~evar.recognition.model.RecognizerConfig`).
         iterations: optimiser steps.
         time_budget_min: stop (with a checkpoint) once the run, resumes included, has
             trained this many minutes; None: no limit.
@@ -51,6 +51,7 @@ class TrainConfig:
     input: str = "full"
     crop_size: int = 128
     crop_context: float = 2.0
+    crop_min: float = 48.0
     iterations: int = 12000
     time_budget_min: float | None = None
     batch_size: int = 30

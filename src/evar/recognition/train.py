@@ -93,7 +93,8 @@ def build_training(config: TrainConfig) -> tuple[QueryBoxRecognizer, torch.optim
     model = build_recognizer(backbone=config.backbone, head=config.head,
                              evidence_clamp=config.evidence_clamp,
                              backbone_weights=config.backbone_weights, input=config.input,
-                             crop_size=config.crop_size, crop_context=config.crop_context)
+                             crop_size=config.crop_size, crop_context=config.crop_context,
+                             crop_min=config.crop_min)
     if config.channels_last:
         model = model.to(memory_format=torch.channels_last)
     params = [p for p in model.parameters() if p.requires_grad]
@@ -114,8 +115,8 @@ def _resume(out: Path, config: TrainConfig, model: QueryBoxRecognizer,
         raise ConfigError(f"{out} already holds a run; pass --resume or use a new --out")
     tensors, meta = read_checkpoint(out / LAST)
     extendable = ("iterations", "time_budget_min", "threads")
-    before = {k: v for k, v in meta["train_config"].get("config", {}).items()
-              if k not in extendable}
+    saved = asdict(TrainConfig()) | meta["train_config"].get("config", {})  # newer fields:
+    before = {k: v for k, v in saved.items() if k not in extendable}       # their defaults
     now = {k: v for k, v in asdict(config).items() if k not in extendable}
     if before != now:
         changed = sorted(k for k in now if before.get(k) != now[k])
