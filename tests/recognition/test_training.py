@@ -47,6 +47,16 @@ def test_collection_resumes_and_refuses_other_configs(frames_dir, tmp_path):
         collect(frames_dir, CollectConfig(shards=3, height=64, width=80), progress=False)
 
 
+def test_a_subset_of_shards(frames_dir):
+    whole = open_frames(frames_dir)
+    first = open_frames(frames_dir, max_shards=1)
+    count = read_shard(frames_dir / "shard-00000.npz")["labels"].shape[0]
+    assert len(first.labels) == count < len(whole.labels)
+    np.testing.assert_array_equal(first.images[np.arange(count)], whole.images[np.arange(count)])
+    with pytest.raises(DataFileError, match="2 finished shards, 3 asked for"):
+        open_frames(frames_dir, max_shards=3)
+
+
 def test_corrupt_or_missing_shards(frames_dir, tmp_path):
     copy = tmp_path / "frames"
     shutil.copytree(frames_dir, copy, ignore=shutil.ignore_patterns("cache"))
@@ -191,3 +201,13 @@ def test_torchrun_data_parallel(frames_dir, val_file, tmp_path):
          "--out", str(out)], capture_output=True, text=True, timeout=600, check=False)
     assert result.returncode == 0, result.stderr[-2000:]
     assert read_checkpoint(out / "last.safetensors")[1]["iteration"] == 2
+
+
+def test_every_shipped_config_loads():
+    from pathlib import Path
+
+    paths = sorted(Path("configs/recognizer").glob("*.yaml"))
+    assert len(paths) >= 6
+    for path in paths:
+        config = load_train_config(path)
+        assert config.data.startswith("runs/frames-"), path

@@ -19,6 +19,7 @@ class TrainConfig:
 
     Attributes:
         data: shard directory made by ``evar recognizer collect``.
+        max_shards: train on its first N shards only (0: all).
         val_episodes: episodes whose first views give the validation accuracy.
         val_limit: validate on the first N of them.
         backbone: ``resnet18`` or ``resnet50``.
@@ -43,6 +44,7 @@ class TrainConfig:
     """
 
     data: str = "runs/frames-256x320"
+    max_shards: int = 0
     val_episodes: str = "data/episodes/val.json.gz"
     val_limit: int = 1000
     backbone: str = "resnet18"
@@ -85,6 +87,7 @@ class TrainConfig:
                               "eval_every", "checkpoint_every", "log_every", "val_limit"),
                        at_least=1)
         require_fields(self, ("lr", "lr_gamma", "evidence_clamp"))
+        require_fields(self, ("max_shards",), at_least=0)
         if not 0 <= self.hflip <= 1 or self.box_jitter < 0 or self.color_jitter < 0:
             raise ConfigError("hflip must be in [0, 1]; box_jitter and color_jitter >= 0")
         if self.time_budget_min is not None and self.time_budget_min <= 0:

@@ -86,16 +86,23 @@ class FrameSet:
         return len(self.labels)
 
 
-def open_frames(root: Path) -> FrameSet:
-    """Open a shard directory for training, unpacking images into ``cache/`` on first use.
+def open_frames(root: Path, *, max_shards: int = 0) -> FrameSet:
+    """Open a shard directory for training, unpacking images into ``cache/`` on first use;
+    ``max_shards`` > 0 uses only the first that many shards (by index).
 
     Raises:
-        DataFileError: for a missing manifest, or a missing, corrupt or altered shard.
+        DataFileError: for a missing manifest, too few shards, or a missing, corrupt or
+            altered shard.
     """
     root = Path(root)
     manifest = load_manifest(root)
     if not manifest["shards"]:
         raise DataFileError(f"{root}: no finished shards (run `evar recognizer collect`)")
+    if max_shards:
+        if len(manifest["shards"]) < max_shards:
+            raise DataFileError(f"{root}: {len(manifest['shards'])} finished shards, "
+                                f"{max_shards} asked for")
+        manifest["shards"] = sorted(manifest["shards"], key=lambda e: e["index"])[:max_shards]
     cache = root / "cache"
     cache.mkdir(exist_ok=True)
     images: list[np.ndarray] = []

@@ -177,7 +177,7 @@ def train(config: TrainConfig, out: str | Path, *, resume: bool = False,
     if config.threads:
         torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
-    frames: FrameSet = open_frames(Path(config.data))
+    frames: FrameSet = open_frames(Path(config.data), max_shards=config.max_shards)
     height, width = frames.images.shape[1:3]
     model, optimizer, scheduler = build_training(config)
     start, history, minutes_before = _resume(out, config, model, optimizer, scheduler, resume)
