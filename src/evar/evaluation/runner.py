@@ -124,10 +124,10 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     names = [str(c) for c in checkpoints]
     jobs: list[_Job] = []
     paths: dict[tuple[str, int, int], list[Path]] = {}
+    stochastic = {agent: make_agent(agent).stochastic for agent in agents}
     for agent in agents:
-        stochastic = make_agent(agent).stochastic
         for seed in seeds:
-            rollout_seed = seed if stochastic else seeds[0]
+            rollout_seed = seed if stochastic[agent] else seeds[0]
             for index, chunk in enumerate(chunks):
                 chunk_paths = [parts_dir / f"{agent}-s{rollout_seed}-c{index:04d}-r{k}.npz"
                                for k in range(len(checkpoints))]
@@ -156,6 +156,6 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
                 row = summarize(runs, agent=agent, recognizer=head, fusion=rule)
                 rows.append(row | {"episodes_file": str(episodes_path),
                                    "checkpoint": str(checkpoint), "seed_values": list(seeds),
-                                   "seeds_share_rollout": not make_agent(agent).stochastic,
+                                   "seeds_share_rollout": not stochastic[agent],
                                    "episode_ids": [e.episode_id for c in chunks for e in c]})
     return rows
