@@ -6,7 +6,8 @@
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   eval      the full test split: fixation alone (timed), then every agent x 5 seeds
-#             with both recognizers on the same rollouts (resumes fixation's chunks) ~40 min
+#             with both recognizers on the same rollouts (resumes fixation's chunks;
+#             parts of other checkpoints are discarded)                             ~45 min
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -37,7 +38,8 @@ for stage in "${stages[@]}"; do
         --json benchmarks/results/recognizer.json ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \
-        --recognizer evidential,softmax --workers 2 --json docs/results/test-full.json
+        --recognizer evidential,softmax --workers 2 --json docs/results/test-full.json \
+        --discard-stale-parts
       time $EVAR eval --episodes data/episodes/test.json.gz \
         --agents single-view,random,fixation --recognizer evidential,softmax \
         --seeds 0,1,2,3,4 --workers 2 --json docs/results/test-full.json ;;

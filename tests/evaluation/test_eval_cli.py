@@ -148,8 +148,13 @@ def test_several_recognizers_share_one_rollout(tiny, capsys):
     capsys.readouterr()
     code = main([*args[:-4], "--recognizer-checkpoint", str(softmax), "--json", str(out)])
     err = capsys.readouterr().err
-    assert code == 2 and "holds the parts of an evaluation of other checkpoints" in err
+    assert code == 2 and "holds the parts of another evaluation" in err
     assert json.loads(out.read_text()) == rows
+    code = main([*args[:-4], "--recognizer-checkpoint", str(softmax), "--json", str(out),
+                 "--discard-stale-parts"])
+    assert code == 0 and "discarded 2 parts" in capsys.readouterr().err
+    assert [r["checkpoint"] for r in json.loads(out.read_text())] == [str(softmax)]
+    assert main(args) == 2  # the parts now belong to the softmax-only evaluation
     wide = save_checkpoint(root / "wide.safetensors", build_recognizer().eval(),
                            resolution=(64, 96))
     code = main(["eval", "--episodes", str(episodes), "--agents", "fixation",

@@ -173,7 +173,7 @@ def evaluate_agents(out: Path, *, full: bool, workers: int, seeds: list[int],
                    for name in SHIPPED_RECOGNIZERS]
     rows = evaluate(episodes, ["single-view", "random", "fixation"], checkpoints, limit=limit,
                     seeds=seeds, workers=max(1, workers), compile=compile,
-                    parts_dir=results.with_name(results.name + ".parts"))
+                    parts_dir=results.with_name(results.name + ".parts"), discard_stale=True)
     atomic_write_json(results, rows)
     print(report_markdown(rows))
     written = build_report(rows, out / "report")

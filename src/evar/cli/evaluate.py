@@ -21,8 +21,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "rollout; several recognizers recognise the same rollouts. Agents whose actions do "
             "not depend on the seed (single-view, fixation) are rolled out once for all seeds. "
             "Writes one JSON object per (recognizer, agent, fusion). Finished chunks are kept "
-            "in JSON.parts/ so an interrupted run resumes; the JSON is written atomically at "
-            "the end."),
+            "in JSON.parts/ so an interrupted run resumes (tied to the episodes file and the "
+            "checkpoints' contents: another evaluation's parts are refused); the JSON is "
+            "written atomically at the end."),
     )
     parser.add_argument("--episodes", required=True, type=Path, help="episodes file")
     parser.add_argument("--agents", default="single-view,random,fixation",
@@ -39,6 +40,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--limit", type=int, help="first N episodes only")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--json", required=True, type=Path, help="output JSON")
+    parser.add_argument("--discard-stale-parts", action="store_true",
+                        help="delete JSON.parts/ left by an evaluation of other episodes or "
+                             "checkpoints (e.g. a retrained model) instead of refusing")
     add_compile_argument(parser)
     parser.set_defaults(func=run_eval)
 
@@ -62,7 +66,8 @@ def run_eval(args: argparse.Namespace) -> int:
     rows = evaluate(args.episodes, [a for a in args.agents.split(",") if a], checkpoints,
                     seeds=args.seeds, fusions=[f for f in args.fusions.split(",") if f],
                     limit=args.limit, workers=max(1, args.workers), compile=mode,
-                    parts_dir=args.json.with_name(args.json.name + ".parts"))
+                    parts_dir=args.json.with_name(args.json.name + ".parts"),
+                    discard_stale=args.discard_stale_parts)
     atomic_write_json(args.json, rows)
     print(f"{'recognizer':<12}{'agent':<12}{'fusion':<9}{'easy':>7}{'moderate':>9}{'hard':>7}"
           f"{'all':>7}{'change':>8}")

@@ -3,7 +3,8 @@
 Inputs are validated before any rollout starts. Each (agent, seed, chunk) is rolled out once
 and recognised by every checkpoint given (heuristic agents do not look at the recognizer);
 the records are saved under ``PARTS_DIR/`` as each chunk finishes, and a rerun skips
-finished chunks (``PARTS_DIR/checkpoints.json`` ties the parts to their checkpoints). An
+finished chunks (``PARTS_DIR/manifest.json`` ties the parts to the episodes file, how many of
+its episodes and the checkpoints' sha256, so a changed input is refused rather than silently reused). An
 agent whose actions do not depend on the seed (single-view, fixation) is rolled out once,
 under the first seed, and that rollout stands for every seed (its standard error is then 0).
 The results JSON is written atomically at the end, so an interrupted run never corrupts a
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -26,13 +28,14 @@ from evar.errors import ConfigError, DataFileError, UnknownNameError
 from evar.evaluation.metrics import summarize
 from evar.evaluation.rollout import Records, observe, recognise
 from evar.evidence import FUSION_RULES
-from evar.fileio import atomic_write_json
+from evar.fileio import atomic_write_json, file_sha256
 from evar.recognition.checkpoint import load_recognizer
 from evar.recognition.inference import Predictor
 from evar.world.categories import CATEGORIES, NUM_CLASSES
 from evar.world.episodes import Episode, load_episodes
 
 CHUNK = 30
+MANIFEST = "manifest.json"
 
 _PREDICTORS: dict[tuple[str, int, str], Predictor] = {}
 
@@ -91,15 +94,38 @@ def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoints: Seq
     return episodes, heads, (height, width)
 
 
-def _claim_parts_dir(parts_dir: Path, checkpoints: Sequence[Path]) -> None:
-    """Tie ``parts_dir`` to these checkpoints, refusing one that holds another run's parts."""
-    manifest = parts_dir / "checkpoints.json"
-    wanted = [str(Path(c).resolve()) for c in checkpoints]
+def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
+                     checkpoints: Sequence[Path], *, discard_stale: bool) -> None:
+    """Tie ``parts_dir`` to this evaluation (the episodes file and how many of its episodes,
+    which fix the chunks, and the checkpoints' contents): a checkpoint rewritten at the same path must not
+    be credited with its predecessor's records. Another evaluation's parts are refused, or
+    deleted when ``discard_stale``."""
+    manifest = parts_dir / MANIFEST
+    wanted = {"episodes": {"path": str(Path(episodes_path).resolve()),
+                           "sha256": file_sha256(episodes_path)},
+              "episodes_evaluated": count,
+              "checkpoints": [{"path": str(Path(c).resolve()), "sha256": file_sha256(c)}
+                              for c in checkpoints]}
     if manifest.exists():
-        if json.loads(manifest.read_text()) != wanted:
-            raise ConfigError(f"{parts_dir} holds the parts of an evaluation of other "
-                              "checkpoints; delete it or write the results elsewhere")
-        return
+        try:
+            held = json.loads(manifest.read_text())
+        except (OSError, ValueError):
+            held = None
+        if held == wanted:
+            return
+        if not discard_stale:
+            raise ConfigError(f"{parts_dir} holds the parts of another evaluation (other "
+                              "episodes or checkpoint contents); delete it or write "
+                              "the results elsewhere")
+    stale = sorted(parts_dir.glob("*.npz")) if parts_dir.is_dir() else []
+    if stale and not discard_stale:
+        raise ConfigError(f"{parts_dir} holds parts without a {MANIFEST}; delete it or "
+                          "write the results elsewhere")
+    for part in stale:
+        part.unlink()
+    if stale:
+        print(f"{parts_dir}: discarded {len(stale)} parts of another evaluation",
+              file=sys.stderr)
     parts_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_json(manifest, wanted)
 
@@ -107,12 +133,14 @@ def _claim_parts_dir(parts_dir: Path, checkpoints: Sequence[Path]) -> None:
 def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Sequence[Path],
              *, seeds: Sequence[int] = (0,), fusions: Sequence[str] = tuple(FUSION_RULES),
              limit: int | None = None, workers: int = 1, parts_dir: Path,
-             compile: str = "off", progress: bool = True) -> list[dict[str, Any]]:
+             compile: str = "off", discard_stale: bool = False,
+             progress: bool = True) -> list[dict[str, Any]]:
     """Roll out, then summarise one row per (recognizer, agent, fusion).
 
     ``checkpoints``: one or several recognizers, all recognising the same rollouts.
     ``compile`` (``auto``/``on``/``off``) is :class:`Predictor`'s: compiled inference is
-    ~3x faster and agrees with eager to bf16 rounding.
+    ~3x faster and agrees with eager to bf16 rounding. ``parts_dir`` holding another
+    evaluation's parts is refused, or emptied first when ``discard_stale``.
     """
     checkpoints = [checkpoints] if isinstance(checkpoints, (str, Path)) else list(checkpoints)
     if not seeds or len(set(seeds)) != len(seeds):
@@ -120,7 +148,8 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     episodes, heads, resolution = validate_inputs(episodes_path, agents, checkpoints, fusions)
     episodes = episodes[:limit] if limit else episodes
     chunks = _chunks(episodes)
-    _claim_parts_dir(parts_dir, checkpoints)
+    _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints,
+                     discard_stale=discard_stale)
     names = [str(c) for c in checkpoints]
     jobs: list[_Job] = []
     paths: dict[tuple[str, int, int], list[Path]] = {}

@@ -10,7 +10,6 @@ data set in memory).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import zipfile
@@ -21,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from evar.errors import DataFileError
-from evar.fileio import atomic_write_json, atomic_write_npz
+from evar.fileio import atomic_write_json, atomic_write_npz, file_sha256
 
 MANIFEST = "manifest.json"
 FORMAT = "evar-frames-1"
@@ -34,7 +33,7 @@ def write_shard(path: Path, arrays: dict[str, np.ndarray]) -> str:
     if missing:
         raise ValueError(f"shard arrays missing {missing}")
     written = atomic_write_npz(path, {name: arrays[name] for name in ARRAYS}, compressed=True)
-    return hashlib.sha256(written.read_bytes()).hexdigest()
+    return file_sha256(written)
 
 
 def read_shard(path: Path) -> dict[str, np.ndarray]:
@@ -114,7 +113,7 @@ def open_frames(root: Path, *, max_shards: int = 0) -> FrameSet:
             meta = np.load(cache / (cached.stem + "-meta.npz"))
             arrays = {name: meta[name] for name in ARRAYS[1:]}
         else:
-            digest = hashlib.sha256(shard.read_bytes()).hexdigest() if shard.exists() else ""
+            digest = file_sha256(shard) if shard.exists() else ""
             if digest != entry["sha256"]:
                 raise DataFileError(f"{shard}: missing or altered since it was written "
                                     "(sha256 mismatch); re-run the collection")

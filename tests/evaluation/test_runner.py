@@ -1,0 +1,53 @@
+import json
+import shutil
+
+import pytest
+import torch
+
+from evar.errors import ConfigError
+from evar.evaluation.runner import MANIFEST, evaluate
+from evar.fileio import file_sha256
+from evar.recognition.checkpoint import save_checkpoint
+from evar.recognition.model import build_recognizer
+
+
+def _fixation(episodes, checkpoint, parts, **kwargs):
+    return evaluate(episodes, ["fixation"], checkpoint, fusions=("ds",), parts_dir=parts,
+                    progress=False, **kwargs)
+
+
+def test_parts_are_tied_to_the_checkpoint_contents_and_episode_count(tiny, tmp_path, capsys):
+    root, shipped, episodes = tiny
+    checkpoint = shutil.copy(shipped, tmp_path / "model.safetensors")
+    parts = tmp_path / "run.parts"
+    first = _fixation(episodes, checkpoint, parts)
+    manifest = json.loads((parts / MANIFEST).read_text())
+    assert manifest["episodes_evaluated"] == 4
+    assert manifest["checkpoints"][0]["sha256"] == file_sha256(checkpoint)
+    part = parts / "fixation-s0-c0000-r0.npz"
+    old_records = file_sha256(part)
+    again = _fixation(episodes, checkpoint, parts)  # resumed from the same parts
+    assert json.dumps(again) == json.dumps(first) and file_sha256(part) == old_records
+    with pytest.raises(ConfigError, match="parts of another evaluation"):
+        _fixation(episodes, checkpoint, parts, limit=2)  # other chunks
+    torch.manual_seed(5)  # a retrained model written over the same path
+    save_checkpoint(checkpoint, build_recognizer().eval(), resolution=(64, 80))
+    with pytest.raises(ConfigError, match="other episodes or checkpoint contents"):
+        _fixation(episodes, checkpoint, parts)
+    capsys.readouterr()
+    fresh = _fixation(episodes, checkpoint, parts, discard_stale=True)
+    assert "discarded 1 parts of another evaluation" in capsys.readouterr().err
+    assert file_sha256(part) != old_records  # the new model's records, not the old ones
+    assert json.dumps(fresh) != json.dumps(first)
+    assert json.loads((parts / MANIFEST).read_text())["checkpoints"][0]["sha256"] == \
+        file_sha256(checkpoint)
+
+
+def test_parts_without_a_manifest_are_refused(tiny, tmp_path):
+    _, checkpoint, episodes = tiny
+    parts = tmp_path / "old.parts"
+    parts.mkdir()
+    (parts / "fixation-s0-c0000-r0.npz").write_bytes(b"from an older evar")
+    with pytest.raises(ConfigError, match="parts without a manifest.json"):
+        _fixation(episodes, checkpoint, parts)
+    assert (parts / "fixation-s0-c0000-r0.npz").read_bytes() == b"from an older evar"
