@@ -17,7 +17,7 @@ def _fixation(episodes, checkpoint, parts, **kwargs):
 
 
 def test_parts_are_tied_to_the_checkpoint_contents_and_episode_count(tiny, tmp_path, capsys):
-    root, shipped, episodes = tiny
+    _, shipped, episodes = tiny
     checkpoint = shutil.copy(shipped, tmp_path / "model.safetensors")
     parts = tmp_path / "run.parts"
     first = _fixation(episodes, checkpoint, parts)
@@ -48,6 +48,6 @@ def test_parts_without_a_manifest_are_refused(tiny, tmp_path):
     parts = tmp_path / "old.parts"
     parts.mkdir()
     (parts / "fixation-s0-c0000-r0.npz").write_bytes(b"from an older evar")
-    with pytest.raises(ConfigError, match="parts without a manifest.json"):
+    with pytest.raises(ConfigError, match=r"parts without a manifest\.json"):
         _fixation(episodes, checkpoint, parts)
     assert (parts / "fixation-s0-c0000-r0.npz").read_bytes() == b"from an older evar"

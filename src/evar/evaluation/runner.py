@@ -3,8 +3,8 @@
 Inputs are validated before any rollout starts. Each (agent, seed, chunk) is rolled out once
 and recognised by every checkpoint given (heuristic agents do not look at the recognizer);
 the records are saved under ``PARTS_DIR/`` as each chunk finishes, and a rerun skips
-finished chunks (``PARTS_DIR/manifest.json`` ties the parts to the episodes file, how many of
-its episodes and the checkpoints' sha256, so a changed input is refused rather than silently reused). An
+finished chunks (``PARTS_DIR/manifest.json`` ties the parts to the episodes file, how many
+of its episodes and the checkpoints' sha256: a changed input is refused, never reused). An
 agent whose actions do not depend on the seed (single-view, fixation) is rolled out once,
 under the first seed, and that rollout stands for every seed (its standard error is then 0).
 The results JSON is written atomically at the end, so an interrupted run never corrupts a
@@ -97,9 +97,9 @@ def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoints: Seq
 def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
                      checkpoints: Sequence[Path], *, discard_stale: bool) -> None:
     """Tie ``parts_dir`` to this evaluation (the episodes file and how many of its episodes,
-    which fix the chunks, and the checkpoints' contents): a checkpoint rewritten at the same path must not
-    be credited with its predecessor's records. Another evaluation's parts are refused, or
-    deleted when ``discard_stale``."""
+    which fix the chunks, and the checkpoints' contents): a checkpoint rewritten at the same
+    path must not be credited with its predecessor's records. Another evaluation's parts are
+    refused, or deleted when ``discard_stale``."""
     manifest = parts_dir / MANIFEST
     wanted = {"episodes": {"path": str(Path(episodes_path).resolve()),
                            "sha256": file_sha256(episodes_path)},
