@@ -135,3 +135,25 @@ def test_bench_profile_reports_ours_and_torchvision(monkeypatch):
         assert row[f"ratio_b{batch}"] == pytest.approx(
             row[f"inference_per_s_b{batch}"] / row[f"torchvision_per_s_b{batch}"])
     assert "compiled_per_s_b2" not in row and row["train_per_s"] > 0
+
+
+def test_predictor_runs_a_model_built_from_your_own_modules(frames):
+    """docs/RECOGNIZER.md: any stride-16 trunk and RoI head plug into QueryBoxRecognizer."""
+    from torch import nn
+
+    from evar.recognition.model import QueryBoxRecognizer, RecognizerConfig
+
+    torch.manual_seed(0)
+    trunk = nn.Sequential(nn.Conv2d(3, 8, 3, stride=4, padding=1), nn.BatchNorm2d(8), nn.ReLU(),
+                          nn.Conv2d(8, 16, 3, stride=4, padding=1), nn.ReLU())
+    head = nn.Sequential(nn.Conv2d(16, 32, 3, stride=2, padding=1), nn.BatchNorm2d(32))
+    config = RecognizerConfig("resnet18", "evidential", 27, 10.0, 0, "full", 128, 2.0, 48.0)
+    model = QueryBoxRecognizer(trunk, head, nn.Linear(32, 27), config).eval()
+    images, boxes = frames
+    out = Predictor(model, batch_size=2, compile="off")(images, boxes)
+    with torch.no_grad():
+        expected = model(torch.from_numpy(images).permute(0, 3, 1, 2).float() / 255,
+                         torch.from_numpy(boxes))
+    np.testing.assert_allclose(out["uncertainty"], expected.uncertainty.numpy(), atol=2e-2)
+    assert out["uncertainty"][3] == 1.0  # the zero-width box: vacuous
+    np.testing.assert_allclose(out["belief"].sum(1) + out["uncertainty"], 1.0, atol=1e-5)

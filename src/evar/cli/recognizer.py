@@ -18,14 +18,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "collect", help="roll out the fixation heuristic and store training frame shards",
         description=(
             "Sample episodes online in training apartments and roll each out with the paper's "
-            "heuristic (fixation with 20 %% random move_forward); keep every frame where the "
+            "heuristic (fixation with 20 % random move_forward); keep every frame where the "
             "target is visible, with its box. Writes compressed shards and a manifest; "
             "re-running resumes."),
     )
     collect.add_argument("--out", required=True, type=Path, help="shard directory")
     collect.add_argument("--shards", type=int, default=60, help="shards (default 60)")
-    collect.add_argument("--apartments-per-shard", type=int, default=4)
-    collect.add_argument("--episodes-per-apartment", type=int, default=12)
+    collect.add_argument("--apartments-per-shard", type=int, default=4,
+                         help="training apartments visited per shard (default 4)")
+    collect.add_argument("--episodes-per-apartment", type=int, default=12,
+                         help="episodes rolled out in each (default 12)")
     collect.add_argument("--height", type=int, default=256, help="frame height (default 256)")
     collect.add_argument("--width", type=int, default=320, help="frame width (default 320)")
     collect.add_argument("--seed", type=int, default=0, help="collection seed (default 0)")
