@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 import torch
 import torchvision
@@ -5,6 +6,7 @@ from safetensors.torch import save_file
 
 from evar.errors import ConfigError, DataFileError, UnknownNameError
 from evar.recognition import build_recognizer
+from evar.recognition.model import clip_boxes
 
 
 @pytest.fixture(scope="module")
@@ -111,6 +113,26 @@ def test_crop_input_resamples_a_context_window():
     assert torch.allclose(out.belief.sum(-1) + out.uncertainty, torch.ones(1), atol=1e-5)
     empty = model(images, torch.tensor([[30.0, 20.0, 30.0, 30.0]]))
     assert empty.uncertainty.item() == 1.0
+
+
+def test_crops_cut_from_uint8_frames_match_the_models_own():
+    """Training cuts crops window by window (crop_frames); inference crops the whole frame."""
+    torch.manual_seed(0)
+    model = build_recognizer(input="crop", crop_size=64, crop_context=2.0, crop_min=24).eval()
+    frames = np.random.default_rng(0).integers(0, 256, (4, 96, 120, 3), dtype=np.uint8)
+    boxes = torch.tensor([[50.0, 40.0, 62.0, 51.5],    # interior, small: crop_min decides
+                          [0.0, 0.0, 30.0, 20.0],      # at the corner: the window leaves
+                          [90.0, 70.0, 130.0, 100.0],  # partly outside: clipped first
+                          [10.3, 30.7, 110.2, 88.9]])  # large, fractional
+    crops, local = model.crop_frames(frames, boxes)
+    whole = torch.from_numpy(frames).permute(0, 3, 1, 2).float() / 255
+    expected, expected_local = model.context_crops(whole, clip_boxes(boxes, 96, 120))
+    torch.testing.assert_close(crops, expected, atol=1e-5, rtol=0)
+    torch.testing.assert_close(local, expected_local)
+    with torch.no_grad():
+        direct = model(whole, boxes)
+        cut = model(crops, local, cropped=True)
+    torch.testing.assert_close(cut.belief, direct.belief, atol=1e-5, rtol=0)
 
 
 def test_fused_copy_matches_and_is_inference_only():

@@ -81,8 +81,26 @@ def test_augment_keeps_boxes_consistent():
     assert torch.all(x[0, :, 2:5, 12:17] == 1) and x[0].sum() == 3 * 15
 
 
-def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path, monkeypatch):
-    config = _config(frames_dir, val_file)
+def test_crop_input_is_augmented_on_its_crops():
+    """A flipped crop is the crop of the flipped frame: cutting first changes no pixel."""
+    torch.manual_seed(0)
+    model = build_recognizer(input="crop", crop_size=32, crop_min=16).eval()
+    frames = np.random.default_rng(1).integers(0, 256, (2, 48, 64, 3), dtype=np.uint8)
+    boxes = np.array([[10, 8, 22, 30], [40, 20, 63, 47]], np.float32)
+    config = TrainConfig(input="crop", hflip=1.0, box_jitter=0.0, color_jitter=0.0)
+    x, b = augment(frames, boxes, np.random.default_rng(0), config, model)
+    mirrored = torch.from_numpy(np.stack([64 - boxes[:, 2], boxes[:, 1], 64 - boxes[:, 0],
+                                          boxes[:, 3]], 1))
+    expected, expected_boxes = model.crop_frames(frames[:, :, ::-1], mirrored)
+    assert x.shape == (2, 3, 32, 32)
+    torch.testing.assert_close(x, expected, atol=1e-5, rtol=0)
+    torch.testing.assert_close(b, expected_boxes, atol=1e-4, rtol=0)
+
+
+@pytest.mark.parametrize("input", ["full", "crop"])
+def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path, monkeypatch,
+                                                 input):
+    config = _config(frames_dir, val_file, input=input, crop_size=32, crop_min=16)
     full = tmp_path / "full"
     train(config, full, progress=False)
     history = json.loads((full / "history.json").read_text())
@@ -110,14 +128,14 @@ def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path,
     assert meta["iteration"] == 4
     assert all(torch.equal(a[k], b[k]) for k in a)
     with pytest.raises(ConfigError, match="differs in lr"):
-        train(_config(frames_dir, val_file, lr=0.1), killed, resume=True, progress=False)
+        train(dataclasses.replace(config, lr=0.1), killed, resume=True, progress=False)
     # a checkpoint written before a config field existed resumes under that field's default
     path = killed / "last.safetensors"
     with safe_open(str(path), "pt") as handle:
         metadata = handle.metadata()
     tensors = load_file(str(path))
     saved = json.loads(metadata["train_config"])
-    del saved["config"]["crop_min"]
+    del saved["config"]["max_shards"]
     save_file(tensors, str(path), metadata=metadata | {"train_config": json.dumps(saved)})
     train(dataclasses.replace(config, iterations=5), killed, resume=True, progress=False)
     assert read_checkpoint(path)[1]["iteration"] == 5

@@ -10,11 +10,13 @@ to probabilities. Both return the same :class:`RecognizerOutput` in train and ev
 from __future__ import annotations
 
 import itertools
+import math
 from copy import deepcopy
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
 import torch
 import torchvision
 from torch import Tensor, nn
@@ -29,6 +31,12 @@ HEADS: tuple[str, ...] = ("evidential", "softmax")
 INPUTS: tuple[str, ...] = ("full", "crop")
 STRIDE = 16
 ROI_SIZE = 14
+
+
+def clip_boxes(boxes: Tensor, height: int, width: int) -> Tensor:
+    """xyxy boxes [B, 4] clipped to a height x width image."""
+    return torch.stack([boxes[:, 0].clamp(0, width), boxes[:, 1].clamp(0, height),
+                        boxes[:, 2].clamp(0, width), boxes[:, 3].clamp(0, height)], 1)
 
 
 class RecognizerOutput(NamedTuple):
@@ -54,8 +62,8 @@ class RecognizerConfig:
             the paper freezes 3 with ImageNet weights; from scratch we train everything (0).
         input: ``full`` runs the trunk on the whole image (the paper); ``crop`` first
             resamples a square context window around the query box (``crop_context`` times
-            the box's longer side, at least ``crop_min`` pixels of the input image) to
-            ``crop_size`` x ``crop_size`` and runs the trunk on that.
+            the box's longer side, at least ``crop_min`` pixels of the input image; black
+            beyond the image) to ``crop_size`` x ``crop_size`` and runs the trunk on that.
     """
 
     backbone: str = "resnet18"
@@ -110,8 +118,13 @@ class QueryBoxRecognizer(nn.Module):
         self.register_buffer("mean", torch.tensor(self.MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(self.STD).view(1, 3, 1, 1), persistent=False)
 
-    def features(self, images: Tensor, boxes: Tensor) -> tuple[Tensor, Tensor]:
-        """Pooled C4 features [B, C] of the query boxes and a [B] mask of valid boxes."""
+    def features(self, images: Tensor, boxes: Tensor, *, cropped: bool = False
+                 ) -> tuple[Tensor, Tensor]:
+        """Pooled C4 features [B, C] of the query boxes and a [B] mask of valid boxes.
+
+        ``cropped``: ``images`` are already this model's :meth:`context_crops` (with the
+        boxes in crop pixels), as training makes them before augmenting.
+        """
         if images.ndim != 4 or images.shape[1] != 3:
             raise ValueError(f"images must be [B, 3, H, W], got {tuple(images.shape)}")
         if boxes.shape != (images.shape[0], 4):
@@ -119,14 +132,11 @@ class QueryBoxRecognizer(nn.Module):
                              f"{tuple(boxes.shape)}")
         if not torch.isfinite(images).all() or not torch.isfinite(boxes).all():
             raise ValueError("images or boxes contain NaN or infinite values")
-        height, width = images.shape[-2:]
-        clipped = torch.stack([boxes[:, 0].clamp(0, width), boxes[:, 1].clamp(0, height),
-                               boxes[:, 2].clamp(0, width), boxes[:, 3].clamp(0, height)], 1)
+        clipped = clip_boxes(boxes, *images.shape[-2:])
         valid = (clipped[:, 2] > clipped[:, 0]) & (clipped[:, 3] > clipped[:, 1])
-        x = (images - self.mean) / self.std
-        if self.config.input == "crop":
-            x, clipped = self.context_crops(x, clipped)
-        fmap = self.trunk(x)
+        if self.config.input == "crop" and not cropped:
+            images, clipped = self.context_crops(images, clipped)
+        fmap = self.trunk((images - self.mean) / self.std)
         rois = torch.cat([torch.arange(len(boxes), device=boxes.device,
                                        dtype=clipped.dtype)[:, None], clipped], 1)
         pooled = roi_align(fmap, rois.to(fmap.dtype), output_size=ROI_SIZE,
@@ -134,27 +144,53 @@ class QueryBoxRecognizer(nn.Module):
         head = self.roi_head(pooled)
         return head.mean(dim=(2, 3)), valid
 
-    def context_crops(self, images: Tensor, boxes: Tensor) -> tuple[Tensor, Tensor]:
-        """Resample a square context window around each box to ``crop_size`` pixels.
-
-        Returns the crops [B, 3, S, S] and the boxes in crop pixels. Windows may extend past
-        the image border (zero padding, i.e. the mean colour after normalisation).
-        """
-        size = self.config.crop_size
+    def context_windows(self, boxes: Tensor) -> Tensor:
+        """The square context window [B, 4] (xyxy pixels) around each box for ``crop``."""
         cx, cy = (boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2
         side = torch.maximum((boxes[:, 2:] - boxes[:, :2]).amax(dim=1) * self.config.crop_context,
                              torch.full_like(cx, self.config.crop_min))
-        windows = torch.stack([cx - side / 2, cy - side / 2, cx + side / 2, cy + side / 2], 1)
+        return torch.stack([cx - side / 2, cy - side / 2, cx + side / 2, cy + side / 2], 1)
+
+    def context_crops(self, images: Tensor, boxes: Tensor) -> tuple[Tensor, Tensor]:
+        """Resample each box's :meth:`context_windows` to ``crop_size`` pixels.
+
+        Returns the crops [B, 3, S, S] and the boxes in crop pixels. Windows may extend past
+        the image border (zero padding: black).
+        """
+        size = self.config.crop_size
+        windows = self.context_windows(boxes)
         index = torch.arange(len(boxes), device=boxes.device, dtype=boxes.dtype)[:, None]
         crops = roi_align(images, torch.cat([index, windows], 1).to(images.dtype),
                           output_size=size, spatial_scale=1.0, sampling_ratio=2, aligned=True)
-        scale = (size / side)[:, None]
+        scale = (size / (windows[:, 2] - windows[:, 0]))[:, None]
         local = (boxes - windows[:, :2].repeat(1, 2)) * scale
         return crops, local
 
-    def forward(self, images: Tensor, boxes: Tensor) -> RecognizerOutput:
-        """Logits, evidence and the opinion for each (image, box)."""
-        pooled, valid = self.features(images, boxes)
+    def crop_frames(self, frames: np.ndarray, boxes: Tensor) -> tuple[Tensor, Tensor]:
+        """:meth:`context_crops` of uint8 frames [B, H, W, 3], converting only each window
+        (plus the two pixels bilinear sampling reads beyond it) to float: the same crops,
+        without touching the rest of a large frame. Returns crops in [0, 1] and local boxes.
+        """
+        height, width = frames.shape[1:3]
+        clipped = clip_boxes(boxes, height, width)
+        windows = self.context_windows(clipped).tolist()
+        crops, local = [], []
+        for frame, box, (wx0, wy0, wx1, wy1) in zip(frames, clipped, windows, strict=True):
+            x0, y0 = max(0, math.floor(wx0) - 2), max(0, math.floor(wy0) - 2)
+            x1, y1 = min(width, math.ceil(wx1) + 2), min(height, math.ceil(wy1) + 2)
+            patch = torch.from_numpy(np.ascontiguousarray(frame[y0:y1, x0:x1]))
+            shift = torch.tensor([x0, y0, x0, y0], dtype=box.dtype)
+            crop, inside = self.context_crops(patch.permute(2, 0, 1)[None].float() / 255,
+                                              (box - shift)[None])
+            crops.append(crop)
+            local.append(inside)
+        return torch.cat(crops), torch.cat(local)
+
+    def forward(self, images: Tensor, boxes: Tensor, *, cropped: bool = False
+                ) -> RecognizerOutput:
+        """Logits, evidence and the opinion for each (image, box); ``cropped`` as in
+        :meth:`features`."""
+        pooled, valid = self.features(images, boxes, cropped=cropped)
         logits = self.classifier(pooled).float() * valid[:, None]
         if self.config.head == "softmax":
             probs = logits.softmax(dim=-1)

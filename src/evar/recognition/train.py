@@ -35,36 +35,65 @@ LAST = "last.safetensors"
 
 
 def augment(images: np.ndarray, boxes: np.ndarray, rng: np.random.Generator,
-            config: TrainConfig) -> tuple[torch.Tensor, torch.Tensor]:
+            config: TrainConfig, model: QueryBoxRecognizer | None = None
+            ) -> tuple[torch.Tensor, torch.Tensor]:
     """Flip, colour-jitter and box-jitter a batch, keeping boxes consistent with images.
+
+    For a ``crop``-input ``model`` the frames are cut around the jittered boxes first
+    (:meth:`~QueryBoxRecognizer.crop_frames`) and the crops are flipped and jittered: the same
+    augmentation, without converting the rest of each frame. Pass the result to the model
+    with ``cropped=True`` then.
 
     Args:
         images: uint8[B, H, W, 3]. boxes: float32[B, 4] xyxy pixels.
 
     Returns:
-        float images [B, 3, H, W] in [0, 1] and the boxes.
+        float images [B, 3, H, W] (or crops) in [0, 1] and their boxes.
     """
     batch, height, width = images.shape[:3]
-    x = torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2).float() / 255.0
-    b = torch.from_numpy(boxes.astype(np.float32).copy())
     flip = torch.from_numpy(rng.random(batch) < config.hflip)
-    if flip.any():
-        x[flip] = x[flip].flip(-1)
-        b[flip] = torch.stack([width - b[flip, 2], b[flip, 1], width - b[flip, 0], b[flip, 3]], 1)
-    if config.color_jitter:
-        gain = torch.from_numpy(1 + rng.uniform(-1, 1, (batch, 1, 1, 1)) * config.color_jitter)
-        bias = torch.from_numpy(rng.uniform(-1, 1, (batch, 1, 1, 1)) * config.color_jitter / 2)
+    jitter = config.color_jitter
+    gain = torch.from_numpy(1 + rng.uniform(-1, 1, (batch, 1, 1, 1)) * jitter) if jitter else None
+    bias = torch.from_numpy(rng.uniform(-1, 1, (batch, 1, 1, 1)) * jitter / 2) if jitter else None
+    noise = (torch.from_numpy(rng.uniform(-1, 1, (batch, 4)).astype(np.float32))
+             if config.box_jitter else None)
+    b = torch.from_numpy(boxes.astype(np.float32).copy())
+    if model is not None and model.config.input == "crop":
+        if noise is not None:
+            b = _jitter_boxes(b, noise, config.box_jitter, height, width)
+        x, b = model.crop_frames(images, b)
+        x, b = _flip(x, b, flip)
+    else:
+        x = torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2).float() / 255.0
+        x, b = _flip(x, b, flip)
+        if noise is not None:
+            b = _jitter_boxes(b, noise, config.box_jitter, height, width)
+    if gain is not None and bias is not None:
         mean = x.mean(dim=(1, 2, 3), keepdim=True)
         x = ((x - mean) * gain.float() + mean + bias.float()).clamp(0, 1)
-    if config.box_jitter:
-        size = torch.stack([b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]], 1).repeat(1, 2)
-        noise = torch.from_numpy(rng.uniform(-1, 1, (batch, 4)).astype(np.float32))
-        b = b + noise * size * config.box_jitter / 2
-        b = torch.stack([b[:, 0].clamp(0, width - 1), b[:, 1].clamp(0, height - 1),
-                         b[:, 2].clamp(1, width), b[:, 3].clamp(1, height)], 1)
-        b[:, 2] = torch.maximum(b[:, 2], b[:, 0] + 1)
-        b[:, 3] = torch.maximum(b[:, 3], b[:, 1] + 1)
     return x, b
+
+
+def _flip(x: torch.Tensor, b: torch.Tensor, flip: torch.Tensor
+          ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Mirror the images where ``flip`` [B] holds, and their boxes with them."""
+    if flip.any():
+        width = x.shape[-1]
+        x[flip] = x[flip].flip(-1)
+        b[flip] = torch.stack([width - b[flip, 2], b[flip, 1], width - b[flip, 0], b[flip, 3]], 1)
+    return x, b
+
+
+def _jitter_boxes(b: torch.Tensor, noise: torch.Tensor, amount: float, height: int,
+                  width: int) -> torch.Tensor:
+    """Scale and shift each box by up to ``amount`` of its size, kept >= 1 px in the image."""
+    size = torch.stack([b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]], 1).repeat(1, 2)
+    b = b + noise * size * amount / 2
+    b = torch.stack([b[:, 0].clamp(0, width - 1), b[:, 1].clamp(0, height - 1),
+                     b[:, 2].clamp(1, width), b[:, 3].clamp(1, height)], 1)
+    b[:, 2] = torch.maximum(b[:, 2], b[:, 0] + 1)
+    b[:, 3] = torch.maximum(b[:, 3], b[:, 1] + 1)
+    return b
 
 
 def batch_indices(seed: int, iteration: int, size: int, batch: int) -> np.ndarray:
@@ -138,12 +167,12 @@ def _step(net: torch.nn.Module, model: QueryBoxRecognizer, frames: FrameSet,
     rng = np.random.default_rng([config.seed, iteration, 1])
     index = batch_indices(config.seed, iteration, len(frames), config.batch_size)
     index = index[rank::world]
-    images, boxes = augment(frames.images[index], frames.boxes[index], rng, config)
+    images, boxes = augment(frames.images[index], frames.boxes[index], rng, config, model)
     labels = torch.from_numpy(frames.labels[index].astype(np.int64))
     if config.channels_last:
         images = images.contiguous(memory_format=torch.channels_last)
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-        output = net(images, boxes)
+        output = net(images, boxes, cropped=model.config.input == "crop")
     loss = loss_fn(model, output.logits.float(), labels, iteration, config)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
