@@ -15,7 +15,7 @@ momentum: 0.9
 weight_decay: 0.0005
 lr_step: 5000           # StepLR 5000 / 0.9 as the paper
 lr_gamma: 0.9
-kl_annealing_steps: 4000
+kl_annealing_steps: 4000  # unused by the softmax head (cross-entropy)
 eval_every: 500
 checkpoint_every: 250
 channels_last: true
