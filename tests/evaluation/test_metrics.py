@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from evar.evaluation.metrics import fused_by_step, summarize
+from evar.evaluation.metrics import fused_by_step, standard_error, summarize
 from evar.evaluation.rollout import Records
 
 T, K = 10, 27
@@ -61,6 +61,13 @@ def test_seeds_mean_and_standard_error():
     assert row["stderr_top1_all"] == pytest.approx(25.0)
     assert len(row["action_shares_by_step"]) == T - 1
     assert row["action_shares_by_step"][0][0] == 1.0  # every recorded action is move_forward
+
+
+def test_standard_error_of_a_shared_rollout_is_exactly_zero():
+    shared = np.full(5, 1585 / 27)  # 58.70...%: np.std gives 3.6e-15 from the mean's rounding
+    assert standard_error(shared) == 0.0
+    assert standard_error(np.array([100.0])) == 0.0
+    assert standard_error(np.array([100.0, 50.0])) == pytest.approx(25.0)
 
 
 def test_records_round_trip(tmp_path):

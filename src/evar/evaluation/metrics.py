@@ -52,6 +52,14 @@ def _by_group(values: np.ndarray, difficulty: np.ndarray) -> dict[str, np.ndarra
             for g, m in masks.items()}
 
 
+def standard_error(values: np.ndarray) -> float:
+    """Standard error of the mean over seeds: 0 with one value, and exactly 0 when every
+    value is the same (a rollout shared by all seeds), not the mean's rounding error."""
+    if len(values) < 2 or np.all(values == values[0]):
+        return 0.0
+    return float(values.std(ddof=1) / np.sqrt(len(values)))
+
+
 def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: str
               ) -> dict[str, Any]:
     """One (recognizer, agent, fusion) row over several seeds' records of the same episodes.
@@ -73,7 +81,7 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
     mean = {g: np.mean([r[g] for r in top1], 0) for g in GROUPS}
     mean3 = {g: np.mean([r[g] for r in top3], 0) for g in GROUPS}
     final_all = np.array([r["all"][-1] for r in top1])
-    stderr = float(final_all.std(ddof=1) / np.sqrt(len(runs))) if len(runs) > 1 else 0.0
+    stderr = standard_error(final_all)
     by_category = {}
     for k, name in enumerate(CATEGORIES[:first.belief.shape[-1]]):
         members = first.labels == k
