@@ -33,13 +33,13 @@ RESOLUTIONS: dict[str, tuple[int, int]] = {"fast": (128, 160), "default": (256, 
 """Named resolution profiles (H, W)."""
 
 
-
 def _load_torchvision_first() -> None:
     """Load torchvision (when installed) before any GL context exists: loading its C
     extension after MuJoCo has created an EGL context segfaults (Mesa llvmpipe), so a
     process that renders first and recognises later would crash."""
     if importlib.util.find_spec("torchvision") is not None:
         import torchvision  # noqa: F401
+
 
 class SceneObject(Protocol):
     """What the renderer needs to know of one object."""
