@@ -1,9 +1,9 @@
 import pytest
 
-from evar.agents.collect import CollectConfig
+from evar.agents.frames import CollectConfig
 from evar.errors import ConfigError
 from evar.recognition.config import TrainConfig
-from evar.world.agent import AgentConfig
+from evar.world.sim.kinematics import AgentConfig
 
 
 @pytest.mark.parametrize(("build", "message"), [

@@ -3,8 +3,8 @@ import torch
 
 from evar.recognition.checkpoint import save_checkpoint
 from evar.recognition.model import build_recognizer
-from evar.world.episodes import save_episodes
-from evar.world.sampling import make_episodes
+from evar.world.episodes.records import save_episodes
+from evar.world.episodes.sampling import make_episodes
 
 
 @pytest.fixture(scope="session")

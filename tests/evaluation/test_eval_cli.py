@@ -39,6 +39,12 @@ def test_eval_writes_the_contract_and_resumes(tiny, capsys):
     parts = sorted((root / "results.json.parts").glob("*.npz"))
     assert [p.name for p in parts] == ["fixation-s0-c0000-r0.npz", "random-s0-c0000-r0.npz",
                                        "random-s1-c0000-r0.npz", "single-view-s0-c0000-r0.npz"]
+    # records carry their episode ids; each row names its first seed's records
+    fixation = Records.load(root / "results.json.parts" / "fixation-s0-c0000-r0.npz")
+    assert sorted(fixation.episode_ids.tolist()) == sorted(rows[0]["episode_ids"])
+    assert rows[-1]["records_files"] == [str(root / "results.json.parts" /
+                                             "fixation-s0-c0000-r0.npz")]
+    assert [r["passive"] for r in rows] == [True] + [False] * 10
     stamp = [p.stat().st_mtime_ns for p in parts]
     assert main(args) == 0  # resumes: nothing is rolled out again
     assert [p.stat().st_mtime_ns for p in parts] == stamp
@@ -49,11 +55,17 @@ def test_bad_input_is_caught_before_rollouts(tiny, capsys):
     root, checkpoint, episodes = tiny
     out = root / "keep.json"
     out.write_text("[]")
-    for agents, ckpt, message in (("fixation,ours", checkpoint, "unknown agent 'ours'"),
-                                  ("fixation", root / "none.safetensors", "does not exist")):
+    for agents, ckpt, extra, message in (
+            ("fixation,nope", checkpoint, [], "unknown agent 'nope'"),
+            ("fixation", root / "none.safetensors", [], "does not exist"),
+            ("fixation", checkpoint, ["--fusions", "ds,maxx"], "unknown fusion rule 'maxx'"),
+            ("fixation", checkpoint, ["--policy-checkpoint", f"fixation={checkpoint}"],
+             "takes no checkpoint"),
+            ("fixation", checkpoint, ["--policy-checkpoint", f"random={checkpoint}"],
+             "names agents not evaluated: random")):
         capsys.readouterr()
         code = main(["eval", "--episodes", str(episodes), "--agents", agents,
-                     "--recognizer-checkpoint", str(ckpt), "--json", str(out)])
+                     "--recognizer-checkpoint", str(ckpt), "--json", str(out), *extra])
         err = capsys.readouterr().err
         assert code == 2 and err.count("\n") == 1 and message in err
     capsys.readouterr()
@@ -72,10 +84,9 @@ def test_bad_input_is_caught_before_rollouts(tiny, capsys):
 
 def test_report_tables(tiny, capsys):
     root, checkpoint, episodes = tiny
-    results = root / "results.json"
-    if not results.exists():
-        assert main(["eval", "--episodes", str(episodes), "--agents", "single-view,fixation",
-                     "--recognizer-checkpoint", str(checkpoint), "--json", str(results)]) == 0
+    results = root / "report-results.json"
+    assert main(["eval", "--episodes", str(episodes), "--agents", "single-view,fixation",
+                 "--recognizer-checkpoint", str(checkpoint), "--json", str(results)]) == 0
     assert main(["report", str(results), "--out", str(root / "report")]) == 0
     text = (root / "report" / "tables.md").read_text()
     assert "| Ours + Single-View (ours, 4 episodes" in text

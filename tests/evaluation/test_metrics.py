@@ -15,7 +15,8 @@ def _records(first_step_right: bool = False) -> Records:
     belief[0, 0, 0 if first_step_right else 1], unc[0, 0] = 0.2, 0.8
     belief[0, 1:, 0], unc[0, 1:] = 0.7, 0.3
     belief[1, :, 2], unc[1, :] = 0.6, 0.4
-    return Records(belief=belief, uncertainty=unc, visible=np.ones((2, T), bool),
+    return Records(episode_ids=np.array(["e0", "e1"]), belief=belief, uncertainty=unc,
+                   visible=np.ones((2, T), bool),
                    pixels=np.full((2, T), 500, np.int32),
                    distance=np.tile(np.linspace(4.0, 3.1, T, dtype=np.float32), (2, 1)),
                    actions=np.zeros((2, T - 1), np.int8), labels=np.array([0, 2]),
@@ -46,9 +47,11 @@ def test_one_observation_is_held_not_fused_with_itself():
     belief, unc = fused_by_step(records, "ds", observed=1)
     np.testing.assert_allclose(unc, np.repeat(records.uncertainty[:, :1], T, axis=1))
     np.testing.assert_allclose(belief, np.repeat(records.belief[:, :1], T, axis=1))
-    row = summarize([records], agent="single-view", recognizer="evidential", fusion="ds")
+    row = summarize([records], agent="single-view", recognizer="evidential", fusion="ds",
+                    passive=True)
     assert row["uncertainty_by_step"]["fused"] == pytest.approx([0.6] * T)  # (0.8 + 0.4) / 2
     assert row["top1_by_step"]["easy"] == [0.0] * T  # its first view was wrong
+    assert row["passive"] and row["action_shares_by_step"] == []
 
 
 def test_seeds_mean_and_standard_error():
@@ -77,3 +80,14 @@ def test_records_round_trip(tmp_path):
     assert np.array_equal(loaded.belief, records.belief)
     both = Records.concatenate([records, loaded])
     assert both.belief.shape == (4, T, K)
+    assert both.episode_ids.tolist() == ["e0", "e1", "e0", "e1"] and both.episode("e1") == 1
+
+
+def test_records_load_names_a_bad_file(tmp_path):
+    from evar.errors import DataFileError
+
+    (tmp_path / "bad.npz").write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(DataFileError, match=r"bad\.npz"):
+        Records.load(tmp_path / "bad.npz")
+    with pytest.raises(DataFileError, match="'e9' is not in these records"):
+        _records().episode("e9")

@@ -4,7 +4,8 @@ LEVELS = ("easy", "moderate", "hard", "all")
 
 
 def _row(recognizer, agent, seeds=5, shared=False):
-    return {"recognizer": recognizer, "agent": agent, "fusion": "ds", "episodes": 10,
+    return {"recognizer": recognizer, "agent": agent, "passive": agent == "single-view",
+            "fusion": "ds", "episodes": 10,
             "seeds": seeds, "seeds_share_rollout": shared,
             "top1": dict.fromkeys(LEVELS, 50.0), "top3": dict.fromkeys(LEVELS, 75.0),
             "change": dict.fromkeys(LEVELS, 1.5), "stderr_top1_all": 0.25}

@@ -1,8 +1,8 @@
 import pytest
 
-from evar.agents.collect import CollectConfig, collect
-from evar.world.episodes import save_episodes
-from evar.world.sampling import make_episodes
+from evar.agents.frames import CollectConfig, collect
+from evar.world.episodes.records import save_episodes
+from evar.world.episodes.sampling import make_episodes
 
 TINY = CollectConfig(shards=2, apartments_per_shard=1, episodes_per_apartment=2, height=64,
                      width=80, seed=0)

@@ -9,6 +9,7 @@ from safetensors import safe_open
 from safetensors.torch import load_file, save_file
 
 import evar.recognition.train as train_module
+from evar.agents.first_views import validation_views
 from evar.cli.main import main
 from evar.errors import ConfigError, DataFileError
 from evar.recognition.checkpoint import load_recognizer, read_checkpoint, save_checkpoint
@@ -38,7 +39,7 @@ def test_shards_and_manifest(frames_dir):
 
 
 def test_collection_resumes_and_refuses_other_configs(frames_dir, tmp_path):
-    from evar.agents.collect import CollectConfig, collect
+    from evar.agents.frames import CollectConfig, collect
 
     before = (frames_dir / "shard-00001.npz").stat().st_mtime_ns
     collect(frames_dir, TINY, progress=False)  # nothing to do
@@ -101,8 +102,9 @@ def test_crop_input_is_augmented_on_its_crops():
 def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path, monkeypatch,
                                                  input):
     config = _config(frames_dir, val_file, input=input, crop_size=32, crop_min=16)
+    views = validation_views(config, tmp_path, progress=False)
     full = tmp_path / "full"
-    train(config, full, progress=False)
+    train(config, full, val_views=views, progress=False)
     history = json.loads((full / "history.json").read_text())
     assert [h["iteration"] for h in history] == [2, 4]
     assert (full / "tensorboard").is_dir()
@@ -117,18 +119,19 @@ def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path,
 
     monkeypatch.setattr(train_module, "_step", dies_at_three)
     with pytest.raises(KeyboardInterrupt):
-        train(config, killed, progress=False)
+        train(config, killed, val_views=views, progress=False)
     monkeypatch.setattr(train_module, "_step", original)
     assert read_checkpoint(killed / "last.safetensors")[1]["iteration"] == 2
     with pytest.raises(ConfigError, match="--resume"):
-        train(config, killed, progress=False)
-    train(config, killed, resume=True, progress=False)
+        train(config, killed, val_views=views, progress=False)
+    train(config, killed, val_views=views, resume=True, progress=False)
     a, _ = read_checkpoint(full / "last.safetensors")
     b, meta = read_checkpoint(killed / "last.safetensors")
     assert meta["iteration"] == 4
     assert all(torch.equal(a[k], b[k]) for k in a)
     with pytest.raises(ConfigError, match="differs in lr"):
-        train(dataclasses.replace(config, lr=0.1), killed, resume=True, progress=False)
+        train(dataclasses.replace(config, lr=0.1), killed, val_views=views, resume=True,
+              progress=False)
     # a checkpoint written before a config field existed resumes under that field's default
     path = killed / "last.safetensors"
     with safe_open(str(path), "pt") as handle:
@@ -137,7 +140,8 @@ def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path,
     saved = json.loads(metadata["train_config"])
     del saved["config"]["max_shards"]
     save_file(tensors, str(path), metadata=metadata | {"train_config": json.dumps(saved)})
-    train(dataclasses.replace(config, iterations=5), killed, resume=True, progress=False)
+    train(dataclasses.replace(config, iterations=5), killed, val_views=views, resume=True,
+          progress=False)
     assert read_checkpoint(path)[1]["iteration"] == 5
 
 

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from evar.world.agent import (
+from evar.world.sim.kinematics import (
     ACTIONS,
     AgentConfig,
     AgentPose,

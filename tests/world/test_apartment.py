@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from evar.errors import ConfigError
+from evar.task import CATEGORIES
 from evar.world import build_apartment
-from evar.world.categories import CATEGORIES
-from evar.world.layout import WALL_THICKNESS
+from evar.world.scene.layout import WALL_THICKNESS
 
 
 def test_same_seed_same_apartment():

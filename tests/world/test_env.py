@@ -6,7 +6,6 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from evar.errors import ConfigError, EvarError
-from evar.world.agent import InvalidActionError
 from evar.world.env import (
     ENV_ID,
     UnknownEpisodeError,
@@ -15,7 +14,8 @@ from evar.world.env import (
     make_vector_env,
     register_envs,
 )
-from evar.world.sampling import make_episodes
+from evar.world.episodes.sampling import make_episodes
+from evar.world.sim.kinematics import InvalidActionError
 
 
 @pytest.fixture(scope="module")

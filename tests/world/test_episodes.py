@@ -7,16 +7,16 @@ import pytest
 
 from evar.cli.main import main
 from evar.errors import DataFileError
-from evar.world.difficulty import difficulty_level, difficulty_score
-from evar.world.episodes import (
+from evar.task import difficulty_level, difficulty_score
+from evar.world.episodes.records import (
     episode_from_record,
     load_episodes,
     quaternion_to_yaw,
     save_episodes,
     yaw_to_quaternion,
 )
-from evar.world.render import Renderer
-from evar.world.sampling import make_episodes, target_distance
+from evar.world.episodes.sampling import make_episodes, target_distance
+from evar.world.sim.render import Renderer
 
 SHOWER = {  # the paper's released sample record (shared/paper-dataset.md), misspelling kept
     "episode_id": "0", "scene_id": "mp3d/2t7WUuJeko7/2t7WUuJeko7.glb",
@@ -153,7 +153,7 @@ def test_cli_make_and_stats(tmp_path, capsys):
 def test_shipped_splits_are_reproducible_from_their_seeds():
     from pathlib import Path
 
-    from evar.world.sampling import sample_apartment_episodes
+    from evar.world.episodes.sampling import sample_apartment_episodes
 
     root = Path(__file__).resolve().parents[2] / "data" / "episodes"
     for split, per_apartment, total in (("test", 30, 2700), ("val", 20, 1000)):

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from evar.errors import ConfigError
-from evar.world.apartment import ApartmentConfig
-from evar.world.layout import ROOM_KINDS, generate_floor_plan
+from evar.world.scene.apartment import ApartmentConfig
+from evar.world.scene.layout import ROOM_KINDS, generate_floor_plan
 
 
 @pytest.mark.parametrize("seed", range(25))

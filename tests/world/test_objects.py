@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from evar.errors import UnknownNameError
-from evar.world.categories import CATEGORIES, category_index
-from evar.world.objects import CATEGORY_BUILDERS, category_builder
-from evar.world.studio import build_studio
+from evar.task import CATEGORIES, category_index
+from evar.world.scene.objects import CATEGORY_BUILDERS, category_builder
+from evar.world.scene.studio import build_studio
 
 
 def test_27_categories_in_paper_order():

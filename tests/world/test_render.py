@@ -7,8 +7,8 @@ import pytest
 
 from evar.errors import ConfigError
 from evar.world import AgentPose, Renderer, build_apartment, step_pose
-from evar.world.render import enlarged_fovy
-from evar.world.studio import build_studio
+from evar.world.scene.studio import build_studio
+from evar.world.sim.render import enlarged_fovy
 
 
 def _poses(apartment, count, seed=0):
@@ -122,8 +122,8 @@ def test_closing_one_renderer_keeps_others_working(apartment):
 def test_recognising_after_rendering_does_not_crash():
     """torchvision's extension loaded after an EGL context segfaults (exit -11 without the
     Renderer's guard on Mesa); a fresh interpreter renders first, then runs RoIAlign."""
-    code = ("from evar.world.apartment import build_apartment\n"
-            "from evar.world.render import Renderer\n"
+    code = ("from evar.world.scene.apartment import build_apartment\n"
+            "from evar.world.sim.render import Renderer\n"
             "Renderer(build_apartment(0, 'test'), 32, 40)\n"
             "import torch, torchvision\n"
             "print(torchvision.ops.roi_align(torch.rand(1, 3, 8, 8),\n"

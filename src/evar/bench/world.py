@@ -8,8 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from evar.world import ACTIONS, AgentPose, Renderer, build_apartment, step_pose
-from evar.world.apartment import Apartment
+from evar.task import ACTIONS
+from evar.world import AgentPose, Renderer, build_apartment, step_pose
+from evar.world.scene.apartment import Apartment
 
 PROTOTYPE_FPS = {(256, 320): 48.0, (128, 160): 62.0}
 """DESIGN.md's prototype apartment, RGB + segmentation, fast settings, one core."""
@@ -128,8 +129,9 @@ def bench_world(*, seed: int = 2, split: str = "train", height: int = 256, width
 def bench_env(split: str, seed: int, height: int, width: int, episodes: int) -> dict[str, float]:
     """Episode-sampling rate (at 640x800) and env steps per second, one process and an
     ``AsyncVectorEnv`` of 2, with random actions."""
-    from evar.world.env import EPISODE_STEPS, make_env, make_vector_env
-    from evar.world.sampling import sample_apartment_episodes
+    from evar.task import EPISODE_STEPS
+    from evar.world.env import make_env, make_vector_env
+    from evar.world.episodes.sampling import sample_apartment_episodes
 
     start = time.perf_counter()
     sampled = sample_apartment_episodes(split, seed, episodes, seed=0)

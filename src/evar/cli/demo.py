@@ -1,15 +1,16 @@
 """``evar demo``: the main job on the embedded default.
 
 A worked fusion example; the procedural world (preview PNGs, the shipped test split's
-statistics, one replayed episode with the shipped recognizer's per-step and fused opinions);
-then every agent with both shipped recognizers on the shipped test episodes, Tables 1 and 2,
-and the HTML report.
+statistics); every agent with both shipped recognizers on the shipped test episodes, Tables 1
+and 2; one worked episode (its saved per-step and fused opinions and a filmstrip replayed
+through the episode loop); and the HTML report.
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -17,7 +18,6 @@ from evar.cli.parsing import add_compile_argument, compile_mode, seed_list
 from evar.evidence import FUSION_RULES, fuse, opinion
 
 CLASSES = ("chair", "stool", "seating")
-REPO_ROOT = Path(__file__).resolve().parents[3]
 
 
 SHIPPED_RECOGNIZERS = ("evidential", "softmax")
@@ -29,11 +29,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     demo = subparsers.add_parser(
         "demo", help="run the main job on the embedded default world",
         description=(
-            "The main job: a worked fusion example; previews of the procedural world and a "
-            "replayed test episode with the shipped recognizer's per-step and fused opinions; "
-            f"then every agent (single-view, random, fixation) evaluated on the first "
-            f"{DEMO_EPISODES} shipped test episodes (20 apartments; --full: all 2,700) with "
-            "the shipped evidential and softmax recognizers, Tables 1 and 2 printed, and the "
+            "The main job: a worked fusion example; previews of the procedural world; every "
+            f"agent (single-view, random, fixation) evaluated on the first {DEMO_EPISODES} "
+            "shipped test episodes (20 apartments; --full: all 2,700) with the shipped "
+            "evidential and softmax recognizers, Tables 1 and 2 printed; one hard episode "
+            "with the recognizer's per-step and fused opinions and its filmstrip; and the "
             "HTML report written to OUT/report/index.html."),
     )
     demo.add_argument("--out", type=Path, default=Path("out/demo"),
@@ -75,117 +75,92 @@ def fusion_example() -> None:
 
 
 def world_tour(out: Path) -> None:
-    """Preview PNGs, the test split's statistics and one replayed episode's frames."""
-    import numpy as np
-
-    from evar.world.env import make_env
-    from evar.world.episodes import load_episodes
-    from evar.world.preview import outline, save_png, write_preview
-    from evar.world.stats import episode_stats, format_stats
+    """Preview PNGs and the test split's statistics."""
+    from evar.data import split_file
+    from evar.world.episodes.records import load_episodes
+    from evar.world.episodes.stats import episode_stats, format_stats
+    from evar.world.preview import write_preview
 
     print("== The embedded world ==")
     for path in write_preview(out, variants=2, progress=False):
         print(f"wrote {path}")
-    test_file = REPO_ROOT / "data" / "episodes" / "test.json.gz"
-    episodes = load_episodes(test_file)
-    stats = episode_stats(episodes)
+    stats = episode_stats(load_episodes(split_file("test")))
     print("\n" + "\n".join(format_stats(stats).splitlines()[:1]))
     shares = stats["difficulty_share"]
     print(f"difficulty easy / moderate / hard: {100 * shares['easy']:.0f} / "
           f"{100 * shares['moderate']:.0f} / {100 * shares['hard']:.0f} % "
-          "(paper 25 / 46 / 29 %); full table: evar episodes stats data/episodes/test.json.gz")
-    episode = next(e for e in episodes if e.difficulty == 2)
-    env = make_env(test_file, height=128, width=160)
-    obs, info = env.reset(options={"episode_id": episode.episode_id})
-    frames = []
-    for action in (0, 0, 3, 1, 0, 0, 2, 0, 0, None):
-        frame = obs["rgb"].copy()
-        frame[outline(obs["target_mask"])] = (255, 0, 0)
-        frames.append(frame)
-        if action is not None:
-            obs, _, _, _, info = env.step(action)
-    env.close()
-    strip = save_png(out / "episode.png", np.concatenate(frames, axis=1))
-    print(f"replayed {episode.episode_id} (a hard {episode.target_category}, "
-          f"{episode.euclidean_distance:.1f} m away); final distance {info['distance']:.1f} m; "
-          f"frames: {strip}\n")
-    recognize_steps(episode.episode_id, test_file)
-
-
-def recognize_steps(episode_id: str, episodes_file: Path) -> None:
-    """The shipped recognizer on each of an episode's ten views, fused step by step."""
-    import numpy as np
-
-    from evar.evidence import RunningFusion
-    from evar.recognition.checkpoint import load_recognizer
-    from evar.recognition.inference import predict
-    from evar.world.categories import CATEGORIES
-    from evar.world.env import make_env
-
-    checkpoint = REPO_ROOT / "checkpoints" / "recognizer-evidential.safetensors"
-    if not checkpoint.exists():
-        print(f"(no shipped recognizer at {checkpoint}; skipping recognition)\n")
-        return
-    model, meta = load_recognizer(checkpoint, num_classes=len(CATEGORIES))
-    height, width = meta["resolution"]
-    env = make_env(episodes_file, height=height, width=width)
-    obs, info = env.reset(options={"episode_id": episode_id})
-    images, boxes = [], []
-    for action in (0, 0, 3, 1, 0, 0, 2, 0, 0, None):
-        images.append(obs["rgb"])
-        boxes.append(obs["query_box"])
-        if action is not None:
-            obs, _, _, _, _ = env.step(action)
-    env.close()
-    out = predict(model, np.stack(images), np.stack(boxes))
-    fusion = RunningFusion("ds")
-    truth = info["target_category"]
-    print(f"== The shipped evidential recognizer on that episode (truth: {truth}) ==")
-    print(f"{'step':>4}  {'this view':<18}{'u':>6}   {'fused (ds)':<18}{'u':>6}")
-    for t in range(len(images)):
-        belief = torch.from_numpy(out["belief"][t])
-        unc = torch.tensor(float(out["uncertainty"][t]))
-        fused = fusion.update(belief, unc)
-        k, j = int(belief.argmax()), int(fused.belief.argmax())
-        print(f"{t + 1:>4}  {CATEGORIES[k]:<12}{float(belief[k]):.2f}  {float(unc):6.2f}   "
-              f"{CATEGORIES[j]:<12}{float(fused.belief[j]):.2f}  {float(fused.uncertainty):6.2f}")
-    print()
+          "(paper 25 / 46 / 29 %); full table: evar episodes stats data/episodes/test.json.gz\n")
 
 
 def evaluate_agents(out: Path, *, full: bool, workers: int, seeds: list[int],
-                    compile: str) -> None:
-    """Every heuristic agent with each shipped recognizer on the test split (or its first
-    DEMO_EPISODES), then the report."""
+                    compile: str) -> list[dict[str, Any]]:
+    """Every default agent with each shipped recognizer on the test split (or its first
+    DEMO_EPISODES), Tables 1 and 2; returns the rows."""
     import time
 
-    from evar.evaluation.report import build_report
+    from evar.agents.base import agent_names
+    from evar.data import recognizer_checkpoint, split_file
     from evar.evaluation.runner import evaluate
     from evar.evaluation.tables import report_markdown
     from evar.fileio import atomic_write_json
 
-    episodes = REPO_ROOT / "data" / "episodes" / "test.json.gz"
+    agents = agent_names(default_only=True)
     limit = None if full else DEMO_EPISODES
     print(f"== Evaluation: {'all' if full else f'the first {DEMO_EPISODES}'} test episodes, "
-          f"agents single-view, random, fixation, seeds {','.join(map(str, seeds))} ==")
+          f"agents {', '.join(agents)}, seeds {','.join(map(str, seeds))} ==")
     start = time.perf_counter()
     results = out / ("results-full.json" if full else "results.json")
-    checkpoints = [REPO_ROOT / "checkpoints" / f"recognizer-{name}.safetensors"
-                   for name in SHIPPED_RECOGNIZERS]
-    rows = evaluate(episodes, ["single-view", "random", "fixation"], checkpoints, limit=limit,
+    checkpoints = [recognizer_checkpoint(name) for name in SHIPPED_RECOGNIZERS]
+    rows = evaluate(split_file("test"), agents, checkpoints, limit=limit,
                     seeds=seeds, workers=max(1, workers), compile=compile,
                     parts_dir=results.with_name(results.name + ".parts"), discard_stale=True)
     atomic_write_json(results, rows)
     print(report_markdown(rows))
-    written = build_report(rows, out / "report")
-    print(f"evaluated in {time.perf_counter() - start:.0f} s; results {results}")
-    print(f"report: {written[-1]}")
+    print(f"evaluated in {time.perf_counter() - start:.0f} s; results {results}\n")
+    return rows
+
+
+def worked_episode(rows: list[dict[str, Any]], out: Path, agent: str = "fixation") -> None:
+    """One hard episode of ``agent`` with the evidential recognizer: its saved per-step and
+    fused opinions, and its filmstrip from a replay through the episode loop."""
+    from evar.agents.base import make_agent
+    from evar.evaluation.filmstrip import replay, write_filmstrip
+    from evar.evaluation.rollout import Records
+    from evar.recognition.checkpoint import read_checkpoint
+    from evar.task import CATEGORIES
+    from evar.world.episodes.records import load_episodes
+
+    row = next(r for r in rows if r["agent"] == agent and r["recognizer"] == "evidential"
+               and r["fusion"] == "ds")
+    episodes = {e.episode_id: e for e in load_episodes(row["episodes_file"])}
+    episode = next(episodes[i] for i in row["episode_ids"] if episodes[i].difficulty == 2)
+    records = Records.concatenate([Records.load(Path(p)) for p in row["records_files"]])
+    height, width = read_checkpoint(row["checkpoint"])[1]["resolution"]
+    replayed = replay(episode, make_agent(agent), row["seed_values"][0], records, height,
+                      width)
+    png, gif = write_filmstrip(replayed, episode.target_category_index, out / "episode")
+    print(f"== A worked episode: {episode.episode_id}, a hard {episode.target_category} "
+          f"{episode.euclidean_distance:.1f} m away, {agent} agent, evidential recognizer ==")
+    print(f"{'step':>4}  {'this view':<18}{'u':>6}   {'fused (ds)':<18}{'u':>6}")
+    for t in range(len(replayed["frames"])):
+        belief, fused = replayed["belief"][t], replayed["fused_belief"][t]
+        k, j = int(belief.argmax()), int(fused.argmax())
+        print(f"{t + 1:>4}  {CATEGORIES[k]:<12}{float(belief[k]):.2f}  "
+              f"{float(replayed['uncertainty'][t]):6.2f}   {CATEGORIES[j]:<12}"
+              f"{float(fused[j]):.2f}  {float(replayed['fused_uncertainty'][t]):6.2f}")
+    print(f"filmstrip: {png} (animated: {gif})\n")
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    """Fusion example, world tour, evaluation of every agent, report."""
+    """Fusion example, world tour, evaluation of every agent, a worked episode, report."""
+    from evar.evaluation.report import build_report
+
     mode = compile_mode(args)
     fusion_example()
     world_tour(args.out)
-    evaluate_agents(args.out, full=args.full, workers=args.workers, seeds=args.seeds,
-                    compile=mode)
+    rows = evaluate_agents(args.out, full=args.full, workers=args.workers, seeds=args.seeds,
+                           compile=mode)
+    worked_episode(rows, args.out)
+    written = build_report(rows, args.out / "report")
+    print(f"report: {written[-1]}")
     return 0

@@ -40,10 +40,9 @@ def run_make(args: argparse.Namespace) -> int:
     """Sample and write a split."""
     import time
 
-    from evar.world.apartment import GENERATOR_VERSION
-    from evar.world.difficulty import REFERENCE_RESOLUTION
-    from evar.world.episodes import save_episodes
-    from evar.world.sampling import make_episodes
+    from evar.task import GENERATOR_VERSION, REFERENCE_RESOLUTION
+    from evar.world.episodes.records import save_episodes
+    from evar.world.episodes.sampling import make_episodes
 
     start = time.perf_counter()
     episodes = make_episodes(args.split, count=args.count, apartments=args.apartments,
@@ -65,8 +64,8 @@ def run_make(args: argparse.Namespace) -> int:
 def run_stats(args: argparse.Namespace) -> int:
     """Print (and optionally write) the statistics of an episodes file."""
     from evar.fileio import atomic_write_json
-    from evar.world.episodes import load_episodes
-    from evar.world.stats import episode_stats, format_stats
+    from evar.world.episodes.records import load_episodes
+    from evar.world.episodes.stats import episode_stats, format_stats
 
     stats = episode_stats(load_episodes(args.path))
     print(format_stats(stats))

@@ -5,14 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from evar.cli.parsing import add_compile_argument, compile_mode, seed_list
+from evar.cli.parsing import add_compile_argument, compile_mode, name_path_pairs, seed_list
 
-DEFAULT_CHECKPOINTS = {"evidential": Path("checkpoints/recognizer-evidential.safetensors"),
-                       "softmax": Path("checkpoints/recognizer-softmax.safetensors")}
+SHIPPED_RECOGNIZERS = ("evidential", "softmax")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``evar eval``."""
+    from evar.agents.base import agent_names
+    from evar.evidence import DEFAULT_FUSIONS, FUSION_RULES
+
     parser = subparsers.add_parser(
         "eval", help="roll agents over episodes; top-1/top-3 by difficulty and by step",
         description=(
@@ -25,16 +27,22 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "checkpoints' contents: another evaluation's parts are refused); the JSON is "
             "written atomically at the end."),
     )
-    parser.add_argument("--episodes", required=True, type=Path, help="episodes file")
-    parser.add_argument("--agents", default="single-view,random,fixation",
-                        help="comma-separated agents (default single-view,random,fixation)")
+    parser.add_argument("--episodes", default="test",
+                        help="a shipped split (val, test) or an episodes file (default test)")
+    parser.add_argument("--agents", default=",".join(agent_names(default_only=True)),
+                        help=f"comma-separated agents of {', '.join(agent_names())} (default "
+                             f"{','.join(agent_names(default_only=True))})")
+    parser.add_argument("--policy-checkpoint", type=name_path_pairs, default={},
+                        metavar="NAME=PATH[,NAME=PATH]",
+                        help="a learned agent's checkpoint instead of its shipped one")
     parser.add_argument("--recognizer", default="evidential",
                         help="comma-separated shipped recognizers: evidential, softmax "
                              "(default evidential); several recognise the same rollouts")
     parser.add_argument("--recognizer-checkpoint",
                         help="comma-separated checkpoint files instead of the shipped ones")
-    parser.add_argument("--fusions", default="ds,max,last,average,vote",
-                        help="comma-separated fusion rules (default all)")
+    parser.add_argument("--fusions", default=",".join(DEFAULT_FUSIONS),
+                        help=f"comma-separated fusion rules of {', '.join(FUSION_RULES)} "
+                             f"(default {','.join(DEFAULT_FUSIONS)})")
     parser.add_argument("--seeds", type=seed_list, default=[0],
                         help="comma-separated seeds, e.g. 0,1,2,3,4 (default 0)")
     parser.add_argument("--limit", type=int, help="first N episodes only")
@@ -47,24 +55,34 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run_eval)
 
 
+def recognizer_checkpoints(names: str, files: str | None) -> list[Path]:
+    """``--recognizer-checkpoint`` files, else the shipped checkpoints of ``--recognizer``."""
+    from evar.data import recognizer_checkpoint
+    from evar.errors import UnknownNameError
+
+    if files:
+        return [Path(c) for c in files.split(",") if c]
+    checkpoints = []
+    for name in (n for n in names.split(",") if n):
+        if name not in SHIPPED_RECOGNIZERS:
+            raise UnknownNameError("shipped recognizer", name, SHIPPED_RECOGNIZERS)
+        checkpoints.append(recognizer_checkpoint(name))
+    return checkpoints
+
+
 def run_eval(args: argparse.Namespace) -> int:
     """Evaluate and print a summary table."""
-    from evar.errors import UnknownNameError
+    from evar.data import episodes_path
     from evar.evaluation.runner import evaluate
     from evar.fileio import atomic_write_json, check_writable
 
     mode = compile_mode(args)
     check_writable(args.json.parent)  # before any rollout
-    if args.recognizer_checkpoint:
-        checkpoints = [Path(c) for c in args.recognizer_checkpoint.split(",") if c]
-    else:
-        names = [n for n in args.recognizer.split(",") if n]
-        for name in names:
-            if name not in DEFAULT_CHECKPOINTS:
-                raise UnknownNameError("shipped recognizer", name, sorted(DEFAULT_CHECKPOINTS))
-        checkpoints = [DEFAULT_CHECKPOINTS[n] for n in names]
-    rows = evaluate(args.episodes, [a for a in args.agents.split(",") if a], checkpoints,
-                    seeds=args.seeds, fusions=[f for f in args.fusions.split(",") if f],
+    checkpoints = recognizer_checkpoints(args.recognizer, args.recognizer_checkpoint)
+    rows = evaluate(episodes_path(args.episodes), [a for a in args.agents.split(",") if a],
+                    checkpoints, seeds=args.seeds,
+                    fusions=[f for f in args.fusions.split(",") if f],
+                    policy_checkpoints=args.policy_checkpoint,
                     limit=args.limit, workers=max(1, args.workers), compile=mode,
                     parts_dir=args.json.with_name(args.json.name + ".parts"),
                     discard_stale=args.discard_stale_parts)

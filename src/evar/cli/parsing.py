@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import NoReturn
 
 
@@ -38,6 +39,19 @@ def seed_list(text: str) -> list[int]:
     if len(set(values)) != len(values):
         raise argparse.ArgumentTypeError(f"seeds repeat in {text!r}")
     return values
+
+
+def name_path_pairs(text: str) -> dict[str, Path]:
+    """Parse ``"ours=a.safetensors,ours-binary=b.safetensors"`` into a name -> path dict."""
+    pairs: dict[str, Path] = {}
+    for item in (i.strip() for i in text.split(",") if i.strip()):
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise argparse.ArgumentTypeError(f"expected NAME=PATH, got {item!r}")
+        if name in pairs:
+            raise argparse.ArgumentTypeError(f"{name!r} is given twice")
+        pairs[name] = Path(path)
+    return pairs
 
 
 def positive_float(text: str) -> float:

@@ -78,7 +78,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run_collect(args: argparse.Namespace) -> int:
     """Collect (or finish collecting) a shard directory."""
-    from evar.agents.collect import CollectConfig, collect
+    from evar.agents.frames import CollectConfig, collect
 
     config = CollectConfig(shards=args.shards, apartments_per_shard=args.apartments_per_shard,
                            episodes_per_apartment=args.episodes_per_apartment,
@@ -90,13 +90,15 @@ def run_collect(args: argparse.Namespace) -> int:
 
 def run_train(args: argparse.Namespace) -> int:
     """Train (or resume) a run."""
+    from evar.agents.first_views import validation_views
     from evar.recognition.config import load_train_config
     from evar.recognition.train import train
 
     config = load_train_config(
         args.config, iterations=args.iterations, time_budget_min=args.time_budget_min,
         backbone_weights=str(args.backbone_weights) if args.backbone_weights else None)
-    result = train(config, args.out, resume=args.resume)
+    result = train(config, args.out, val_views=validation_views(config, args.out),
+                   resume=args.resume)
     if os.environ.get("RANK", "0") != "0":
         return 0
     last = result["history"][-1] if result["history"] else {}
@@ -107,12 +109,12 @@ def run_train(args: argparse.Namespace) -> int:
 
 def run_eval(args: argparse.Namespace) -> int:
     """Evaluate a checkpoint on episodes' first views."""
+    from evar.agents.first_views import cached_first_views
     from evar.fileio import atomic_write_json
     from evar.recognition.checkpoint import load_recognizer
     from evar.recognition.evaluate import evaluate_views, reliability_plot
-    from evar.recognition.first_views import cached_first_views
-    from evar.world.categories import NUM_CLASSES
-    from evar.world.episodes import load_episodes
+    from evar.task import NUM_CLASSES
+    from evar.world.episodes.records import load_episodes
 
     load_episodes(args.episodes)  # validate before loading the model
     model, meta = load_recognizer(args.checkpoint, num_classes=NUM_CLASSES)

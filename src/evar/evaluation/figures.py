@@ -11,7 +11,7 @@ import numpy as np
 
 from evar.evaluation.tables import method_name, primary_rows
 from evar.fileio import atomic_write_bytes
-from evar.world.difficulty import LEVELS
+from evar.task import LEVELS
 
 
 def _pyplot() -> Any:

@@ -3,7 +3,9 @@ top beliefs and the uncertainty, for that step alone and fused over steps 1..t."
 
 from __future__ import annotations
 
+import hashlib
 import io
+import re
 from pathlib import Path
 from typing import Any
 
@@ -11,42 +13,53 @@ import numpy as np
 import torch
 from PIL import Image, ImageDraw
 
-from evar.agents.policies import make_agent
-from evar.evaluation.rollout import agent_rng
+from evar.agents.base import Agent
+from evar.agents.loop import run_episodes
+from evar.errors import DataFileError
+from evar.evaluation.rollout import Records
 from evar.evidence import RunningFusion
 from evar.fileio import atomic_write_bytes
-from evar.recognition.inference import predict
-from evar.recognition.model import QueryBoxRecognizer
-from evar.world.categories import CATEGORIES
-from evar.world.env import EPISODE_STEPS, make_env
-from evar.world.episodes import Episode
+from evar.task import CATEGORIES
+from evar.world.episodes.records import Episode
 
 BLOCK = 56  # pixels of one bar block (title + three classes + uncertainty)
 
 
-def replay(episode: Episode, agent_name: str, seed: int, recognizer: QueryBoxRecognizer,
-           height: int, width: int) -> dict[str, Any]:
-    """Re-run one episode exactly as ``evar eval`` did; frames, boxes and opinions."""
-    env = make_env([episode], height=height, width=width)
-    agent = make_agent(agent_name, agent_rng(agent_name, seed, episode.episode_id))
-    obs, _ = env.reset(options={"episode_id": episode.episode_id})
-    agent.reset(obs)
-    frames, boxes = [], []
-    steps = 1 if agent_name == "single-view" else EPISODE_STEPS
-    for t in range(steps):
-        frames.append(obs["rgb"])
-        boxes.append(obs["query_box"].copy())
-        if t < steps - 1:
-            obs, *_ = env.step(agent.act(obs))
-    env.close()
-    out = predict(recognizer, np.stack(frames), np.stack(boxes))
+def replay(episode: Episode, agent: Agent, seed: int, records: Records, height: int,
+           width: int) -> dict[str, Any]:
+    """Frames and boxes of one episode replayed through the episode loop exactly as
+    ``evar eval`` ran it, with the recognizer's opinions from the evaluation's ``records``
+    (per step, and fused by ``ds`` over steps 1..t).
+
+    Raises:
+        DataFileError: if the replay does not retrace the records (another world version or
+            other episodes than the evaluation's).
+    """
+    rollout = run_episodes([episode], agent, height=height, width=width, seed=seed)
+    row = records.episode(episode.episode_id)
+    if not (np.array_equal(rollout.pixels[0], records.pixels[row])
+            and np.array_equal(rollout.actions[0], records.actions[row])):
+        raise DataFileError(f"episode {episode.episode_id}: the replay does not retrace the "
+                            "evaluation's records (another world version or episodes file?)")
+    steps = rollout.views
+    belief, uncertainty = records.belief[row, :steps], records.uncertainty[row, :steps]
     fusion = RunningFusion("ds")
-    fused = [fusion.update(torch.from_numpy(b), torch.tensor(float(u)))
-             for b, u in zip(out["belief"], out["uncertainty"], strict=True)]
-    return {"frames": frames, "boxes": boxes, "belief": out["belief"],
-            "uncertainty": out["uncertainty"],
+    fused = [fusion.update(torch.from_numpy(b.astype(np.float64)), torch.tensor(float(u)))
+             for b, u in zip(belief, uncertainty, strict=True)]
+    return {"frames": list(rollout.images[0]), "boxes": list(rollout.boxes[0]),
+            "belief": belief, "uncertainty": uncertainty,
             "fused_belief": np.stack([f.belief.numpy() for f in fused]),
             "fused_uncertainty": np.array([float(f.uncertainty) for f in fused])}
+
+
+def safe_name(episode_id: str) -> str:
+    """A file name for an episode id that stays inside its folder: characters other than
+    letters, digits, ``.``, ``_`` and ``-`` become ``_`` (a short hash then keeps names
+    distinct), and no name starts with a dot."""
+    name = re.sub(r"[^A-Za-z0-9._-]", "_", episode_id).lstrip(".") or "episode"
+    if name != episode_id:
+        name = f"{name[:80]}-{hashlib.sha256(episode_id.encode()).hexdigest()[:8]}"
+    return name
 
 
 def _bars(draw: ImageDraw.ImageDraw, x0: int, y0: int, width: int, belief: np.ndarray,

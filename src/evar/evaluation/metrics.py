@@ -10,9 +10,7 @@ import torch
 
 from evar.evaluation.rollout import Records
 from evar.evidence import RunningFusion
-from evar.world.agent import ACTIONS
-from evar.world.categories import CATEGORIES
-from evar.world.difficulty import LEVELS
+from evar.task import ACTIONS, CATEGORIES, LEVELS
 
 GROUPS = (*LEVELS, "all")
 
@@ -60,17 +58,18 @@ def standard_error(values: np.ndarray) -> float:
     return float(values.std(ddof=1) / np.sqrt(len(values)))
 
 
-def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: str
-              ) -> dict[str, Any]:
+def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: str,
+              passive: bool = False) -> dict[str, Any]:
     """One (recognizer, agent, fusion) row over several seeds' records of the same episodes.
 
     Accuracies are percent; means over seeds; ``stderr_top1_all`` is the standard error of
-    top-1 (all) at t = T over seeds (0 with one seed).
+    top-1 (all) at t = T over seeds (0 with one seed). A ``passive`` agent's first view is
+    its only observation: it is not fused with its repeats, and it has no action shares.
     """
     top1, top3, fused_u, final_hits, final_u = [], [], [], [], []
     for records in runs:
         belief, unc = fused_by_step(records, fusion,
-                                    observed=1 if agent == "single-view" else None)
+                                    observed=1 if passive else None)
         final_u.append(_by_group(unc[:, -1], records.difficulty))
         hits = _correct(belief, records.labels, 1)
         final_hits.append(hits[:, -1])
@@ -90,10 +89,11 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
                 np.mean([h[members].mean() for h in final_hits]) * 100)}
     actions = np.concatenate([r.actions for r in runs])
     shares = [[float((actions[:, t] == a).mean()) for a in range(len(ACTIONS))]
-              for t in range(actions.shape[1])] if agent != "single-view" else []
+              for t in range(actions.shape[1])] if not passive else []
     return {
         "recognizer": recognizer,
         "agent": agent,
+        "passive": passive,
         "fusion": fusion,
         "episodes": len(first.labels),
         "seeds": len(runs),

@@ -6,10 +6,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from evar.agents.base import make_agent
 from evar.errors import DataFileError
 from evar.evaluation.figures import write_figures
-from evar.evaluation.filmstrip import replay, write_filmstrip
+from evar.evaluation.filmstrip import replay, safe_name, write_filmstrip
 from evar.evaluation.html import write_report
+from evar.evaluation.rollout import Records
 from evar.evaluation.tables import (
     fusion_table_agent,
     method_name,
@@ -19,9 +21,9 @@ from evar.evaluation.tables import (
     table2,
 )
 from evar.fileio import atomic_write_bytes
-from evar.recognition.checkpoint import load_recognizer
-from evar.world.difficulty import LEVELS
-from evar.world.episodes import load_episodes
+from evar.recognition.checkpoint import read_checkpoint
+from evar.task import LEVELS
+from evar.world.episodes.records import load_episodes
 
 FIGURE_CAPTIONS = {
     "success_by_step.png": "Top-1 success by step for each agent, ds fusion (paper Fig. 4).",
@@ -39,16 +41,23 @@ FIGURE_CAPTIONS = {
 def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
                 ) -> list[tuple[str, str, str]]:
     moving = [r for r in primary_rows(rows) if r["fusion"] == "ds"
-              and r["agent"] != "single-view"]
+              and not r["passive"]]
     if not moving or per_level < 1:
         return []
     row = moving[-1]
     try:
         episodes = {e.episode_id: e for e in load_episodes(row["episodes_file"])}
-        model, meta = load_recognizer(row["checkpoint"])
+        meta = read_checkpoint(row["checkpoint"])[1]
+        records = Records.concatenate([Records.load(Path(p)) for p in row["records_files"]])
     except DataFileError as error:
-        raise DataFileError(f"filmstrips need the evaluation's inputs: {error}") from None
+        raise DataFileError(f"filmstrips need the evaluation's inputs and records: {error}"
+                            ) from None
+    missing = [i for i in row["episode_ids"] if i not in episodes]
+    if missing:
+        raise DataFileError(f"{row['episodes_file']} lacks {len(missing)} of the evaluated "
+                            f"episodes (e.g. {missing[0]!r})")
     height, width = meta["resolution"]
+    agent = make_agent(row["agent"], checkpoint=row.get("policy_checkpoint"))
     chosen = []
     for level in range(len(LEVELS)):
         ids = [i for i in row["episode_ids"] if episodes[i].difficulty == level][:per_level]
@@ -56,9 +65,9 @@ def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
     strips = []
     for episode_id in chosen:
         episode = episodes[episode_id]
-        replayed = replay(episode, row["agent"], row["seed_values"][0], model, height, width)
+        replayed = replay(episode, agent, row["seed_values"][0], records, height, width)
         png, gif = write_filmstrip(replayed, episode.target_category_index,
-                                   out / "episodes" / episode_id)
+                                   out / "episodes" / safe_name(episode_id))
         strips.append((str(png.relative_to(out)), str(gif.relative_to(out)),
                        f"{episode_id}: a {LEVELS[episode.difficulty]} "
                        f"{episode.target_category}, {episode.euclidean_distance:.1f} m away, "

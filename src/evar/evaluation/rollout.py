@@ -1,37 +1,50 @@
-"""Roll agents over episodes and record, per step, the recognizer's opinion and the view.
+"""Per-step records of an evaluation: the recognizer's opinion on each view of a rollout.
 
-Heuristic agents act on observations alone, so an episode is rolled out first
-(:func:`observe`) and its ten views are then recognised in one batch (:func:`recognise`),
-by as many recognizers as are evaluated: one rollout serves them all. Records are plain
-arrays, saved per chunk of episodes (``.npz``), so an interrupted evaluation resumes and
-every metric is computed from files.
+An agent's episodes are rolled out once by the episode loop
+(:func:`evar.agents.loop.run_episodes`) and the views are then recognised in batches by as
+many recognizers as are evaluated (:func:`recognise`): one rollout serves them all. Records
+are plain arrays, saved per chunk of episodes (``.npz``), so an interrupted evaluation
+resumes, every metric is computed from files, and a filmstrip finds an episode's opinions by
+its id.
 """
 
 from __future__ import annotations
 
-import zlib
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from evar.agents.policies import make_agent
+from evar.agents.loop import Rollout
+from evar.errors import DataFileError
 from evar.fileio import atomic_write_npz
 from evar.recognition.inference import Predictor
-from evar.world.env import EPISODE_STEPS, make_env
-from evar.world.episodes import Episode
+from evar.task import EPISODE_STEPS
 
-TRACE_FIELDS = ("visible", "pixels", "distance", "actions", "labels", "difficulty")
-RECORD_FIELDS = ("belief", "uncertainty", *TRACE_FIELDS)
+RECORDS_VERSION = 2
+"""Bumped when the fields of saved records change (2: ``episode_ids`` added)."""
+
+RECORD_FIELDS = ("episode_ids", "belief", "uncertainty", "visible", "pixels", "distance",
+                 "actions", "labels", "difficulty")
 
 
 @dataclass(kw_only=True)
-class Trace:
-    """What a rollout records regardless of the recognizer: ``visible`` bool[E, T],
-    ``pixels`` int32[E, T] (target pixels at the agent's resolution), ``distance``
-    float32[E, T] (m), ``actions`` int8[E, T - 1], ``labels`` and ``difficulty`` int64[E]."""
+class Records:
+    """Per-episode, per-step records of one (agent, seed, recognizer).
 
+    Attributes:
+        episode_ids: str[E].
+        belief: float32[E, T, K], uncertainty: float32[E, T], the recognizer's opinion on
+            each step's view (a passive agent's first view stands for every step).
+        visible: bool[E, T]; pixels: int32[E, T] (target pixels at the agent's resolution);
+        distance: float32[E, T] (m); actions: int8[E, T - 1]; labels, difficulty: int64[E].
+    """
+
+    episode_ids: np.ndarray
+    belief: np.ndarray
+    uncertainty: np.ndarray
     visible: np.ndarray
     pixels: np.ndarray
     distance: np.ndarray
@@ -39,28 +52,19 @@ class Trace:
     labels: np.ndarray
     difficulty: np.ndarray
 
-    def trace(self) -> dict[str, np.ndarray]:
-        """The :class:`Trace` fields by name."""
-        return {name: getattr(self, name) for name in TRACE_FIELDS}
-
-
-@dataclass(kw_only=True)
-class Records(Trace):
-    """Per-episode, per-step records of one (agent, seed, recognizer): the recognizer's
-    ``belief`` float32[E, T, K] and ``uncertainty`` float32[E, T], and the :class:`Trace`."""
-
-    belief: np.ndarray
-    uncertainty: np.ndarray
-
     def save(self, path: Path) -> None:
         """Write as ``.npz``, atomically."""
         atomic_write_npz(path, {name: getattr(self, name) for name in RECORD_FIELDS})
 
     @classmethod
     def load(cls, path: Path) -> Records:
-        """Read records written by :meth:`save`."""
-        with np.load(path) as data:
-            return cls(**{name: data[name] for name in RECORD_FIELDS})
+        """Read records written by :meth:`save`; a file that is not one is named."""
+        try:
+            with np.load(path) as data:
+                return cls(**{name: data[name] for name in RECORD_FIELDS})
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as error:
+            raise DataFileError(f"{path}: not a records file of this version ({error})"
+                                ) from None
 
     @classmethod
     def concatenate(cls, parts: Sequence[Records]) -> Records:
@@ -68,77 +72,25 @@ class Records(Trace):
         return cls(**{name: np.concatenate([getattr(p, name) for p in parts])
                       for name in RECORD_FIELDS})
 
-
-def agent_rng(agent: str, seed: int, episode_id: str) -> np.random.Generator:
-    """The generator of one agent in one episode: independent of chunking and workers."""
-    return np.random.default_rng(np.random.SeedSequence(
-        [zlib.crc32(agent.encode()), seed, zlib.crc32(episode_id.encode())]))
-
-
-@dataclass(kw_only=True)
-class Views(Trace):
-    """What an agent saw in each episode: ``images`` uint8[E, S, H, W, 3] and ``boxes``
-    float32[E, S, 4] for its S recognised steps (1 for single-view, else T), and the
-    :class:`Trace`."""
-
-    images: np.ndarray
-    boxes: np.ndarray
+    def episode(self, episode_id: str) -> int:
+        """The row of ``episode_id``; raises :class:`DataFileError` if it is not recorded."""
+        rows = np.flatnonzero(self.episode_ids == episode_id)
+        if rows.size == 0:
+            raise DataFileError(f"episode {episode_id!r} is not in these records")
+        return int(rows[0])
 
 
-def observe(episodes: Sequence[Episode], agent_name: str, seed: int, height: int, width: int
-            ) -> Views:
-    """Roll ``agent_name`` over ``episodes`` (grouped by apartment), keeping every view.
-
-    ``single-view`` stops after the first observation; its later steps repeat the first.
-    """
-    env = make_env(list(episodes), height=height, width=width, cache_apartments=1)
-    steps = 1 if agent_name == "single-view" else EPISODE_STEPS
-    count = len(episodes)
-    images = np.zeros((count, steps, height, width, 3), np.uint8)
-    boxes = np.zeros((count, steps, 4), np.float32)
-    visible = np.zeros((count, EPISODE_STEPS), bool)
-    pixels = np.zeros((count, EPISODE_STEPS), np.int32)
-    distance = np.zeros((count, EPISODE_STEPS), np.float32)
-    actions = np.zeros((count, EPISODE_STEPS - 1), np.int8)
-    order = sorted(range(count), key=lambda i: (episodes[i].split, episodes[i].apartment_seed))
-    try:
-        for i in order:
-            episode = episodes[i]
-            agent = make_agent(agent_name, agent_rng(agent_name, seed, episode.episode_id))
-            obs, info = env.reset(options={"episode_id": episode.episode_id})
-            agent.reset(obs)
-            for t in range(steps):
-                images[i, t], boxes[i, t] = obs["rgb"], obs["query_box"]
-                visible[i, t], pixels[i, t] = bool(obs["target_visible"]), obs["target_mask"].sum()
-                distance[i, t] = info["distance"]
-                if t < steps - 1:
-                    actions[i, t] = agent.act(obs)
-                    obs, _, _, _, info = env.step(int(actions[i, t]))
-    finally:
-        env.close()
-    if steps == 1:
-        for array in (visible, pixels, distance):
-            array[:, 1:] = array[:, :1]
-    return Views(images=images, boxes=boxes, visible=visible, pixels=pixels, distance=distance,
-                 actions=actions,
-                 labels=np.array([e.target_category_index for e in episodes], np.int64),
-                 difficulty=np.array([e.difficulty for e in episodes], np.int64))
-
-
-def recognise(views: Views, predictor: Predictor) -> Records:
-    """The recognizer's opinion on every view (a single view stands for all T steps)."""
-    count, steps, height, width = views.images.shape[:4]
-    out = predictor(views.images.reshape(-1, height, width, 3), views.boxes.reshape(-1, 4))
+def recognise(rollout: Rollout, predictor: Predictor) -> Records:
+    """The recognizer's opinion on every recorded view (a single view stands for all T)."""
+    count, steps, height, width = rollout.images.shape[:4]
+    out = predictor(rollout.images.reshape(-1, height, width, 3), rollout.boxes.reshape(-1, 4))
     belief = out["belief"].reshape(count, steps, -1)
     uncertainty = out["uncertainty"].reshape(count, steps)
     if steps == 1:
         belief = np.repeat(belief, EPISODE_STEPS, axis=1)
         uncertainty = np.repeat(uncertainty, EPISODE_STEPS, axis=1)
-    return Records(belief=belief.astype(np.float32), uncertainty=uncertainty.astype(np.float32),
-                   **views.trace())
-
-
-def rollout(episodes: Sequence[Episode], agent_name: str, seed: int, predictor: Predictor,
-            height: int, width: int) -> Records:
-    """:func:`observe`, then :func:`recognise` with one predictor."""
-    return recognise(observe(episodes, agent_name, seed, height, width), predictor)
+    return Records(episode_ids=np.array(rollout.episode_ids, dtype=str),
+                   belief=belief.astype(np.float32), uncertainty=uncertainty.astype(np.float32),
+                   visible=rollout.visible, pixels=rollout.pixels, distance=rollout.distance,
+                   actions=rollout.actions, labels=rollout.labels,
+                   difficulty=rollout.difficulty)

@@ -16,23 +16,24 @@ from __future__ import annotations
 import json
 import multiprocessing
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import torch
 from tqdm import tqdm
 
-from evar.agents.policies import AGENTS, make_agent
-from evar.errors import ConfigError, DataFileError, UnknownNameError
+from evar.agents.base import Agent, make_agent
+from evar.agents.loop import run_episodes
+from evar.errors import ConfigError, DataFileError
 from evar.evaluation.metrics import summarize
-from evar.evaluation.rollout import Records, observe, recognise
-from evar.evidence import FUSION_RULES
+from evar.evaluation.rollout import RECORDS_VERSION, Records, recognise
+from evar.evidence import DEFAULT_FUSIONS, fusion_rule
 from evar.fileio import atomic_write_json, file_sha256
 from evar.recognition.checkpoint import load_recognizer
 from evar.recognition.inference import Predictor
-from evar.world.categories import CATEGORIES, NUM_CLASSES
-from evar.world.episodes import Episode, load_episodes
+from evar.task import CATEGORIES, NUM_CLASSES
+from evar.world.episodes.records import Episode, load_episodes
 
 CHUNK = 30
 MANIFEST = "manifest.json"
@@ -54,28 +55,46 @@ def _predictor(checkpoint: str, compile: str) -> Predictor:
     return _PREDICTORS[key]
 
 
-_Job = tuple[list[str], str, tuple[int, int], list[Episode], str, int, list[Path]]
+_Job = tuple[list[str], str, tuple[int, int], list[Episode], str, str | None, int, list[Path]]
 
 
 def _job(args: _Job) -> list[Path]:
-    checkpoints, compile, (height, width), episodes, agent, seed, paths = args
+    checkpoints, compile, (height, width), episodes, name, policy, seed, paths = args
     torch.set_num_threads(1)
-    views = observe(episodes, agent, seed, height, width)
+    rollout = run_episodes(episodes, make_agent(name, checkpoint=policy), height=height,
+                           width=width, seed=seed)
     for checkpoint, path in zip(checkpoints, paths, strict=True):
-        recognise(views, _predictor(checkpoint, compile)).save(path)
+        recognise(rollout, _predictor(checkpoint, compile)).save(path)
     return paths
 
 
+def fusion_rules_for(agent: Agent, fusions: Sequence[str]) -> list[str]:
+    """The late-fusion rules that apply to ``agent``'s records: only ``ds`` for a passive
+    agent (one view: every rule agrees), ``none`` for an agent whose recognizer fuses
+    features itself, else ``fusions``."""
+    if agent.fuses_features:
+        return ["none"]
+    return ["ds"] if agent.passive else list(fusions)
+
+
+def build_agents(agents: Sequence[str], policy_checkpoints: Mapping[str, Path]
+                 ) -> dict[str, Agent]:
+    """Each named agent, built once (a learned agent from its checkpoint) to check the names
+    and checkpoints and to read its properties."""
+    unused = sorted(set(policy_checkpoints) - set(agents))
+    if unused:
+        raise ConfigError(f"--policy-checkpoint names agents not evaluated: {', '.join(unused)}")
+    return {name: make_agent(name, checkpoint=policy_checkpoints.get(name)) for name in agents}
+
+
 def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoints: Sequence[Path],
-                    fusions: Sequence[str]) -> tuple[list[Episode], list[str], tuple[int, int]]:
-    """Check names, files and checkpoints; returns the episodes, each checkpoint's head and
-    their common resolution. Raises a one-line :class:`EvarError`."""
-    for agent in agents:
-        if agent not in AGENTS:
-            raise UnknownNameError("agent", agent, list(AGENTS))
+                    fusions: Sequence[str], policy_checkpoints: Mapping[str, Path] | None = None
+                    ) -> tuple[list[Episode], list[str], tuple[int, int], dict[str, Agent]]:
+    """Check names, files and checkpoints; returns the episodes, each checkpoint's head,
+    their common resolution and the built agents. Raises a one-line :class:`EvarError`."""
+    built = build_agents(agents, policy_checkpoints or {})
     for rule in fusions:
-        if rule not in FUSION_RULES:
-            raise UnknownNameError("fusion rule", rule, list(FUSION_RULES))
+        fusion_rule(rule)
     if not agents or not checkpoints:
         raise ConfigError("give at least one agent and one recognizer checkpoint")
     episodes = load_episodes(episodes_path)
@@ -91,11 +110,12 @@ def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoints: Seq
         raise ConfigError(f"the checkpoints were trained at different resolutions "
                           f"{sorted(resolutions)}; evaluate them in separate runs")
     height, width = resolutions.pop()
-    return episodes, heads, (height, width)
+    return episodes, heads, (height, width), built
 
 
 def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
-                     checkpoints: Sequence[Path], *, discard_stale: bool) -> None:
+                     checkpoints: Sequence[Path], policies: Mapping[str, Path], *,
+                     discard_stale: bool) -> None:
     """Tie ``parts_dir`` to this evaluation (the episodes file and how many of its episodes,
     which fix the chunks, and the checkpoints' contents): a checkpoint rewritten at the same
     path must not be credited with its predecessor's records. Another evaluation's parts are
@@ -105,7 +125,9 @@ def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
                            "sha256": file_sha256(episodes_path)},
               "episodes_evaluated": count,
               "checkpoints": [{"path": str(Path(c).resolve()), "sha256": file_sha256(c)}
-                              for c in checkpoints]}
+                              for c in checkpoints],
+              "policies": {name: file_sha256(path) for name, path in sorted(policies.items())},
+              "records_version": RECORDS_VERSION}
     if manifest.exists():
         try:
             held = json.loads(manifest.read_text())
@@ -131,13 +153,15 @@ def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
 
 
 def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Sequence[Path],
-             *, seeds: Sequence[int] = (0,), fusions: Sequence[str] = tuple(FUSION_RULES),
+             *, seeds: Sequence[int] = (0,), fusions: Sequence[str] = DEFAULT_FUSIONS,
              limit: int | None = None, workers: int = 1, parts_dir: Path,
+             policy_checkpoints: Mapping[str, Path] | None = None,
              compile: str = "off", discard_stale: bool = False,
              progress: bool = True) -> list[dict[str, Any]]:
     """Roll out, then summarise one row per (recognizer, agent, fusion).
 
     ``checkpoints``: one or several recognizers, all recognising the same rollouts.
+    ``policy_checkpoints``: a learned agent's checkpoint instead of its shipped one.
     ``compile`` (``auto``/``on``/``off``) is :class:`Predictor`'s: compiled inference is
     ~3x faster and agrees with eager to bf16 rounding. ``parts_dir`` holding another
     evaluation's parts is refused, or emptied first when ``discard_stale``.
@@ -145,15 +169,18 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     checkpoints = [checkpoints] if isinstance(checkpoints, (str, Path)) else list(checkpoints)
     if not seeds or len(set(seeds)) != len(seeds):
         raise ConfigError(f"seeds must be distinct and at least one, got {list(seeds)}")
-    episodes, heads, resolution = validate_inputs(episodes_path, agents, checkpoints, fusions)
+    policies = {name: Path(path) for name, path in (policy_checkpoints or {}).items()}
+    episodes, heads, resolution, built = validate_inputs(episodes_path, agents, checkpoints,
+                                                         fusions, policies)
     episodes = episodes[:limit] if limit else episodes
     chunks = _chunks(episodes)
-    _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints,
+    _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints, policies,
                      discard_stale=discard_stale)
     names = [str(c) for c in checkpoints]
     jobs: list[_Job] = []
     paths: dict[tuple[str, int, int], list[Path]] = {}
-    stochastic = {agent: make_agent(agent).stochastic for agent in agents}
+    stochastic = {name: agent.stochastic for name, agent in built.items()}
+    policy = {name: str(policies[name]) if name in policies else None for name in agents}
     for agent in agents:
         for seed in seeds:
             rollout_seed = seed if stochastic[agent] else seeds[0]
@@ -162,7 +189,8 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
                                for k in range(len(checkpoints))]
                 paths[(agent, seed, index)] = chunk_paths
                 if rollout_seed == seed and not all(p.exists() for p in chunk_paths):
-                    jobs.append((names, compile, resolution, chunk, agent, seed, chunk_paths))
+                    jobs.append((names, compile, resolution, chunk, agent, policy[agent], seed,
+                                 chunk_paths))
     sizes = {tuple(p): len(chunks[index]) for (_, _, index), p in paths.items()}
     todo = sum(len(job[3]) for job in jobs)
     bar = tqdm(total=sum(sizes.values()), initial=sum(sizes.values()) - todo,
@@ -180,11 +208,14 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
         for agent in agents:
             runs = [Records.concatenate([Records.load(paths[(agent, seed, i)][k])
                                          for i in range(len(chunks))]) for seed in seeds]
-            rules = ["ds"] if agent == "single-view" else list(fusions)
-            for rule in rules:
-                row = summarize(runs, agent=agent, recognizer=head, fusion=rule)
+            for rule in fusion_rules_for(built[agent], fusions):
+                row = summarize(runs, agent=agent, recognizer=head, fusion=rule,
+                                passive=built[agent].passive)
                 rows.append(row | {"episodes_file": str(episodes_path),
                                    "checkpoint": str(checkpoint), "seed_values": list(seeds),
                                    "seeds_share_rollout": not stochastic[agent],
+                                   "policy_checkpoint": policy[agent],
+                                   "records_files": [str(paths[(agent, seeds[0], i)][k])
+                                                     for i in range(len(chunks))],
                                    "episode_ids": [e.episode_id for c in chunks for e in c]})
     return rows

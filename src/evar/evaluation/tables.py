@@ -9,6 +9,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from evar.agents.base import agent_title
+
 LEVEL_COLUMNS = ("easy", "moderate", "hard", "all")
 
 PAPER_TABLE1: dict[str, tuple[float, ...]] = {
@@ -40,8 +42,6 @@ PAPER_TABLE2: dict[str, tuple[float, ...]] = {
 }
 """Paper Table 2 (fusion rules with its trained policy, and the binary-reward ablation)."""
 
-AGENT_TITLES = {"single-view": "Single-View", "random": "Random", "fixation": "Fixation",
-                "ours": "", "ours-binary": "binary reward", "amodal-rec": ""}
 RECOGNIZER_TITLES = {"evidential": "Ours", "softmax": "Softmax", "amodal-rec": "Amodal-Rec"}
 
 
@@ -60,7 +60,7 @@ def _seeds_label(row: dict[str, Any]) -> str:
 def method_name(row: dict[str, Any]) -> str:
     """Paper-style method name: recognizer (+ policy)."""
     recognizer = RECOGNIZER_TITLES.get(row["recognizer"], row["recognizer"])
-    policy = AGENT_TITLES.get(row["agent"], row["agent"])
+    policy = agent_title(row["agent"])
     return f"{recognizer} + {policy}" if policy else recognizer
 
 
@@ -77,7 +77,7 @@ def table1(rows: Sequence[dict[str, Any]]) -> str:
         if row["seeds"] > 1 and not row.get("seeds_share_rollout"):
             cells[-1] = (f"{_fmt(row['top1']['all'])} ± {row['stderr_top1_all']:.1f} | "
                          f"{_fmt(row['top3']['all'])}")
-        change = ["-"] * 4 if row["agent"] == "single-view" else [
+        change = ["-"] * 4 if row["passive"] else [
             _fmt(row["change"][g], signed=True) for g in LEVEL_COLUMNS]
         lines.append(f"| {method_name(row)} (ours, {row['episodes']} episodes, "
                      f"{_seeds_label(row)}) | "

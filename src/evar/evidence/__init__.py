@@ -5,24 +5,32 @@ have the batch shape (no trailing K axis). A step axis T, where present, is the 
 """
 
 from evar.evidence.fusion import (
+    DEFAULT_FUSIONS,
     FUSION_RULES,
+    FusionRule,
     RunningFusion,
     ds_combine,
     fuse,
+    fusion_rule,
+    register_fusion,
 )
 from evar.evidence.loss import EDL_ACTIVATIONS, edl_loss, evidence_from_logits, kl_to_uniform
 from evar.evidence.opinion import Opinion, opinion, vacuous_opinion
 
 __all__ = [
+    "DEFAULT_FUSIONS",
     "EDL_ACTIVATIONS",
     "FUSION_RULES",
+    "FusionRule",
     "Opinion",
     "RunningFusion",
     "ds_combine",
     "edl_loss",
     "evidence_from_logits",
     "fuse",
+    "fusion_rule",
     "kl_to_uniform",
     "opinion",
+    "register_fusion",
     "vacuous_opinion",
 ]

@@ -1,12 +1,17 @@
 """Fusing per-step opinions: the reduced Dempster-Shafer rule (paper Eq. 4) and Table 2's rules.
 
 All rules are late fusion: they take the per-step opinions of one rollout, so a single rollout
-serves every rule.
+serves every rule. Every rule is an online fold, registered once in :data:`FUSION_RULES`:
+``start`` makes a state from the first step's opinion, ``update`` adds a step, ``read`` gives
+the fused opinion. :func:`fuse` (all steps at once) and :class:`RunningFusion` (one step at a
+time) both run that fold, so a rule is written in one place.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import torch
 from torch import Tensor
@@ -61,25 +66,85 @@ def _check_steps(beliefs: Tensor, uncertainties: Tensor) -> None:
         raise ValueError("cannot fuse zero steps (T = 0)")
 
 
-def _fuse_ds(beliefs: Tensor, uncertainties: Tensor) -> Opinion:
-    fused = Opinion(beliefs[0], uncertainties[0])
-    for step in range(1, beliefs.shape[0]):
-        fused = ds_combine(fused.belief, fused.uncertainty, beliefs[step], uncertainties[step])
-    return fused
+State = Any
+"""A rule's running state (an :class:`Opinion` or a dict of running sums)."""
 
 
-def _fuse_max(beliefs: Tensor, uncertainties: Tensor) -> Opinion:
-    best = beliefs.amax(dim=-1).argmax(dim=0, keepdim=True)  # [1, ...]
-    belief = beliefs.gather(0, best.unsqueeze(-1).expand(1, *beliefs.shape[1:])).squeeze(0)
-    return Opinion(belief, uncertainties.gather(0, best).squeeze(0))
+@dataclass(frozen=True)
+class FusionRule:
+    """An online fusion rule: ``read(update(...update(start(b1, u1), b2, u2)..., bT, uT))``.
+
+    Attributes:
+        start: ``(belief[..., K], unc[...]) -> state`` for the first step.
+        update: ``(state, belief, unc) -> state`` adding one step.
+        read: ``state -> Opinion``, the opinion fused so far.
+        summary: one line for ``--help`` and the docs.
+    """
+
+    start: Callable[[Tensor, Tensor], State]
+    update: Callable[[State, Tensor, Tensor], State]
+    read: Callable[[State], Opinion]
+    summary: str
 
 
-def _fuse_last(beliefs: Tensor, uncertainties: Tensor) -> Opinion:
-    return Opinion(beliefs[-1], uncertainties[-1])
+FUSION_RULES: dict[str, FusionRule] = {}
+"""The registry of fusion rules: name -> :class:`FusionRule`, in registration order."""
+
+DEFAULT_FUSIONS: tuple[str, ...] = ("ds", "max", "last", "average", "vote")
+"""The rules ``evar eval`` derives by default (the paper's Table 2)."""
 
 
-def _fuse_average(beliefs: Tensor, uncertainties: Tensor) -> Opinion:
-    return Opinion(beliefs.mean(dim=0), uncertainties.mean(dim=0))
+def register_fusion(name: str, rule: FusionRule) -> FusionRule:
+    """Add ``rule`` to :data:`FUSION_RULES` under ``name`` (a name is registered once)."""
+    if name in FUSION_RULES and FUSION_RULES[name] is not rule:
+        raise ValueError(f"a fusion rule named {name!r} is already registered")
+    FUSION_RULES[name] = rule
+    return rule
+
+
+def fusion_rule(name: str) -> FusionRule:
+    """Look up a fusion rule by name; raises :class:`UnknownNameError` listing valid names."""
+    try:
+        return FUSION_RULES[name]
+    except KeyError:
+        raise UnknownNameError("fusion rule", name, list(FUSION_RULES)) from None
+
+
+def _as_opinion(belief: Tensor, uncertainty: Tensor) -> Opinion:
+    return Opinion(belief, uncertainty)
+
+
+def _identity(state: Opinion) -> Opinion:
+    return state
+
+
+def _ds_update(state: Opinion, belief: Tensor, uncertainty: Tensor) -> Opinion:
+    return ds_combine(state.belief, state.uncertainty, belief, uncertainty)
+
+
+def _max_update(state: Opinion, belief: Tensor, uncertainty: Tensor) -> Opinion:
+    """Keep the step whose top belief is highest (the earliest on ties)."""
+    better = belief.amax(dim=-1) > state.belief.amax(dim=-1)
+    return Opinion(torch.where(better.unsqueeze(-1), belief, state.belief),
+                   torch.where(better, uncertainty, state.uncertainty))
+
+
+def _replace(state: Opinion, belief: Tensor, uncertainty: Tensor) -> Opinion:
+    return Opinion(belief, uncertainty)
+
+
+def _sums_start(belief: Tensor, uncertainty: Tensor) -> dict[str, Tensor]:
+    return {"belief": belief, "unc": uncertainty, "steps": torch.ones_like(uncertainty)}
+
+
+def _sums_update(state: dict[str, Tensor], belief: Tensor, uncertainty: Tensor
+                 ) -> dict[str, Tensor]:
+    return {"belief": state["belief"] + belief, "unc": state["unc"] + uncertainty,
+            "steps": state["steps"] + 1}
+
+
+def _mean_read(state: dict[str, Tensor]) -> Opinion:
+    return Opinion(state["belief"] / state["steps"].unsqueeze(-1), state["unc"] / state["steps"])
 
 
 def _vote_winner(votes: Tensor, summed_belief: Tensor) -> Tensor:
@@ -89,56 +154,73 @@ def _vote_winner(votes: Tensor, summed_belief: Tensor) -> Tensor:
     return tied_belief.argmax(dim=-1)
 
 
-def _fuse_vote(beliefs: Tensor, uncertainties: Tensor) -> Opinion:
-    num_classes = beliefs.shape[-1]
-    choice = torch.nn.functional.one_hot(beliefs.argmax(dim=-1), num_classes).to(beliefs.dtype)
-    winner = _vote_winner(choice.sum(dim=0), beliefs.sum(dim=0))  # [...]
-    voted = (choice.gather(-1, winner.unsqueeze(0).unsqueeze(-1).expand(*choice.shape[:-1], 1))
-             .squeeze(-1))  # [T, ...] 1 where the step voted for the winner
-    count = voted.sum(dim=0)
-    belief = (beliefs * voted.unsqueeze(-1)).sum(dim=0) / count.unsqueeze(-1)
-    return Opinion(belief, (uncertainties * voted).sum(dim=0) / count)
+def _vote_start(belief: Tensor, uncertainty: Tensor) -> dict[str, Tensor]:
+    num_classes = belief.shape[-1]
+    zeros = {"belief": torch.zeros_like(belief), "votes": torch.zeros_like(belief),
+             "belief_by_vote": belief.new_zeros((*belief.shape, num_classes)),
+             "unc_by_vote": torch.zeros_like(belief)}
+    return _vote_update(zeros, belief, uncertainty)
 
 
-FusionFn = Callable[[Tensor, Tensor], Opinion]
-
-FUSION_RULES: dict[str, FusionFn] = {
-    "ds": _fuse_ds,
-    "max": _fuse_max,
-    "last": _fuse_last,
-    "average": _fuse_average,
-    "vote": _fuse_vote,
-}
-"""Registry of fusion rules (paper Table 2): name -> ``fn(beliefs[T,...,K], unc[T,...])``."""
+def _vote_update(state: dict[str, Tensor], belief: Tensor, uncertainty: Tensor
+                 ) -> dict[str, Tensor]:
+    """Per class voted for: the votes and the sums of the voters' opinions."""
+    choice = torch.nn.functional.one_hot(belief.argmax(dim=-1), belief.shape[-1]).to(belief.dtype)
+    return {"belief": state["belief"] + belief, "votes": state["votes"] + choice,
+            "belief_by_vote": state["belief_by_vote"]
+            + choice.unsqueeze(-1) * belief.unsqueeze(-2),  # [..., K voted, K]
+            "unc_by_vote": state["unc_by_vote"] + choice * uncertainty.unsqueeze(-1)}
 
 
-def fusion_rule(name: str) -> FusionFn:
-    """Look up a fusion rule by name; raises :class:`UnknownNameError` listing valid names."""
-    try:
-        return FUSION_RULES[name]
-    except KeyError:
-        raise UnknownNameError("fusion rule", name, list(FUSION_RULES)) from None
+def _vote_read(state: dict[str, Tensor]) -> Opinion:
+    """The mean opinion of the steps that voted for the winning class."""
+    winner = _vote_winner(state["votes"], state["belief"])
+    num_classes = state["votes"].shape[-1]
+    count = state["votes"].gather(-1, winner.unsqueeze(-1))  # [..., 1]
+    index = winner.unsqueeze(-1).unsqueeze(-1).expand(*winner.shape, 1, num_classes)
+    summed = state["belief_by_vote"].gather(-2, index).squeeze(-2)
+    unc = state["unc_by_vote"].gather(-1, winner.unsqueeze(-1)).squeeze(-1)
+    return Opinion(summed / count, unc / count.squeeze(-1))
+
+
+register_fusion("ds", FusionRule(_as_opinion, _ds_update, _identity,
+                                 "reduced Dempster-Shafer combination (paper Eq. 4)"))
+register_fusion("max", FusionRule(_as_opinion, _max_update, _identity,
+                                  "the step whose top belief is highest"))
+register_fusion("last", FusionRule(_as_opinion, _replace, _identity, "the latest step"))
+register_fusion("average", FusionRule(_sums_start, _sums_update, _mean_read,
+                                      "the mean of the steps' opinions"))
+register_fusion("vote", FusionRule(_vote_start, _vote_update, _vote_read,
+                                   "majority class of the steps (ties: summed belief), the mean "
+                                   "opinion of its voters"))
+register_fusion("none", FusionRule(_as_opinion, _replace, _identity,
+                                   "identity: the recognizer's own output at step t (for "
+                                   "recognizers that fuse features over steps)"))
 
 
 def fuse(beliefs: Tensor, uncertainties: Tensor, rule: str = "ds") -> Opinion:
-    """Fuse T per-step opinions into one.
+    """Fuse T per-step opinions into one by folding ``rule`` over the steps.
 
     Rules: ``ds`` folds :func:`ds_combine` over the steps (order-invariant); ``max`` takes the
     single step whose top belief is highest; ``last`` the final step; ``average`` the mean of the
     per-step opinions; ``vote`` the majority class of the per-step argmaxes (ties broken by the
-    summed belief) and returns the mean opinion of the steps that voted for it.
+    summed belief) and returns the mean opinion of the steps that voted for it; ``none`` is the
+    identity on the last step's output.
 
     Args:
         beliefs: Tensor[T, ..., K].
         uncertainties: Tensor[T, ...].
-        rule: one of :data:`FUSION_RULES`.
+        rule: a name in :data:`FUSION_RULES`.
 
     Returns:
         ``Opinion(belief[..., K], uncertainty[...])``.
     """
-    fn = fusion_rule(rule)
+    fold = fusion_rule(rule)
     _check_steps(beliefs, uncertainties)
-    return fn(beliefs, uncertainties)
+    state = fold.start(beliefs[0], uncertainties[0])
+    for step in range(1, beliefs.shape[0]):
+        state = fold.update(state, beliefs[step], uncertainties[step])
+    return fold.read(state)
 
 
 class RunningFusion:
@@ -150,14 +232,14 @@ class RunningFusion:
     """
 
     def __init__(self, rule: str = "ds") -> None:
-        fusion_rule(rule)  # validate early
         self.rule = rule
+        self._fold = fusion_rule(rule)  # validates early
         self.reset()
 
     def reset(self) -> None:
         """Forget every step seen."""
         self.steps = 0
-        self._state: dict[str, Tensor] = {}
+        self._state: State = None
         self._fused: Opinion | None = None
 
     @property
@@ -174,46 +256,8 @@ class RunningFusion:
                 f"uncertainty shape {tuple(uncertainty.shape)} does not match belief "
                 f"shape {tuple(belief.shape)} without K"
             )
+        self._state = (self._fold.start(belief, uncertainty) if self.steps == 0
+                       else self._fold.update(self._state, belief, uncertainty))
         self.steps += 1
-        previous = self._fused
-        if self.rule in ("average", "vote"):
-            fused = self._accumulate(belief, uncertainty)
-        elif previous is None or self.rule == "last":
-            fused = Opinion(belief, uncertainty)
-        elif self.rule == "ds":
-            fused = ds_combine(previous.belief, previous.uncertainty, belief, uncertainty)
-        else:  # max
-            better = belief.amax(dim=-1) > previous.belief.amax(dim=-1)
-            fused = Opinion(
-                torch.where(better.unsqueeze(-1), belief, previous.belief),
-                torch.where(better, uncertainty, previous.uncertainty),
-            )
-        self._fused = fused
-        return fused
-
-    def _accumulate(self, belief: Tensor, uncertainty: Tensor) -> Opinion:
-        state = self._state
-        if not state:
-            state["belief"] = torch.zeros_like(belief)
-            state["unc"] = torch.zeros_like(uncertainty)
-            if self.rule == "vote":
-                num_classes = belief.shape[-1]
-                state["votes"] = torch.zeros_like(belief)
-                state["belief_by_vote"] = belief.new_zeros((*belief.shape, num_classes))
-                state["unc_by_vote"] = torch.zeros_like(belief)
-        state["belief"] = state["belief"] + belief
-        state["unc"] = state["unc"] + uncertainty
-        if self.rule == "average":
-            return Opinion(state["belief"] / self.steps, state["unc"] / self.steps)
-        num_classes = belief.shape[-1]
-        choice = torch.nn.functional.one_hot(belief.argmax(dim=-1), num_classes).to(belief.dtype)
-        state["votes"] = state["votes"] + choice
-        by_vote = choice.unsqueeze(-1) * belief.unsqueeze(-2)  # [..., K voted, K]
-        state["belief_by_vote"] = state["belief_by_vote"] + by_vote
-        state["unc_by_vote"] = state["unc_by_vote"] + choice * uncertainty.unsqueeze(-1)
-        winner = _vote_winner(state["votes"], state["belief"])
-        count = state["votes"].gather(-1, winner.unsqueeze(-1))  # [..., 1]
-        index = winner.unsqueeze(-1).unsqueeze(-1).expand(*winner.shape, 1, num_classes)
-        summed = state["belief_by_vote"].gather(-2, index).squeeze(-2)
-        unc = state["unc_by_vote"].gather(-1, winner.unsqueeze(-1)).squeeze(-1)
-        return Opinion(summed / count, unc / count.squeeze(-1))
+        self._fused = self._fold.read(self._state)
+        return self._fused

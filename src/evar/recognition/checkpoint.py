@@ -22,8 +22,7 @@ from evar import __version__
 from evar.errors import DataFileError
 from evar.fileio import atomic_write_bytes
 from evar.recognition.model import QueryBoxRecognizer, RecognizerConfig, build_recognizer
-from evar.world.apartment import GENERATOR_VERSION
-from evar.world.categories import CATEGORIES
+from evar.task import CATEGORIES, GENERATOR_VERSION
 
 FORMAT = "evar-recognizer-1"
 

@@ -6,8 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from evar.world.categories import CATEGORIES
-from evar.world.difficulty import LEVELS
+from evar.task import CATEGORIES, LEVELS
 
 
 def topk_correct(scores: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -27,7 +28,6 @@ from evar.fileio import atomic_write_json
 from evar.recognition.checkpoint import read_checkpoint, restore_optimizer, save_checkpoint
 from evar.recognition.config import TrainConfig
 from evar.recognition.evaluate import evaluate_views
-from evar.recognition.first_views import cached_first_views
 from evar.recognition.model import QueryBoxRecognizer, build_recognizer
 from evar.recognition.shards import FrameSet, open_frames
 
@@ -196,9 +196,18 @@ def _log_validation(model: QueryBoxRecognizer, views: dict[str, np.ndarray],
     atomic_write_json(out / "history.json", history)
 
 
-def train(config: TrainConfig, out: str | Path, *, resume: bool = False,
-          progress: bool = True) -> dict[str, Any]:
-    """Train; the checkpoint (model, optimiser, schedule, history) is ``out/last.safetensors``."""
+ValViews = Callable[[int, int], dict[str, np.ndarray]]
+"""``(height, width) -> views``: the validation first views (``images``, ``boxes``,
+``labels``, ``difficulty``) at the frames' resolution; rendering them is the agents layer's
+job (:func:`evar.agents.first_views.validation_views`)."""
+
+
+def train(config: TrainConfig, out: str | Path, *, val_views: ValViews | None = None,
+          resume: bool = False, progress: bool = True) -> dict[str, Any]:
+    """Train; the checkpoint (model, optimiser, schedule, history) is ``out/last.safetensors``.
+
+    ``val_views`` gives the views validated on every ``eval_every`` iterations (into
+    ``history.json`` and TensorBoard); without it nothing is validated."""
     out = Path(out)
     rank, world = _distributed()
     if config.batch_size % world:
@@ -213,8 +222,7 @@ def train(config: TrainConfig, out: str | Path, *, resume: bool = False,
     net: torch.nn.Module = model
     if world > 1:
         net = torch.nn.parallel.DistributedDataParallel(model)
-    views = cached_first_views(config.val_episodes, height, width, limit=config.val_limit,
-                               cache_dir=out / "cache", progress=progress) if rank == 0 else {}
+    views = val_views(height, width) if rank == 0 and val_views is not None else None
     writer = SummaryWriter(str(out / "tensorboard")) if rank == 0 else None
     began = time.perf_counter()
     bar = tqdm(total=config.iterations, initial=start, desc="train", unit="it",
@@ -247,7 +255,8 @@ def train(config: TrainConfig, out: str | Path, *, resume: bool = False,
         over_budget = (config.time_budget_min is not None
                        and minutes() > config.time_budget_min)
         done = iteration == config.iterations or over_budget
-        if writer is not None and (iteration % config.eval_every == 0 or done):
+        if writer is not None and views is not None and (
+                iteration % config.eval_every == 0 or done):
             _log_validation(model, views, config, iteration, writer, history, out)
         if iteration % config.checkpoint_every == 0 or done:
             checkpoint(iteration)

@@ -1,25 +1,22 @@
-"""The embedded 3-D world: procedural MuJoCo apartments, 27 categories, agent and rendering."""
+"""The embedded 3-D world: procedural MuJoCo apartments of the task's 27 categories.
 
-from evar.world.gl import choose_gl_backend
+Sub-packages, each importing only those before it: :mod:`~evar.world.scene` (a seed to an
+apartment's ``MjSpec``), :mod:`~evar.world.sim` (GL, kinematics, rendering),
+:mod:`~evar.world.episodes` (records, files, sampling, statistics, the training pool) and the
+thin Gymnasium adapter :mod:`~evar.world.env`.
+"""
+
+from evar.world.sim.gl import choose_gl_backend
 
 choose_gl_backend()
 
-from evar.world.agent import ACTIONS, AgentConfig, AgentPose, step_pose  # noqa: E402
-from evar.world.apartment import (  # noqa: E402
-    GENERATOR_VERSION,
-    Apartment,
-    ApartmentConfig,
-    build_apartment,
-)
-from evar.world.categories import CATEGORIES, NUM_CLASSES, category_index  # noqa: E402
-from evar.world.render import DEFAULT_VFOV_DEG, RESOLUTIONS, Frame, Renderer  # noqa: E402
+from evar.world.env import make_env, register_envs  # noqa: E402
+from evar.world.scene.apartment import Apartment, ApartmentConfig, build_apartment  # noqa: E402
+from evar.world.sim.kinematics import AgentConfig, AgentPose, step_pose  # noqa: E402
+from evar.world.sim.render import DEFAULT_VFOV_DEG, RESOLUTIONS, Frame, Renderer  # noqa: E402
 
 __all__ = [
-    "ACTIONS",
-    "CATEGORIES",
     "DEFAULT_VFOV_DEG",
-    "GENERATOR_VERSION",
-    "NUM_CLASSES",
     "RESOLUTIONS",
     "AgentConfig",
     "AgentPose",
@@ -28,6 +25,7 @@ __all__ = [
     "Frame",
     "Renderer",
     "build_apartment",
-    "category_index",
+    "make_env",
+    "register_envs",
     "step_pose",
 ]

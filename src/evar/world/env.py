@@ -17,15 +17,14 @@ import numpy as np
 from gymnasium import spaces
 
 from evar.errors import ConfigError, EvarError
-from evar.world.agent import ACTIONS, AgentConfig, AgentPose, action_index, step_pose
-from evar.world.apartment import Apartment, build_apartment
-from evar.world.categories import CATEGORIES
-from evar.world.episodes import Episode, load_episodes
-from evar.world.render import Renderer
-from evar.world.sampling import EpisodeSampler, target_distance
+from evar.task import ACTIONS, CATEGORIES, EPISODE_STEPS
+from evar.world.episodes.records import Episode, load_episodes
+from evar.world.episodes.sampling import EpisodeSampler, target_distance
+from evar.world.scene.apartment import Apartment, build_apartment
+from evar.world.sim.kinematics import AgentConfig, AgentPose, action_index, step_pose
+from evar.world.sim.render import Renderer
 
 ENV_ID = "evar/ActiveRecognition-v0"
-EPISODE_STEPS = 10
 DEFAULT_SPLIT_FILES = {"val": "data/episodes/val.json.gz", "test": "data/episodes/test.json.gz"}
 TRAIN_APARTMENTS = 100_000
 

@@ -10,11 +10,11 @@ from PIL import Image, ImageDraw
 from tqdm import tqdm
 
 from evar.fileio import atomic_write_bytes
-from evar.world.agent import AgentPose
-from evar.world.apartment import Apartment, build_apartment
-from evar.world.categories import CATEGORIES
-from evar.world.render import Renderer
-from evar.world.studio import build_studio
+from evar.task import CATEGORIES
+from evar.world.scene.apartment import Apartment, build_apartment
+from evar.world.scene.studio import build_studio
+from evar.world.sim.kinematics import AgentPose
+from evar.world.sim.render import Renderer
 
 
 def _png_bytes(image: Image.Image) -> bytes:

@@ -1,4 +1,4 @@
-"""Collect the recognizer's training frames with the paper's heuristic.
+"""The recognizer's training frames, collected with the paper's heuristic.
 
 Episodes are sampled online in training apartments (as the paper sampled HM3D); each is
 rolled out for T = 10 steps by the fixation policy with 20 % random ``move_forward``; every
@@ -15,12 +15,17 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from evar.agents.policies import FixationAgent
+from evar.agents.heuristics import FixationAgent
+from evar.agents.loop import run_episodes
 from evar.errors import ConfigError, require_fields
 from evar.recognition.shards import load_manifest, save_manifest, write_shard
-from evar.world.apartment import build_apartment
-from evar.world.env import EPISODE_STEPS, TRAIN_APARTMENTS, make_env
-from evar.world.sampling import EpisodeSampler
+from evar.world.env import TRAIN_APARTMENTS
+from evar.world.episodes.sampling import EpisodeSampler
+from evar.world.scene.apartment import build_apartment
+
+FRAME_DTYPES = {"images": np.uint8, "boxes": np.float32, "labels": np.int16,
+                "difficulty": np.int8, "steps": np.int8, "visible_pixels": np.int32}
+"""The arrays of a frame shard and their types."""
 
 
 @dataclass(frozen=True)
@@ -58,9 +63,10 @@ def collect_shard(config: CollectConfig, index: int) -> dict[str, np.ndarray]:
     """Roll out shard ``index``: deterministic given (config, index)."""
     rng = np.random.default_rng(np.random.SeedSequence([zlib.crc32(b"frames"), config.seed,
                                                         index]))
-    frames: dict[str, list] = {k: [] for k in ("images", "boxes", "labels", "difficulty",
-                                               "steps", "visible_pixels")}
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in FRAME_DTYPES}
     seeds = rng.choice(TRAIN_APARTMENTS, size=config.apartments_per_shard, replace=False)
+    agent = FixationAgent(random_forward=config.random_forward,
+                          tolerance=config.fixation_tolerance)
     for seed in seeds:
         sampler = EpisodeSampler(build_apartment(int(seed), "train"))
         episodes = [e for k in range(config.episodes_per_apartment)
@@ -68,28 +74,20 @@ def collect_shard(config: CollectConfig, index: int) -> dict[str, np.ndarray]:
         sampler.close()
         if not episodes:
             continue
-        env = make_env(episodes, height=config.height, width=config.width)
-        agent = FixationAgent(rng, random_forward=config.random_forward,
-                              tolerance=config.fixation_tolerance)
-        for episode in episodes:
-            obs, info = env.reset(options={"episode_id": episode.episode_id})
-            agent.reset(obs)
-            for step in range(EPISODE_STEPS):
-                if obs["target_visible"]:
-                    frames["images"].append(obs["rgb"])
-                    frames["boxes"].append(obs["query_box"])
-                    frames["labels"].append(info["target_category_index"])
-                    frames["difficulty"].append(episode.difficulty)
-                    frames["steps"].append(step)
-                    frames["visible_pixels"].append(int(obs["target_mask"].sum()))
-                if step < EPISODE_STEPS - 1:
-                    obs, _, _, _, info = env.step(agent.act(obs))
-        env.close()
-    dtypes = {"images": np.uint8, "boxes": np.float32, "labels": np.int16,
-              "difficulty": np.int8, "steps": np.int8, "visible_pixels": np.int32}
+        # one generator for the whole shard, drawn episode after episode
+        rollout = run_episodes(episodes, agent, height=config.height, width=config.width,
+                               rngs=[rng] * len(episodes))
+        keep = rollout.visible  # [E, T]: the frames in which the target is visible
+        episode, step = np.nonzero(keep)
+        parts["images"].append(rollout.images[keep])
+        parts["boxes"].append(rollout.boxes[keep])
+        parts["labels"].append(rollout.labels[episode])
+        parts["difficulty"].append(rollout.difficulty[episode])
+        parts["steps"].append(step)
+        parts["visible_pixels"].append(rollout.pixels[keep])
     shape = {"images": (0, config.height, config.width, 3), "boxes": (0, 4)}
-    return {k: np.asarray(v, dtype=dtypes[k]) if v else np.zeros(shape.get(k, (0,)), dtypes[k])
-            for k, v in frames.items()}
+    return {k: np.concatenate(v).astype(FRAME_DTYPES[k]) if v
+            else np.zeros(shape.get(k, (0,)), FRAME_DTYPES[k]) for k, v in parts.items()}
 
 
 def collect(root: str | Path, config: CollectConfig, *, progress: bool = True) -> int:

@@ -14,8 +14,8 @@ import mujoco
 import numpy as np
 
 from evar.errors import UnknownNameError
-from evar.world import textures
-from evar.world.textures import Color
+from evar.world.scene import textures
+from evar.world.scene.textures import Color
 
 
 @dataclass(frozen=True)

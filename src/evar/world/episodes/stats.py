@@ -9,9 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from evar.world.categories import CATEGORIES
-from evar.world.difficulty import LEVELS
-from evar.world.episodes import Episode
+from evar.task import CATEGORIES, LEVELS
+from evar.world.episodes.records import Episode
 
 PAPER_CATEGORY_COUNTS: dict[str, int] = {
     "door": 2259, "chair": 1916, "window": 1287, "picture": 1238, "table": 1086,

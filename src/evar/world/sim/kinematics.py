@@ -10,10 +10,8 @@ import math
 from dataclasses import dataclass, replace
 
 from evar.errors import ConfigError, EvarError, require_fields
-from evar.world.occupancy import OccupancyGrid
-
-ACTIONS: tuple[str, ...] = ("move_forward", "turn_left", "turn_right", "look_up", "look_down")
-"""Action names in the paper's order; an action's index is its Discrete(5) value."""
+from evar.task import ACTIONS
+from evar.world.scene.occupancy import OccupancyGrid
 
 
 class InvalidActionError(EvarError, ValueError):

@@ -8,10 +8,10 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from evar.world.apartment import MAX_OFFSCREEN, PlacedObject, world_aabb
-from evar.world.materials import MaterialLibrary, style_for_split
-from evar.world.objects import Parts, category_builder
-from evar.world.placement import Pose
+from evar.world.scene.apartment import MAX_OFFSCREEN, PlacedObject, world_aabb
+from evar.world.scene.materials import MaterialLibrary, style_for_split
+from evar.world.scene.objects import Parts, category_builder
+from evar.world.scene.placement import Pose
 
 SPACING = 8.0  # metres between variants, so neighbours stay out of frame
 

@@ -14,13 +14,19 @@ import mujoco
 import numpy as np
 
 from evar.errors import ConfigError
-from evar.world.categories import CATEGORIES
-from evar.world.layout import DOOR_HEIGHT, WALL_THICKNESS, FloorPlan, Room, generate_floor_plan
-from evar.world.materials import MaterialLibrary, style_for_split
-from evar.world.objects import CLUTTER_KINDS, Parts, Shape, build_clutter, category_builder
-from evar.world.occupancy import OccupancyGrid
-from evar.world.placement import Placer, Pose
-from evar.world.priors import (
+from evar.task import CATEGORIES, SPLITS
+from evar.world.scene.layout import (
+    DOOR_HEIGHT,
+    WALL_THICKNESS,
+    FloorPlan,
+    Room,
+    generate_floor_plan,
+)
+from evar.world.scene.materials import MaterialLibrary, style_for_split
+from evar.world.scene.objects import CLUTTER_KINDS, Parts, Shape, build_clutter, category_builder
+from evar.world.scene.occupancy import OccupancyGrid
+from evar.world.scene.placement import Placer, Pose
+from evar.world.scene.priors import (
     CLUTTER_PER_ROOM,
     COMPANIONS,
     DOOR_PROBABILITY,
@@ -28,10 +34,6 @@ from evar.world.priors import (
     SURFACE_HOSTS,
 )
 
-GENERATOR_VERSION = "evar-apartments-1"
-"""Bumped whenever the same seed would build a different apartment."""
-
-SPLITS: tuple[str, ...] = ("train", "val", "test")
 MAX_OFFSCREEN = (1280, 1600)  # H, W: room for the enlarged (amodal) window at 640x800
 
 

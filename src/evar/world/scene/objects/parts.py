@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from evar.world.materials import MaterialLibrary
+from evar.world.scene.materials import MaterialLibrary
 
 Vec3 = tuple[float, float, float]
 

@@ -24,8 +24,7 @@ from typing import Any
 
 from evar.errors import DataFileError
 from evar.fileio import atomic_write_bytes
-from evar.world.categories import CATEGORIES
-from evar.world.difficulty import REFERENCE_RESOLUTION, difficulty_score
+from evar.task import CATEGORIES, REFERENCE_RESOLUTION, difficulty_score
 
 RELEASED_FIELDS: tuple[str, ...] = (
     "episode_id", "scene_id", "start_position", "start_rotation", "target_category",

@@ -19,8 +19,8 @@ import mujoco
 import numpy as np
 
 from evar.errors import ConfigError, EvarError
-from evar.world.agent import AgentConfig, AgentPose
-from evar.world.apartment import MAX_OFFSCREEN, Apartment
+from evar.world.scene.apartment import MAX_OFFSCREEN, Apartment
+from evar.world.sim.kinematics import AgentConfig, AgentPose
 
 DEFAULT_VFOV_DEG = 34.0
 """Vertical field of view (deg); 41.8 deg horizontal at the 4:5 (H:W) aspect. The paper does
@@ -50,7 +50,7 @@ class SceneObject(Protocol):
 
 
 class Scene(Protocol):
-    """A compiled scene: an :class:`~evar.world.apartment.Apartment` or a preview studio."""
+    """A compiled scene: an :class:`~evar.world.scene.apartment.Apartment` or a preview studio."""
 
     model: mujoco.MjModel
     data: mujoco.MjData

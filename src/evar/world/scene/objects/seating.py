@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from evar.world.objects.parts import Parts, Shape, Surface, quat_axis_angle
+from evar.world.scene.objects.parts import Parts, Shape, Surface, quat_axis_angle
 
 
 def build_chair(p: Parts) -> Shape:

@@ -3,7 +3,7 @@ fireplace, towel and clothes."""
 
 from __future__ import annotations
 
-from evar.world.objects.parts import Parts, Shape, quat_axis_angle
+from evar.world.scene.objects.parts import Parts, Shape, quat_axis_angle
 
 
 def _frame(p: Parts, cx: float, cz: float, hw: float, hh: float, depth: float, bar: float,

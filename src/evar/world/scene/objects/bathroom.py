@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from evar.world.objects.parts import Parts, Shape, quat_axis_angle
+from evar.world.scene.objects.parts import Parts, Shape, quat_axis_angle
 
 
 def _basin(p: Parts, cx: float, cy: float, z: float, hx: float, hy: float, depth: float,

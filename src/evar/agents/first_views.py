@@ -1,4 +1,5 @@
-"""The first view of each episode, rendered at a recognizer's resolution (for evaluation)."""
+"""The first view of each episode, rendered at a recognizer's resolution (for evaluating and
+validating recognizers), through the episode loop."""
 
 from __future__ import annotations
 
@@ -6,11 +7,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
+from evar.agents.heuristics import SingleViewAgent
+from evar.agents.loop import run_episodes
 from evar.fileio import atomic_write_npz
-from evar.world.env import make_env
-from evar.world.episodes import Episode, load_episodes
+from evar.recognition.config import TrainConfig
+from evar.recognition.train import ValViews
+from evar.world.episodes.records import Episode, load_episodes
 
 
 def render_first_views(episodes: Sequence[Episode], height: int, width: int, *,
@@ -19,21 +22,10 @@ def render_first_views(episodes: Sequence[Episode], height: int, width: int, *,
 
     Episodes are grouped by apartment so each apartment is built once.
     """
-    order = sorted(range(len(episodes)), key=lambda i: (episodes[i].split,
-                                                        episodes[i].apartment_seed))
-    env = make_env([episodes[i] for i in order], height=height, width=width,
-                   cache_apartments=1)
-    images = np.zeros((len(episodes), height, width, 3), np.uint8)
-    boxes = np.zeros((len(episodes), 4), np.float32)
-    try:
-        for i in tqdm(order, desc="first views", unit="ep", disable=not progress):
-            obs, _ = env.reset(options={"episode_id": episodes[i].episode_id})
-            images[i], boxes[i] = obs["rgb"], obs["query_box"]
-    finally:
-        env.close()
-    labels = np.array([e.target_category_index for e in episodes], np.int64)
-    difficulty = np.array([e.difficulty for e in episodes], np.int64)
-    return {"images": images, "boxes": boxes, "labels": labels, "difficulty": difficulty}
+    rollout = run_episodes(episodes, SingleViewAgent(), height=height, width=width,
+                           progress=progress)
+    return {"images": rollout.images[:, 0], "boxes": rollout.boxes[:, 0],
+            "labels": rollout.labels, "difficulty": rollout.difficulty}
 
 
 def cached_first_views(path: str | Path, height: int, width: int, *, limit: int | None = None,
@@ -50,4 +42,16 @@ def cached_first_views(path: str | Path, height: int, width: int, *, limit: int 
             return {k: data[k] for k in data.files}
     views = render_first_views(episodes, height, width, progress=progress)
     atomic_write_npz(cached, dict(views))
+    return views
+
+
+def validation_views(config: TrainConfig, out: str | Path, *, progress: bool = True
+                     ) -> ValViews:
+    """The validation views of a recognizer training run: ``config.val_episodes``' first
+    ``val_limit`` first views, cached under ``out/cache``."""
+
+    def views(height: int, width: int) -> dict[str, np.ndarray]:
+        return cached_first_views(config.val_episodes, height, width, limit=config.val_limit,
+                                  cache_dir=Path(out) / "cache", progress=progress)
+
     return views

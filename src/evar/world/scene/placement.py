@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from evar.world.layout import WALL_THICKNESS, FloorPlan, Room
-from evar.world.objects.parts import Shape, Surface
-from evar.world.occupancy import OccupancyGrid
+from evar.world.scene.layout import WALL_THICKNESS, FloorPlan, Room
+from evar.world.scene.objects.parts import Shape, Surface
+from evar.world.scene.occupancy import OccupancyGrid
 
 DOOR_CLEARANCE = 0.35  # free floor kept beside a doorway, along the wall (m)
 DOOR_APPROACH = 1.0  # free floor kept in front of a doorway (m)

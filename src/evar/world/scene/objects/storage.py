@@ -3,7 +3,7 @@ furniture (shelving, wardrobes, sideboards) and appliances."""
 
 from __future__ import annotations
 
-from evar.world.objects.parts import Parts, Shape, Surface
+from evar.world.scene.objects.parts import Parts, Shape, Surface
 
 
 def _handle(p: Parts, x: float, y: float, z: float, material: str, vertical: bool) -> None:

@@ -16,17 +16,18 @@ import numpy as np
 from tqdm import tqdm
 
 from evar.errors import ConfigError
-from evar.world.agent import AgentConfig, AgentPose
-from evar.world.apartment import GENERATOR_VERSION, Apartment, build_apartment
-from evar.world.difficulty import (
+from evar.task import (
     DISTANCE_RANGE,
+    GENERATOR_VERSION,
     MIN_VISIBLE_PIXELS,
     REFERENCE_RESOLUTION,
     difficulty_level,
     difficulty_score,
 )
-from evar.world.episodes import Episode
-from evar.world.render import Renderer
+from evar.world.episodes.records import Episode
+from evar.world.scene.apartment import Apartment, build_apartment
+from evar.world.sim.kinematics import AgentConfig, AgentPose
+from evar.world.sim.render import Renderer
 
 SPLIT_DEFAULTS: dict[str, tuple[int, int]] = {"test": (90, 30), "val": (50, 20),
                                                "train": (500, 10)}

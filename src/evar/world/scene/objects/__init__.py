@@ -9,10 +9,15 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from evar.errors import UnknownNameError
-from evar.world.categories import CATEGORIES
-from evar.world.objects.bathroom import build_bathtub, build_shower, build_sink, build_toilet
-from evar.world.objects.decor import CLUTTER_KINDS, build_clutter, build_gym_equipment, build_plant
-from evar.world.objects.fixtures import (
+from evar.task import CATEGORIES
+from evar.world.scene.objects.bathroom import build_bathtub, build_shower, build_sink, build_toilet
+from evar.world.scene.objects.decor import (
+    CLUTTER_KINDS,
+    build_clutter,
+    build_gym_equipment,
+    build_plant,
+)
+from evar.world.scene.objects.fixtures import (
     build_clothes,
     build_curtain,
     build_door,
@@ -23,8 +28,8 @@ from evar.world.objects.fixtures import (
     build_tv_monitor,
     build_window,
 )
-from evar.world.objects.parts import Parts, Shape, Surface
-from evar.world.objects.seating import (
+from evar.world.scene.objects.parts import Parts, Shape, Surface
+from evar.world.scene.objects.seating import (
     build_bed,
     build_chair,
     build_cushion,
@@ -32,7 +37,7 @@ from evar.world.objects.seating import (
     build_sofa,
     build_stool,
 )
-from evar.world.objects.storage import (
+from evar.world.scene.objects.storage import (
     build_appliances,
     build_cabinet,
     build_chest_of_drawers,

@@ -9,7 +9,7 @@ from collections import deque
 
 import numpy as np
 
-from evar.world.layout import WALL_THICKNESS, FloorPlan
+from evar.world.scene.layout import WALL_THICKNESS, FloorPlan
 
 GRID_RESOLUTION = 0.05
 

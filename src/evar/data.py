@@ -1,0 +1,48 @@
+"""Where the shipped files are: one lookup for episode splits and checkpoints.
+
+Shipped files keep their repository paths (``data/episodes/test.json.gz``,
+``checkpoints/recognizer-evidential.safetensors``). They are found in the source checkout
+(an editable install, or running from the repository) and otherwise as package data of a
+non-editable ``pip install .`` (``evar/_shipped/``, which links to the same folders in the
+checkout), whatever the working directory.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from evar.errors import DataFileError
+from evar.task import SHIPPED_SPLITS
+
+_PACKAGE = Path(__file__).resolve().parent
+_ROOTS = (_PACKAGE.parents[1], _PACKAGE / "_shipped")
+"""The source checkout (``src/evar/`` -> the repository), then the installed package data."""
+
+
+def shipped_file(relative: str | os.PathLike[str]) -> Path:
+    """The shipped file at repository path ``relative``; raises :class:`DataFileError`
+    naming the places looked in."""
+    for root in _ROOTS:
+        candidate = root / relative
+        if candidate.is_file():
+            return candidate
+    raise DataFileError(f"shipped file {relative} not found (looked in "
+                        f"{', '.join(str(r) for r in _ROOTS)})")
+
+
+def split_file(split: str) -> Path:
+    """The shipped episodes file of ``split`` (``val``, ``test``, ``train``: the pool)."""
+    return shipped_file(f"data/episodes/{split}.json.gz")
+
+
+def episodes_path(name_or_path: str | os.PathLike[str]) -> Path:
+    """A split name (``val``, ``test``, ``train``) as its shipped file, else the path."""
+    if isinstance(name_or_path, str) and name_or_path in SHIPPED_SPLITS:
+        return split_file(name_or_path)
+    return Path(name_or_path)
+
+
+def recognizer_checkpoint(head: str) -> Path:
+    """The shipped recognizer checkpoint of ``head`` (``evidential``, ``softmax``)."""
+    return shipped_file(f"checkpoints/recognizer-{head}.safetensors")

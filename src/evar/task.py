@@ -1,0 +1,105 @@
+"""What defines the task, not the world: categories, actions, the horizon, difficulty, splits.
+
+This is the bottom layer: it imports no simulator and no model, so a recognizer, a fusion
+rule or an episodes file can be used without MuJoCo. The world implements this task; another
+world (e.g. Habitat) would implement the same one.
+
+Difficulty follows the paper's released test set: pixel counts, visibility and distance are
+measured at the reference resolution 640x800 whatever resolution an agent renders at, and
+the score is ``0.2 vis + 0.2 (1 - (d - 3) / 3) + 0.6 min(pixels / 102400, 1)`` with levels
+easy (s > 0.66), moderate (0.33 <= s <= 0.66) and hard (s < 0.33).
+"""
+
+from __future__ import annotations
+
+from evar.errors import UnknownNameError
+
+# -- categories -------------------------------------------------------------------------------
+
+CATEGORIES: tuple[str, ...] = (
+    "door", "chair", "window", "picture", "table", "cabinet", "plant", "cushion", "curtain",
+    "sofa", "counter", "stool", "bed", "seating", "chest_of_drawers", "mirror", "appliances",
+    "fireplace", "tv_monitor", "gym_equipment", "sink", "furniture", "bathtub", "towel",
+    "shower", "clothes", "toilet",
+)
+"""The paper's 27 target categories (its test-set order, most to least common); a category's
+index in this tuple is its class index."""
+
+NUM_CLASSES = len(CATEGORIES)
+
+CONFUSABLE_GROUPS: tuple[tuple[str, ...], ...] = (
+    ("cabinet", "chest_of_drawers", "appliances", "furniture"),
+    ("chair", "stool", "seating"),
+    ("picture", "mirror", "tv_monitor", "window"),
+    ("curtain", "towel", "clothes"),
+    ("table", "counter"),
+    ("shower", "bathtub"),
+)
+"""Groups that look alike from a poor view; a world's builders keep them alike on purpose."""
+
+_CATEGORY_INDEX = {name: index for index, name in enumerate(CATEGORIES)}
+
+
+def category_index(name: str) -> int:
+    """Class index of a category name; raises :class:`UnknownNameError` listing valid names."""
+    try:
+        return _CATEGORY_INDEX[name]
+    except KeyError:
+        raise UnknownNameError("category", name, CATEGORIES) from None
+
+
+# -- actions and the horizon ------------------------------------------------------------------
+
+ACTIONS: tuple[str, ...] = ("move_forward", "turn_left", "turn_right", "look_up", "look_down")
+"""Action names in the paper's order; an action's index is its ``Discrete(5)`` value."""
+
+MOVE_FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(len(ACTIONS))
+
+EPISODE_STEPS = 10
+"""T: observations per episode (the first view and nine after actions); the answer is due
+at T."""
+
+# -- splits -----------------------------------------------------------------------------------
+
+SPLITS: tuple[str, ...] = ("train", "val", "test")
+"""Split names: disjoint apartments; val and test are shipped as episode files."""
+
+SHIPPED_SPLITS: tuple[str, ...] = ("train", "val", "test")
+"""Splits with an episodes file under ``data/episodes/`` (train: the pre-sampled pool that
+training resets draw from)."""
+
+GENERATOR_VERSION = "evar-apartments-1"
+"""The scene generator's version, recorded in episode files and checkpoints; bumped
+whenever the same seed would build a different apartment."""
+
+# -- difficulty (the paper's supplementary) ---------------------------------------------------
+
+REFERENCE_RESOLUTION = (640, 800)
+"""(H, W) at which pixel counts, visibility and difficulty are measured."""
+
+PIXEL_SATURATION = 102_400
+"""Visible pixels (at 640x800) at which the pixel term of the score saturates."""
+
+MIN_VISIBLE_PIXELS = 300
+"""Visible target pixels (at 640x800) an episode's first view needs."""
+
+DISTANCE_RANGE = (3.0, 6.0)
+"""Start distance to the target (m)."""
+
+LEVELS: tuple[str, ...] = ("easy", "moderate", "hard")
+"""Level names by the released ``difficulty`` code: 0 easy, 1 moderate, 2 hard."""
+
+
+def difficulty_score(vis_percent: float, distance: float, visible_pixels: float) -> float:
+    """``0.2 vis + 0.2 (1 - (d - 3) / 3) + 0.6 min(pixels / 102400, 1)``."""
+    return (0.2 * vis_percent + 0.2 * (1.0 - (distance - 3.0) / 3.0)
+            + 0.6 * min(visible_pixels / PIXEL_SATURATION, 1.0))
+
+
+def difficulty_level(score: float) -> int:
+    """0 easy (s > 0.66), 1 moderate (0.33 <= s <= 0.66), 2 hard (s < 0.33)."""
+    if score > 0.66:
+        return 0
+    if score >= 0.33:
+        return 1
+    return 2

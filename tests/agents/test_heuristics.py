@@ -1,0 +1,85 @@
+import numpy as np
+import pytest
+
+from evar.agents import FixationAgent, RandomAgent, SingleViewAgent, make_agent
+from evar.errors import ConfigError
+from evar.task import LOOK_DOWN, LOOK_UP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT
+
+
+def _obs(*boxes, height=100, width=200):
+    return {"rgb": np.zeros((len(boxes), height, width, 3), np.uint8),
+            "query_box": np.array(boxes, np.float32),
+            "target_visible": np.ones(len(boxes), np.int64)}
+
+
+def _act(agent, *boxes, rngs=None):
+    state = agent.initial_state(len(boxes), rngs)
+    actions, _ = agent.act(_obs(*boxes), state, np.ones(len(boxes), bool))
+    return actions
+
+
+CASES = [((150, 40, 190, 60), TURN_RIGHT), ((0, 40, 30, 60), TURN_LEFT),
+         ((90, 0, 110, 10), LOOK_UP), ((90, 85, 110, 100), LOOK_DOWN),
+         ((90, 40, 110, 60), MOVE_FORWARD)]
+
+
+@pytest.mark.parametrize("box,action", CASES)
+def test_fixation_centres_then_approaches(box, action):
+    assert _act(FixationAgent(), box).tolist() == [action]
+
+
+def test_fixation_acts_on_a_batch_as_on_each_alone():
+    boxes = [box for box, _ in CASES]
+    assert _act(FixationAgent(), *boxes).tolist() == [action for _, action in CASES]
+
+
+def test_fixation_corrects_the_larger_offset_first():
+    # dx = +0.3 (right), dy = -0.4 (up): both off, |dy| larger -> tilt first
+    assert _act(FixationAgent(), (150, 0, 170, 20)).tolist() == [LOOK_UP]
+    # dx = +0.35, dy = +0.2: turn first
+    assert _act(FixationAgent(), (160, 65, 180, 75)).tolist() == [TURN_RIGHT]
+
+
+def test_random_forward_share_and_per_environment_generators():
+    agent = FixationAgent(random_forward=0.2)
+    rngs = [np.random.default_rng(0)]
+    actions = [int(_act(agent, (0, 40, 30, 60), rngs=rngs)[0]) for _ in range(2000)]
+    assert abs(np.mean(np.array(actions) == MOVE_FORWARD) - 0.2) < 0.03
+    # env j of a batch draws from generator j only: the batch equals the envs alone
+    seeds = [3, 4, 5]
+    batched = [_act(agent, *[(0, 40, 30, 60)] * 3,
+                    rngs=[np.random.default_rng(s) for s in seeds]) for _ in range(1)]
+    alone = [_act(agent, (0, 40, 30, 60), rngs=[np.random.default_rng(s)])[0] for s in seeds]
+    assert batched[0].tolist() == [int(a) for a in alone]
+
+
+def test_random_agent_is_uniform_and_seeded():
+    agent = RandomAgent()
+    state = agent.initial_state(1, [np.random.default_rng(7)])
+    actions = [int(agent.act(_obs((0, 0, 1, 1)), state, np.zeros(1, bool))[0][0])
+               for _ in range(5000)]
+    assert set(actions) == set(range(5))
+    assert np.allclose(np.bincount(actions) / 5000, 0.2, atol=0.03)
+    expected = np.random.default_rng(7).integers(5, size=5000)
+    assert actions == expected.tolist()
+
+
+def test_properties_replace_names():
+    assert SingleViewAgent.passive and not RandomAgent.passive and not FixationAgent.passive
+    assert RandomAgent().stochastic and not FixationAgent().stochastic
+    assert FixationAgent(random_forward=0.1).stochastic
+    assert not any(a.fuses_features for a in (SingleViewAgent, RandomAgent, FixationAgent))
+
+
+def test_fixation_settles_instead_of_oscillating():
+    # at the default FOV one 10 deg tilt moves the image ~29 % vertically; the vertical
+    # tolerance must exceed half of that or the agent alternates look_up / look_down
+    assert _act(FixationAgent(), (90, 57, 110, 70)).tolist() == [MOVE_FORWARD]  # 13.5 % low
+    assert _act(FixationAgent(), (90, 60, 110, 75)).tolist() == [LOOK_DOWN]  # 17.5 % low
+
+
+@pytest.mark.parametrize("config", [{"random_forward": 1.5}, {"tolerance": (0.6, 0.1)},
+                                    {"speed": 2}])
+def test_bad_agent_config_is_one_error(config):
+    with pytest.raises(ConfigError):
+        make_agent("fixation", config=config)
