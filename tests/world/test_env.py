@@ -4,8 +4,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from gymnasium.wrappers import PassiveEnvChecker
 
 from evar.errors import ConfigError, EvarError
+from evar.task import ACTIONS
 from evar.world.env import (
     ENV_ID,
     UnknownEpisodeError,
@@ -60,14 +62,17 @@ def test_episode_has_ten_observations(env, episodes):
 
 def test_box_is_held_when_target_leaves_view(env, episodes):
     obs, _ = env.reset(options={"episode_id": episodes[1].episode_id})
-    last_seen = obs["query_box"]
+    assert obs["target_visible"] == 1
+    last_seen, left = obs["query_box"], 0
     for _ in range(9):
-        obs, *_ = env.step(2)  # keep turning right: the target leaves the view
+        obs, *_ = env.step(2)  # keep turning right: 90 deg, the target leaves the view
         if obs["target_visible"]:
             last_seen = obs["query_box"]
         else:
+            left += 1
             assert np.array_equal(obs["query_box"], last_seen)
             assert obs["target_mask"].sum() == 0
+    assert left > 0  # the target did leave the view
 
 
 def test_replay_is_identical(env, episodes):
@@ -114,12 +119,35 @@ def test_bad_input(env, episodes, tmp_path):
         make_env(tmp_path / "none.json.gz")
 
 
-def test_registered_with_gymnasium(episodes):
+def test_registered_with_gymnasium_and_its_checker(episodes):
     register_envs()
     environment = gym.make(ENV_ID, episodes=episodes, height=32, width=40)
+    assert any(isinstance(w, PassiveEnvChecker) for w in _wrappers(environment))
     obs, _ = environment.reset(seed=0)
     assert obs["rgb"].shape == (32, 40, 3)
     environment.close()
+
+
+def _wrappers(environment):
+    while isinstance(environment, gym.Wrapper):
+        yield environment
+        environment = environment.env
+
+
+def test_docstring_states_the_spaces(env):
+    """The class docstring's space description matches the spaces themselves."""
+    doc = " ".join(type(env).__doc__.split())
+    assert f"``Discrete({env.action_space.n})``" in doc
+    for key, space in env.observation_space.spaces.items():
+        assert f"``{key}``" in doc, key
+        if isinstance(space, gym.spaces.Box):
+            shape = {3: "[H, W, 3]", 2: "[H, W]", 1: f"[{space.shape[0]}]"}[len(space.shape)]
+            assert f"``{space.dtype}{shape}``" in doc, key
+        else:
+            assert isinstance(space, gym.spaces.Discrete) and space.n == 2
+            assert f"``{key}``: 0 or 1" in doc
+    for index, name in enumerate(ACTIONS):
+        assert f"{index} ``{name}``" in doc
 
 
 def test_async_vector_env(episodes):
@@ -132,10 +160,36 @@ def test_async_vector_env(episodes):
     vec.close()
 
 
-def test_train_split_samples_online():
-    environment = make_env(split="train", height=32, width=40, seed=11)
+def test_train_split_draws_from_the_pool_apartment_by_apartment():
+    environment = make_env(split="train", height=32, width=40, seed=3)
+    assert environment.episodes is not None  # the shipped pool
+    pool = {e.episode_id for e in environment.episodes}
+    apartments = []
+    for _ in range(25):
+        _, info = environment.reset()
+        assert info["episode_id"] in pool
+        apartments.append(environment.episode.apartment_seed)
+    environment.close()
+    runs = [a for k, a in enumerate(apartments) if k == 0 or a != apartments[k - 1]]
+    assert len(runs) == len(set(runs)) < 25  # each apartment's episodes come together
+
+
+def test_online_training_builds_each_apartment_once(monkeypatch):
+    import evar.world.env as env_module
+
+    built = []
+    original = env_module.build_apartment
+
+    def counting(seed, split="train"):
+        built.append((split, seed))
+        return original(seed, split)
+
+    monkeypatch.setattr(env_module, "build_apartment", counting)
+    environment = make_env(split="train", height=32, width=40, seed=11, train_pool=False)
+    obs, info = environment.reset()
     obs, info = environment.reset()
     assert info["episode_id"].startswith("train-") and obs["target_visible"] == 1
     assert 3.0 <= info["distance"] <= 6.0
     obs, *_ = environment.step(0)
     environment.close()
+    assert len(built) == len(set(built)) >= 1  # the sampler and the renderer share a build

@@ -1,4 +1,5 @@
-"""``evar bench world``: apartment build time, our renderer against a bare mujoco.Renderer."""
+"""``evar bench world``: apartment builds, episode sampling, env steps and training resets,
+and our renderer against a bare mujoco.Renderer on the same poses."""
 
 from __future__ import annotations
 
@@ -8,34 +9,11 @@ from typing import Any
 
 import numpy as np
 
-from evar.task import ACTIONS
-from evar.world import AgentPose, Renderer, build_apartment, step_pose
-from evar.world.scene.apartment import Apartment
+from evar.bench.machine import cpu_model
+from evar.world import AgentPose, Renderer, build_apartment
 
 PROTOTYPE_FPS = {(256, 320): 48.0, (128, 160): 62.0}
 """DESIGN.md's prototype apartment, RGB + segmentation, fast settings, one core."""
-
-
-def trajectory(apartment: Apartment, count: int, *, seed: int = 0,
-               episode_length: int = 10) -> list[tuple[AgentPose, int]]:
-    """Agent poses from random actions, restarted every ``episode_length`` steps at a random
-    navigable cell facing a random object; each pose comes with that episode's target."""
-    rng = np.random.default_rng(seed)
-    free = np.argwhere(apartment.grid.navigable(0.18))
-    targets = [o.index for o in apartment.targets]
-    poses: list[tuple[AgentPose, int]] = []
-    pose, target = AgentPose(0, 0, 0), targets[0]
-    for k in range(count):
-        if k % episode_length == 0:
-            row, col = free[rng.integers(len(free))]
-            target = targets[int(rng.integers(len(targets)))]
-            x, y = (col + 0.5) * apartment.grid.resolution, (row + 0.5) * apartment.grid.resolution
-            cx, cy = apartment.objects[target].center[:2]
-            pose = AgentPose(x, y, math.atan2(cy - y, cx - x))
-        else:
-            pose, _ = step_pose(pose, int(rng.integers(len(ACTIONS))), apartment.grid)
-        poses.append((pose, target))
-    return poses
 
 
 def _free_camera(pose: AgentPose, camera_height: float) -> Any:
@@ -51,42 +29,49 @@ def _free_camera(pose: AgentPose, camera_height: float) -> Any:
 
 
 def bench_world(*, seed: int = 2, split: str = "train", height: int = 256, width: int = 320,
-                frames: int = 200, apartments: int = 5, env_episodes: int = 20
-                ) -> dict[str, Any]:
-    """Measure apartment build time and render throughput at ``height x width``.
+                episodes: int = 20, apartments: int = 5, resets: int = 200) -> dict[str, Any]:
+    """Measure apartment builds, episode sampling, env steps and rendering, in one run.
 
-    ``render_fps``: our renderer, RGB + the target's visible mask, poses from a random walk.
-    ``render_ceiling_per_s``: a bare ``mujoco.Renderer`` on the same model doing the same set
-    of renders (an RGB render and a segmentation render per pose). With ``env_episodes``,
-    also the rates of :func:`bench_env` (0 skips them).
+    ``env_steps_per_s``: the env (RGB + target mask, one process) over ``episodes`` sampled
+    episodes of apartment ``seed`` with random actions, resets included in the time.
+    ``render_fps``: our renderer alone doing the same renders (every observation the env
+    made, resets' included). ``render_ceiling_per_s``: a bare ``mujoco.Renderer`` on the same
+    model and poses doing an RGB and a segmentation render per pose. ``train_resets_per_s``:
+    ``resets`` consecutive ``reset()`` calls of ``make_env(split="train")``, apartment builds
+    included (from the shipped training pool where there is one, else sampled online).
     """
     import mujoco
+
+    from evar.world.episodes.sampling import sample_apartment_episodes
 
     build_s = []
     for k in range(apartments):
         start = time.perf_counter()
         build_apartment(seed + k, split)
         build_s.append(time.perf_counter() - start)
+    start = time.perf_counter()
+    sampled = sample_apartment_episodes(split, seed, episodes, seed=0)
+    sampling_s = time.perf_counter() - start
+    env_rate, views = _env_steps(sampled, height, width)
     apartment = build_apartment(seed, split)
-    poses = trajectory(apartment, frames, seed=seed)
     ours = Renderer(apartment, height, width)
-    ours.render(poses[0][0])  # warm-up
+    for _ in range(2):  # warm-up pass, as for the env
+        start = time.perf_counter()
+        for pose, target in views:
+            ours.set_target(target)
+            ours.render(pose, target_mask=True)
+        ours_s = time.perf_counter() - start
     start = time.perf_counter()
-    for pose, target in poses:
-        ours.set_target(target)
-        ours.render(pose, target_mask=True)
-    ours_s = time.perf_counter() - start
-    start = time.perf_counter()
-    for pose, _ in poses:
+    for pose, _ in views:
         ours.render(pose)
     ours_rgb_s = time.perf_counter() - start
-    ours.set_target(None)
+    vfov, camera_height = ours.vfov_deg, ours.agent.camera_height
     ours.close()
 
     model, data = apartment.model, apartment.data
-    model.vis.global_.fovy = ours.vfov_deg
+    model.vis.global_.fovy = vfov
     bare = mujoco.Renderer(model, height, width)
-    cameras = [_free_camera(pose, ours.agent.camera_height) for pose, _ in poses]
+    cameras = [_free_camera(pose, camera_height) for pose, _ in views]
     bare.update_scene(data, camera=cameras[0])
     bare.render()
 
@@ -102,62 +87,85 @@ def bench_world(*, seed: int = 2, split: str = "train", height: int = 256, width
     bare_seg_s = sweep()
     bare.close()
 
-    render_fps = frames / ours_s
-    ceiling = frames / (bare_rgb_s + bare_seg_s)
-    env_rates = bench_env(split, seed, height, width, env_episodes) if env_episodes else {}
-    return env_rates | {
+    render_fps = len(views) / ours_s
+    ceiling = len(views) / (bare_rgb_s + bare_seg_s)
+    return {
         "benchmark": "world",
+        "cpu": cpu_model(),
         "height": height,
         "width": width,
         "apartment": apartment.apartment_id,
         "rooms": len(apartment.plan.rooms),
         "objects": len(apartment.objects),
         "geoms": int(model.ngeom),
-        "frames": frames,
+        "frames": len(views),
         "build_seconds_mean": float(np.mean(build_s)),
         "build_seconds_max": float(np.max(build_s)),
+        "episodes_per_s": len(sampled) / sampling_s,
+        "env_steps_per_s": env_rate,
+        "env_steps_per_s_vec2": _vector_env_steps(sampled, height, width),
         "render_fps": render_fps,
-        "render_rgb_fps": frames / ours_rgb_s,
+        "env_ratio_to_render": env_rate / render_fps,
+        "render_rgb_fps": len(views) / ours_rgb_s,
         "render_ceiling_per_s": ceiling,
-        "render_ceiling_rgb_per_s": frames / bare_rgb_s,
+        "render_ceiling_rgb_per_s": len(views) / bare_rgb_s,
         "ratio_to_ceiling": render_fps / ceiling,
         "prototype_fps": PROTOTYPE_FPS.get((height, width)),
-        "env_ratio_to_ceiling": env_rates.get("env_steps_per_s", 0.0) / ceiling,
+        **_train_resets(resets, height, width),
     }
 
 
-def bench_env(split: str, seed: int, height: int, width: int, episodes: int) -> dict[str, float]:
-    """Episode-sampling rate (at 640x800) and env steps per second, one process and an
-    ``AsyncVectorEnv`` of 2, with random actions."""
+def _env_steps(episodes: list[Any], height: int, width: int
+               ) -> tuple[float, list[tuple[AgentPose, int]]]:
+    """Env steps per second with random actions, and every observation's (pose, target)."""
     from evar.task import EPISODE_STEPS
-    from evar.world.env import make_env, make_vector_env
-    from evar.world.episodes.sampling import sample_apartment_episodes
+    from evar.world.env import make_env
 
-    start = time.perf_counter()
-    sampled = sample_apartment_episodes(split, seed, episodes, seed=0)
-    sampling_s = time.perf_counter() - start
-    env = make_env(sampled, height=height, width=width, seed=0)
-    env.reset()  # build and warm up
-    rng = np.random.default_rng(0)
-    start = time.perf_counter()
-    steps = 0
-    for episode in sampled:
-        env.reset(options={"episode_id": episode.episode_id})
-        for _ in range(EPISODE_STEPS - 1):
-            env.step(int(rng.integers(5)))
-            steps += 1
-    env_s = time.perf_counter() - start
+    env = make_env(episodes, height=height, width=width, seed=0)
+    for _ in range(2):  # the first pass warms up (apartment build, GL shader variants)
+        rng = np.random.default_rng(0)
+        infos = []
+        start = time.perf_counter()
+        for episode in episodes:
+            infos.append(env.reset(options={"episode_id": episode.episode_id})[1])
+            for _ in range(EPISODE_STEPS - 1):
+                infos.append(env.step(int(rng.integers(5)))[4])
+        elapsed = time.perf_counter() - start
     env.close()
-    vec = make_vector_env(2, episodes=sampled, height=height, width=width, seed=0)
+    targets = {e.episode_id: e.target_id for e in episodes}
+    views = [(AgentPose(*info["pose"]), targets[info["episode_id"]]) for info in infos]
+    return len(episodes) * (EPISODE_STEPS - 1) / elapsed, views
+
+
+def _vector_env_steps(episodes: list[Any], height: int, width: int) -> float:
+    """Env steps per second of an ``AsyncVectorEnv`` of 2 with random actions."""
+    from evar.task import EPISODE_STEPS
+    from evar.world.env import make_vector_env
+
+    vec = make_vector_env(2, episodes=episodes, height=height, width=width, seed=0)
     vec.reset(seed=0)
-    calls = len(sampled) * (EPISODE_STEPS - 1) // 2
+    rng = np.random.default_rng(0)
+    calls = len(episodes) * (EPISODE_STEPS - 1) // 2
     start = time.perf_counter()
     for _ in range(calls):
         vec.step(rng.integers(5, size=2))
-    vec_s = time.perf_counter() - start
+    elapsed = time.perf_counter() - start
     vec.close()
-    return {"episodes_per_s": len(sampled) / sampling_s, "env_steps_per_s": steps / env_s,
-            "env_steps_per_s_vec2": 2 * calls / vec_s}
+    return 2 * calls / elapsed
+
+
+def _train_resets(count: int, height: int, width: int) -> dict[str, Any]:
+    """``count`` consecutive resets of the training env, apartment builds included."""
+    from evar.world.env import make_env
+
+    env = make_env(split="train", height=height, width=width, seed=0)
+    start = time.perf_counter()
+    for _ in range(count):
+        env.reset()
+    elapsed = time.perf_counter() - start
+    pool = env.episodes is not None
+    env.close()
+    return {"train_resets_per_s": count / elapsed, "train_pool": pool}
 
 
 def format_world(result: dict[str, Any]) -> str:
@@ -165,6 +173,7 @@ def format_world(result: dict[str, Any]) -> str:
     lines = [
         f"world bench at {result['height']}x{result['width']}, {result['apartment']} "
         f"({result['rooms']} rooms, {result['objects']} objects, {result['geoms']} geoms)",
+        f"  cpu: {result['cpu']}",
         f"  apartment build: mean {result['build_seconds_mean']:.2f} s, max "
         f"{result['build_seconds_max']:.2f} s",
         f"  ours, RGB + target mask: {result['render_fps']:.1f} fps "
@@ -176,9 +185,11 @@ def format_world(result: dict[str, Any]) -> str:
     if result.get("prototype_fps"):
         lines.append("  DESIGN.md prototype (RGB + segmentation): "
                      f"{result['prototype_fps']:.0f} fps")
-    if "env_steps_per_s" in result:
-        lines.append(f"  env steps: {result['env_steps_per_s']:.1f} /s in one process "
-                     f"({result['env_ratio_to_ceiling']:.2f}x the ceiling), "
-                     f"{result['env_steps_per_s_vec2']:.1f} /s with AsyncVectorEnv(2)")
-        lines.append(f"  episode sampling at 640x800: {result['episodes_per_s']:.1f} /s")
+    lines.append(f"  env steps: {result['env_steps_per_s']:.1f} /s in one process "
+                 f"({result['env_ratio_to_render']:.2f}x our render rate), "
+                 f"{result['env_steps_per_s_vec2']:.1f} /s with AsyncVectorEnv(2)")
+    lines.append(f"  episode sampling at 640x800: {result['episodes_per_s']:.1f} /s")
+    lines.append(f"  training resets: {result['train_resets_per_s']:.1f} /s ("
+                 + ("from the shipped pool" if result["train_pool"] else "sampled online")
+                 + ")")
     return "\n".join(lines)

@@ -35,23 +35,27 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     fusion.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
     fusion.set_defaults(func=run_fusion)
     world = kinds.add_parser(
-        "world", help="apartment build time and render throughput vs a bare mujoco.Renderer",
+        "world", help="apartment builds, env steps, training resets and render throughput",
         description=(
-            "Build apartments and time them; render a random walk through one apartment with "
-            "our renderer (RGB + the target's visible mask) and, in the same run, the same "
+            "Build apartments and time them; sample episodes in one apartment and step the env "
+            "through them with random actions (env_steps_per_s, one process and an "
+            "AsyncVectorEnv of 2); in the same run, render every observation the env made with "
+            "our renderer alone (RGB + the target's visible mask: render_fps) and the same "
             "poses with a bare mujoco.Renderer doing RGB + segmentation renders "
-            "(render_ceiling_per_s)."),
+            "(render_ceiling_per_s); and time consecutive resets of the training env "
+            "(train_resets_per_s, apartment builds included)."),
     )
     world.add_argument("--height", type=int, default=256, help="image height (default 256)")
     world.add_argument("--width", type=int, default=320, help="image width (default 320)")
-    world.add_argument("--frames", type=int, default=200, help="poses to render (default 200)")
     world.add_argument("--seed", type=int, default=2,
                        help="apartment seed (default 2: 6 rooms, 67 objects, 473 geoms, the "
                             "size of DESIGN.md's prototype)")
     world.add_argument("--apartments", type=int, default=5,
                        help="apartments to build for the build time (default 5)")
-    world.add_argument("--env-episodes", type=int, default=20,
-                       help="episodes for the env-step and sampling rates (0 skips; default 20)")
+    world.add_argument("--episodes", type=int, default=20,
+                       help="episodes to sample and step through (10 renders each; default 20)")
+    world.add_argument("--resets", type=int, default=200,
+                       help="training-env resets to time (default 200)")
     world.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
     world.set_defaults(func=run_world)
     recognizer = kinds.add_parser(
@@ -89,11 +93,11 @@ def run_world(args: argparse.Namespace) -> int:
     from evar.bench.world import bench_world, format_world
     from evar.errors import ConfigError
 
-    if args.frames < 10 or args.apartments < 1 or args.env_episodes < 0:
-        raise ConfigError("--frames must be >= 10, --apartments >= 1, --env-episodes >= 0")
+    if args.episodes < 1 or args.apartments < 1 or args.resets < 1:
+        raise ConfigError("--episodes, --apartments and --resets must be >= 1")
     result = bench_world(seed=args.seed, height=args.height, width=args.width,
-                         frames=args.frames, apartments=args.apartments,
-                         env_episodes=args.env_episodes)
+                         episodes=args.episodes, apartments=args.apartments,
+                         resets=args.resets)
     print(format_world(result))
     if args.json:
         print(f"wrote {atomic_write_json(args.json, result)}")

@@ -1,10 +1,11 @@
 """The query-box recognizer: the paper's Faster R-CNN C4 with the RPN replaced by the query.
 
-``QueryBoxRecognizer(trunk, roi_head, evidence_head)``: a torchvision ResNet up to stage 3
-(stride 16) on the whole image, ``torchvision.ops.roi_align`` on the query box, ResNet stage
-4 as the C4 head, global average pooling, then a linear layer to K logits. The ``evidential``
-head maps logits to evidence (``exp`` of clamped logits) and an opinion; the ``softmax`` head
-to probabilities. Both return the same :class:`RecognizerOutput` in train and eval.
+``QueryBoxRecognizer(trunk, roi_head, classifier, head, config)``: a torchvision ResNet up to
+stage 3 (stride 16) on the whole image, ``torchvision.ops.roi_align`` on the query box, ResNet
+stage 4 as the C4 head, global average pooling, a linear layer to K logits, then an output
+head module: :class:`EvidentialHead` maps logits to evidence (``exp`` of logits clamped from
+above) and an opinion, :class:`SoftmaxHead` to probabilities. Both return the same
+:class:`RecognizerOutput` in train and eval; another head is another module.
 """
 
 from __future__ import annotations
@@ -49,6 +50,40 @@ class RecognizerOutput(NamedTuple):
     uncertainty: Tensor
 
 
+class EvidentialHead(nn.Module):
+    """Logits to an evidential opinion: evidence ``exp(min(logits, clamp))`` (an upper clamp
+    only, see :func:`~evar.evidence.evidence_from_logits`), ``b = e / S``, ``u = K / S``.
+    Invalid boxes get zero evidence: belief 0, u = 1."""
+
+    def __init__(self, clamp: float = 10.0) -> None:
+        super().__init__()
+        self.clamp = clamp
+
+    def forward(self, logits: Tensor, valid: Tensor) -> RecognizerOutput:
+        """``logits`` [B, K] (already zero for invalid boxes), ``valid`` bool [B]."""
+        evidence = evidence_from_logits(logits, "exp", clamp=self.clamp) * valid[:, None]
+        belief, uncertainty = opinion(evidence)
+        return RecognizerOutput(logits, evidence, belief, uncertainty)
+
+
+class SoftmaxHead(nn.Module):
+    """Logits to probabilities as beliefs with u = 0 (u = 1 and belief 0 for invalid
+    boxes); no evidence."""
+
+    def forward(self, logits: Tensor, valid: Tensor) -> RecognizerOutput:
+        """``logits`` [B, K], ``valid`` bool [B]."""
+        probs = logits.softmax(dim=-1)
+        belief = torch.where(valid[:, None], probs, torch.zeros_like(probs))
+        return RecognizerOutput(logits, None, belief, (~valid).to(logits.dtype))
+
+
+def make_head(config: RecognizerConfig) -> nn.Module:
+    """The output head module that ``config.head`` names."""
+    if config.head == "softmax":
+        return SoftmaxHead()
+    return EvidentialHead(config.evidence_clamp)
+
+
 @dataclass(frozen=True)
 class RecognizerConfig:
     """Architecture of a :class:`QueryBoxRecognizer`.
@@ -57,7 +92,7 @@ class RecognizerConfig:
         backbone: ``resnet18`` or ``resnet50``.
         head: ``evidential`` (EDL) or ``softmax`` (cross-entropy).
         num_classes: K.
-        evidence_clamp: logits are clamped to +-clamp before ``exp``.
+        evidence_clamp: logits are clamped from above (only) at this value before ``exp``.
         frozen_stages: ResNet stages (0-3, stem included in stage 1) kept fixed in training;
             the paper freezes 3 with ImageNet weights; from scratch we train everything (0).
         input: ``full`` runs the trunk on the whole image (the paper); ``crop`` first
@@ -109,11 +144,12 @@ class QueryBoxRecognizer(nn.Module):
     is_fused = False
 
     def __init__(self, trunk: nn.Module, roi_head: nn.Module, classifier: nn.Linear,
-                 config: RecognizerConfig) -> None:
+                 config: RecognizerConfig, head: nn.Module | None = None) -> None:
         super().__init__()
         self.trunk = trunk
         self.roi_head = roi_head
         self.classifier = classifier
+        self.head = head if head is not None else make_head(config)
         self.config = config
         self.register_buffer("mean", torch.tensor(self.MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(self.STD).view(1, 3, 1, 1), persistent=False)
@@ -192,14 +228,8 @@ class QueryBoxRecognizer(nn.Module):
         :meth:`features`."""
         pooled, valid = self.features(images, boxes, cropped=cropped)
         logits = self.classifier(pooled).float() * valid[:, None]
-        if self.config.head == "softmax":
-            probs = logits.softmax(dim=-1)
-            belief = torch.where(valid[:, None], probs, torch.zeros_like(probs))
-            return RecognizerOutput(logits, None, belief, (~valid).to(logits.dtype))
-        evidence = evidence_from_logits(logits, "exp", clamp=self.config.evidence_clamp)
-        evidence = evidence * valid[:, None]
-        belief, uncertainty = opinion(evidence)
-        return RecognizerOutput(logits, evidence, belief, uncertainty)
+        output: RecognizerOutput = self.head(logits, valid)
+        return output
 
     def fused(self) -> QueryBoxRecognizer:
         """An inference copy with every BatchNorm folded into the convolution before it.
@@ -269,7 +299,7 @@ def build_recognizer(*, backbone: str = "resnet18", head: str = "evidential",
     classifier = nn.Linear(width, num_classes)
     nn.init.normal_(classifier.weight, std=0.01)
     nn.init.zeros_(classifier.bias)
-    model = QueryBoxRecognizer(trunk, resnet.layer4, classifier, config)
+    model = QueryBoxRecognizer(trunk, resnet.layer4, classifier, config, make_head(config))
     for module in model.frozen_modules():
         for parameter in module.parameters():
             parameter.requires_grad_(False)

@@ -8,16 +8,16 @@ from __future__ import annotations
 
 import os
 from collections import OrderedDict
-from collections.abc import Sequence
-from pathlib import Path
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from evar.errors import ConfigError, EvarError
-from evar.task import ACTIONS, CATEGORIES, EPISODE_STEPS
+from evar.data import split_file
+from evar.errors import ConfigError, DataFileError, EvarError
+from evar.task import ACTIONS, CATEGORIES, EPISODE_STEPS, SPLITS
 from evar.world.episodes.records import Episode, load_episodes
 from evar.world.episodes.sampling import EpisodeSampler, target_distance
 from evar.world.scene.apartment import Apartment, build_apartment
@@ -25,7 +25,6 @@ from evar.world.sim.kinematics import AgentConfig, AgentPose, action_index, step
 from evar.world.sim.render import Renderer
 
 ENV_ID = "evar/ActiveRecognition-v0"
-DEFAULT_SPLIT_FILES = {"val": "data/episodes/val.json.gz", "test": "data/episodes/test.json.gz"}
 TRAIN_APARTMENTS = 100_000
 
 
@@ -46,19 +45,43 @@ def box_from_mask(mask: np.ndarray) -> np.ndarray | None:
 
 
 def _resolve_episodes(episodes: str | os.PathLike[str] | Sequence[Episode] | None,
-                      split: str | None) -> list[Episode] | None:
+                      split: str | None, train_pool: bool) -> list[Episode] | None:
+    """The episode list, or None to sample training episodes online."""
     if episodes is not None and split is not None:
         raise ConfigError("give make_env either episodes=... or split=..., not both")
     if episodes is None:
-        if split is None or split == "train":
+        if split is None:
             return None
-        if split not in DEFAULT_SPLIT_FILES:
-            raise ConfigError(f"unknown split {split!r}; valid: train, val, test")
-        root = Path(__file__).resolve().parents[3]
-        episodes = root / DEFAULT_SPLIT_FILES[split]
+        if split not in SPLITS:
+            raise ConfigError(f"unknown split {split!r}; valid: {', '.join(SPLITS)}")
+        if split == "train":
+            if not train_pool:
+                return None
+            try:
+                episodes = split_file("train")
+            except DataFileError:
+                return None  # no pool shipped: sample online
+        else:
+            episodes = split_file(split)
     if isinstance(episodes, str | os.PathLike):
         return load_episodes(episodes)
     return list(episodes)
+
+
+def apartment_groups(episodes: Sequence[Episode], rng: np.random.Generator
+                     ) -> Iterator[Episode]:
+    """Endless episodes, apartment by apartment: the apartments in a random order, each
+    apartment's episodes shuffled, then a new order (as Habitat's scene-grouped episode
+    iterator), so that consecutive resets rarely build a new apartment."""
+    groups: dict[tuple[str, int], list[Episode]] = {}
+    for episode in episodes:
+        groups.setdefault((episode.split, episode.apartment_seed), []).append(episode)
+    keys = list(groups)
+    while True:
+        for k in rng.permutation(len(keys)):
+            group = groups[keys[int(k)]]
+            for i in rng.permutation(len(group)):
+                yield group[int(i)]
 
 
 class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
@@ -90,12 +113,19 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
 
     Args:
         episodes: an episodes file or a list of :class:`Episode`; or ``split`` instead:
-            ``val`` / ``test`` (the shipped files) or ``train`` (sampled online from the
-            training apartments, measured at 640x800).
+            ``val`` / ``test`` (the shipped files) or ``train`` (the shipped pool of
+            pre-sampled training episodes, ``data/episodes/train.json.gz``; sampled online
+            from the training apartments, measured at 640x800, where it is missing or with
+            ``train_pool=False``). ``reset()`` without an episode id walks the episodes
+            apartment by apartment in a seeded random order (:func:`apartment_groups`).
         height, width: image size (default 256x320).
         seed: seeds ``reset``'s episode choice (as ``reset(seed=...)`` does).
         measure: add per-step visibility and pixel counts to ``info``.
         cache_apartments: how many built apartments (with their renderers) to keep.
+        agent: the body and action magnitudes.
+        render_mode: None or ``rgb_array`` (:meth:`render` returns the last RGB view).
+        train_pool: with ``split="train"``, draw from the shipped pool (default) or sample
+            online.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}  # noqa: RUF012 (gymnasium API)
@@ -103,12 +133,13 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
     def __init__(self, episodes: str | os.PathLike[str] | Sequence[Episode] | None = None, *,
                  split: str | None = None, height: int = 256, width: int = 320,
                  seed: int | None = None, measure: bool = False, cache_apartments: int = 2,
-                 agent: AgentConfig | None = None, render_mode: str | None = None) -> None:
+                 agent: AgentConfig | None = None, render_mode: str | None = None,
+                 train_pool: bool = True) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if cache_apartments < 1:
             raise ConfigError(f"cache_apartments must be >= 1, got {cache_apartments}")
-        self.episodes = _resolve_episodes(episodes, split)
+        self.episodes = _resolve_episodes(episodes, split, train_pool)
         if self.episodes is not None and not self.episodes:
             raise ConfigError("the episode list is empty")
         self._by_id = {e.episode_id: e for e in self.episodes or []}
@@ -119,6 +150,7 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         self._cache: OrderedDict[tuple[str, int], tuple[Apartment, Renderer]] = OrderedDict()
         self._cache_size = cache_apartments
         self._samplers: OrderedDict[int, EpisodeSampler] = OrderedDict()
+        self._order: Iterator[Episode] | None = None
         self.observation_space = spaces.Dict({
             "rgb": spaces.Box(0, 255, (self.height, self.width, 3), dtype=np.uint8),
             "target_mask": spaces.Box(0, 1, (self.height, self.width), dtype=np.uint8),
@@ -162,15 +194,17 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         if options and "episode" in options:
             return options["episode"]
         if self.episodes is not None:
-            return self.episodes[int(self.np_random.integers(len(self.episodes)))]
+            if self._order is None:
+                self._order = apartment_groups(self.episodes, self.np_random)
+            return next(self._order)
         return self._sample_train_episode()
 
     def _sample_train_episode(self) -> Episode:
         for _ in range(20):
             seed = int(self.np_random.integers(TRAIN_APARTMENTS))
             if seed not in self._samplers:
-                self._samplers[seed] = EpisodeSampler(build_apartment(seed, "train"),
-                                                      agent=self.agent)
+                apartment, _ = self._apartment("train", seed)  # built once, for both
+                self._samplers[seed] = EpisodeSampler(apartment, agent=self.agent)
                 while len(self._samplers) > self._cache_size:
                     self._samplers.popitem(last=False)[1].close()
             episode = self._samplers[seed].sample(self.np_random, f"train-{seed:05d}-online")
@@ -186,6 +220,8 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         if seed is None and not self._seeded:
             seed = self._seed
         super().reset(seed=seed)
+        if seed is not None:
+            self._order = None  # a new seed starts a new walk
         self._seeded = True
         self.episode, self._scene = None, None  # a failed reset leaves no stale episode
         episode = self._next_episode(options)
@@ -290,6 +326,6 @@ def register_envs() -> None:
     """Register ``evar/ActiveRecognition-v0`` with gymnasium (idempotent)."""
     if ENV_ID not in gym.registry:
         gym.register(id=ENV_ID, entry_point="evar.world.env:make_env",
-                     max_episode_steps=None, disable_env_checker=True)
+                     max_episode_steps=None, disable_env_checker=False)
 
 

@@ -8,6 +8,7 @@ doorway, and objects outside the horizontal field of view, are culled before dra
 
 from __future__ import annotations
 
+import copy
 import importlib.util
 import math
 import os
@@ -83,7 +84,8 @@ class Frame:
 
 
 class Renderer:
-    """Renders one apartment at ``height x width`` pixels.
+    """Renders one apartment at ``height x width`` pixels, with a private copy of its model
+    (nothing it does changes ``apartment.model``).
 
     Args:
         apartment: the compiled apartment (or any :class:`Scene` when ``cull`` is False).
@@ -102,7 +104,11 @@ class Renderer:
         if not 10 <= vfov_deg <= 150:
             raise ConfigError(f"vfov_deg must be in [10, 150], got {vfov_deg}")
         self.apartment = apartment
-        self.model, self.data = apartment.model, apartment.data
+        # our own copy: choosing a target, culling and the field of view write into the
+        # model, which the scene's other users (a sampler, another renderer) must not see
+        self.model = copy.copy(apartment.model)
+        self.data = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, self.data)
         self.height, self.width = height, width
         self.vfov_deg = vfov_deg
         self.agent = agent or AgentConfig()

@@ -1,0 +1,43 @@
+"""A non-editable install finds the shipped splits and checkpoints from any directory."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+SHIPPED = [REPO / "data" / "episodes" / "test.json.gz",
+           REPO / "checkpoints" / "recognizer-evidential.safetensors"]
+
+
+@pytest.mark.skipif(not all(p.is_file() for p in SHIPPED), reason="shipped files missing")
+def test_non_editable_install_runs_eval_from_elsewhere(tmp_path):
+    source = tmp_path / "source"
+    for name in ("src", "data", "checkpoints"):
+        shutil.copytree(REPO / name, source / name, symlinks=True,
+                        ignore=shutil.ignore_patterns("*.egg-info", "__pycache__"))
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
+        shutil.copy(REPO / name, source / name)
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                    "--no-build-isolation", "--target", str(target), str(source)],
+                   check=True, cwd=tmp_path)
+    shutil.rmtree(source)  # nothing may come from the checkout
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    env = os.environ | {"PYTHONPATH": str(target)}
+    located = subprocess.run([sys.executable, "-c", "import evar.data as d; print(d.__file__); "
+                              "print(d.split_file('test'))"], env=env, cwd=elsewhere,
+                             capture_output=True, text=True, check=True).stdout.split()
+    assert all(Path(p).is_relative_to(target) for p in located)
+    result = subprocess.run([sys.executable, "-m", "evar.cli.main", "eval", "--agents",
+                             "single-view", "--limit", "3", "--json", "out.json"],
+                            env=env, cwd=elsewhere, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    rows = json.loads((elsewhere / "out.json").read_text())
+    assert [(r["agent"], r["episodes"]) for r in rows] == [("single-view", 3)]
+    assert Path(rows[0]["checkpoint"]).is_relative_to(target)
