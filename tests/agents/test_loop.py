@@ -46,6 +46,21 @@ def test_loop_matches_the_loop_by_hand_at_any_batch(episodes, agent_name):
     assert not rollout.collided[:, 0].any()
 
 
+def test_vector_env_gives_the_same_rollout(episodes):
+    from evar.world.env import make_vector_env
+
+    expected = run_episodes(episodes, make_agent("random"), height=H, width=W, seed=2,
+                            batch=2)
+    vec = make_vector_env(2, episodes=list(episodes), height=H, width=W, cache_apartments=1)
+    try:
+        got = run_episodes(episodes, make_agent("random"), height=H, width=W, seed=2,
+                           envs=vec)
+    finally:
+        vec.close()
+    for name in ("actions", "boxes", "pixels", "distance", "poses", "images"):
+        assert np.array_equal(getattr(got, name), getattr(expected, name)), name
+
+
 def test_trace_is_consistent_with_views(episodes):
     rollout = run_episodes(episodes, FixationAgent(), height=H, width=W, record_masks=True)
     assert rollout.masks is not None

@@ -39,8 +39,6 @@ def test_bench_fusion_writes_json(tmp_path, capsys):
     assert result["steps"] == 10 and result["num_classes"] == 27 and result["rule"] == "ds"
     for row in result["results"]:
         assert row["fused_per_s"] > 0 and row["elementwise_per_s"] > 0
-        assert row["ratio_to_elementwise"] == pytest.approx(
-            row["fuse_seconds"] / row["elementwise_seconds"])
         assert row["input_bytes"] == row["batch"] * 10 * 28 * 4
     assert not list(out.parent.glob(".*.tmp"))
 

@@ -2,11 +2,21 @@ import itertools
 
 import pytest
 import torch
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from evar.errors import UnknownNameError
-from evar.evidence import FUSION_RULES, RunningFusion, ds_combine, fuse, opinion, vacuous_opinion
+from evar.evidence import (
+    FUSION_RULES,
+    FusionRule,
+    Opinion,
+    RunningFusion,
+    ds_combine,
+    fuse,
+    opinion,
+    register_fusion,
+    vacuous_opinion,
+)
 from tests.evidence.strategies import evidence, opinions, raw_opinions
 
 F64 = torch.float64
@@ -74,8 +84,7 @@ def test_vacuous_is_identity(a):
 
 @given(st.floats(0.01, 0.99), st.floats(0.01, 0.99), st.integers(0, 2), st.integers(0, 2))
 def test_lower_uncertainty_wins_between_single_class_opinions(ua, ub, ka, kb):
-    if ka == kb or abs(ua - ub) < 1e-6:
-        return
+    assume(ka != kb and abs(ua - ub) >= 1e-6)
     ba = torch.zeros(3, dtype=F64)
     ba[ka] = 1 - ua
     bb = torch.zeros(3, dtype=F64)
@@ -165,9 +174,38 @@ def test_ds_fused_uncertainty_not_above_any_step(steps):
     assert float(fuse(b, u, "ds").uncertainty) <= float(u.min()) + 1e-12
 
 
+def test_registering_a_rule_touches_one_registry():
+    """A rule is one fold; fuse, RunningFusion and the CLI's names then know it."""
+    rule = FusionRule(lambda b, u: (b, u), lambda s, b, u: (s[0] + b, s[1] * u),
+                      lambda s: Opinion(s[0] / (s[0].sum(-1, keepdim=True) + s[1][..., None])
+                                        * (1 - s[1][..., None]), s[1]), "test: product of u")
+    register_fusion("test-product", rule)
+    try:
+        b, u = _steps()
+        fused = fuse(b, u, "test-product")
+        assert torch.allclose(fused.uncertainty, u.prod(0))
+        running = RunningFusion("test-product")
+        for t in range(b.shape[0]):
+            online = running.update(b[t], u[t])
+        assert torch.allclose(online.uncertainty, fused.uncertainty)
+        assert "test-product" in FUSION_RULES
+        with pytest.raises(ValueError, match="already registered"):
+            register_fusion("test-product", FUSION_RULES["ds"])
+    finally:
+        del FUSION_RULES["test-product"]
+
+
+def test_none_is_the_identity_on_each_step():
+    b, u = _steps()
+    running = RunningFusion("none")
+    for t in range(b.shape[0]):
+        online = running.update(b[t], u[t])
+        assert torch.equal(online.belief, b[t]) and torch.equal(online.uncertainty, u[t])
+
+
 def test_unknown_rule_and_bad_shapes():
     b, u = _steps()
-    with pytest.raises(UnknownNameError, match="valid: ds, max, last, average, vote"):
+    with pytest.raises(UnknownNameError, match="valid: ds, max, last, average, vote, none"):
         fuse(b, u, "mean")
     with pytest.raises(ValueError, match="uncertainties must be shaped"):
         fuse(b, u[:, :, None], "ds")

@@ -101,7 +101,9 @@ def test_crop_input_is_augmented_on_its_crops():
 @pytest.mark.parametrize("input", ["full", "crop"])
 def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path, monkeypatch,
                                                  input):
-    config = _config(frames_dir, val_file, input=input, crop_size=32, crop_min=16)
+    # lr_step 1: the rate decays every iteration, so the resume crosses decays
+    config = _config(frames_dir, val_file, input=input, crop_size=32, crop_min=16, lr_step=1,
+                     lr_gamma=0.5)
     views = validation_views(config, tmp_path, progress=False)
     full = tmp_path / "full"
     train(config, full, val_views=views, progress=False)
@@ -125,10 +127,14 @@ def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path,
     with pytest.raises(ConfigError, match="--resume"):
         train(config, killed, val_views=views, progress=False)
     train(config, killed, val_views=views, resume=True, progress=False)
-    a, _ = read_checkpoint(full / "last.safetensors")
+    a, meta_full = read_checkpoint(full / "last.safetensors")
     b, meta = read_checkpoint(killed / "last.safetensors")
     assert meta["iteration"] == 4
-    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert meta["scheduler"] == meta_full["scheduler"]
+    assert meta["scheduler"]["_last_lr"] == [pytest.approx(config.lr * 0.5 ** 4)]
+    assert (json.loads((killed / "history.json").read_text())
+            == json.loads((full / "history.json").read_text()))
     with pytest.raises(ConfigError, match="differs in lr"):
         train(dataclasses.replace(config, lr=0.1), killed, val_views=views, resume=True,
               progress=False)

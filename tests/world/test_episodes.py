@@ -18,7 +18,7 @@ from evar.world.episodes.records import (
 from evar.world.episodes.sampling import make_episodes, target_distance
 from evar.world.sim.render import Renderer
 
-SHOWER = {  # the paper's released sample record (shared/paper-dataset.md), misspelling kept
+SHOWER = {  # the paper's released sample record (docs/WORLD.md), misspelling kept
     "episode_id": "0", "scene_id": "mp3d/2t7WUuJeko7/2t7WUuJeko7.glb",
     "start_position": [1.0, 0.1, -2.0], "start_rotation": [0.0, 0.38268, 0.0, 0.92388],
     "target_categrory": "shower", "target_id": 42, "target_center": [3.0, 1.2, -4.5],

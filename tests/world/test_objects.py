@@ -30,13 +30,43 @@ def test_builder_yields_valid_varied_models(category):
     assert len(sizes) >= 6  # dimensions are randomised too
 
 
-def test_builders_are_deterministic():
-    a = build_studio("chair", variants=3, seed=5)
-    b = build_studio("chair", variants=3, seed=5)
-    assert np.array_equal(a.model.geom_size, b.model.geom_size)
-    assert np.array_equal(a.model.geom_pos, b.model.geom_pos)
-    c = build_studio("chair", variants=3, seed=6)
-    assert not np.array_equal(a.model.geom_size, c.model.geom_size)
+@pytest.mark.parametrize("category", CATEGORIES)
+def test_every_builder_is_a_function_of_its_seed(category):
+    a = build_studio(category, variants=3, seed=5)
+    b = build_studio(category, variants=3, seed=5)
+    for field in ("geom_size", "geom_pos", "geom_quat", "geom_rgba", "geom_matid"):
+        assert np.array_equal(getattr(a.model, field), getattr(b.model, field)), field
+    c = build_studio(category, variants=3, seed=6)
+    assert not (np.array_equal(a.model.geom_size, c.model.geom_size)
+                and np.array_equal(a.model.geom_pos, c.model.geom_pos))
+
+
+def test_registering_a_category_touches_one_registry():
+    """One register_category call: the world builds and places the new category."""
+    from evar.world.scene.apartment import build_apartment
+    from evar.world.scene.objects import Shape, register_category
+    from evar.world.scene.priors import ROOM_PRIORS
+
+    def build_crate(parts):
+        side = parts.uniform(0.25, 0.35)
+        parts.box((0, 0, side), (side, side, side), parts.mat("wood"))
+        return Shape((side, side), 2 * side, variant="crate")
+
+    register_category("test_crate", build_crate, rooms=dict.fromkeys(ROOM_PRIORS, 3.0))
+    try:
+        apartment = build_apartment(4, "train")
+        crates = [o for o in apartment.objects if o.category == "test_crate"]
+        assert crates and all(o in apartment.targets for o in crates)
+        assert category_builder("test_crate") is build_crate
+        with pytest.raises(ValueError, match="already registered"):
+            register_category("test_crate", build_crate, rooms={})
+    finally:
+        del CATEGORY_BUILDERS["test_crate"]
+        for means in ROOM_PRIORS.values():
+            means.pop("test_crate", None)
+    with pytest.raises(UnknownNameError, match="unknown room kind 'attic'"):
+        register_category("test_lamp", build_crate, rooms={"attic": 1.0})
+    assert "test_lamp" not in CATEGORY_BUILDERS
 
 
 def test_unknown_category():

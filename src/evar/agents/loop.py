@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
@@ -27,6 +28,9 @@ from evar.errors import ConfigError
 from evar.task import EPISODE_STEPS
 from evar.world.env import ActiveRecognitionEnv, make_env
 from evar.world.episodes.records import Episode
+
+VectorEnvs = gym.vector.SyncVectorEnv | gym.vector.AsyncVectorEnv
+"""The vector envs the loop accepts."""
 
 
 def episode_rng(agent: str, seed: int, episode_id: str) -> np.random.Generator:
@@ -143,10 +147,58 @@ class _Recorder:
                        difficulty=np.array([e.difficulty for e in episodes], np.int64))
 
 
+class _InProcess:
+    """B environments in this process."""
+
+    def __init__(self, envs: Sequence[ActiveRecognitionEnv]) -> None:
+        self.envs = envs
+
+    def reset(self, episode_ids: Sequence[str | None]) -> list[tuple[Any, Any]]:
+        """Reset the environments given an id (None: idle this round)."""
+        return [env.reset(options={"episode_id": i}) if i is not None else (None, None)
+                for i, env in zip(episode_ids, self.envs, strict=False)]
+
+    def step(self, actions: Sequence[int | None]) -> list[tuple[Any, Any]]:
+        """Step the active environments."""
+        out: list[tuple[Any, Any]] = []
+        for action, env in zip(actions, self.envs, strict=False):
+            if action is None:
+                out.append((None, None))
+            else:
+                obs, _, _, _, info = env.step(action)
+                out.append((obs, info))
+        return out
+
+
+class _Vector:
+    """A ``gymnasium`` vector env of :class:`ActiveRecognitionEnv` (``make_vector_env``);
+    idle sub-environments replay any episode and are ignored."""
+
+    def __init__(self, vec: VectorEnvs) -> None:
+        self.vec = vec
+
+    def _split(self, obs: dict[str, np.ndarray], info: dict[str, Any], active: Sequence[bool]
+               ) -> list[tuple[Any, Any]]:
+        keys = [k for k in info if not k.startswith("_")]
+        return [({k: v[j] for k, v in obs.items()}, {k: info[k][j] for k in keys})
+                if on else (None, None) for j, on in enumerate(active)]
+
+    def reset(self, episode_ids: Sequence[str | None]) -> list[tuple[Any, Any]]:
+        ids = list(episode_ids) + [None] * (self.vec.num_envs - len(episode_ids))
+        self.vec.set_attr("next_episode_id", ids)
+        obs, info = self.vec.reset()
+        return self._split(obs, info, [i is not None for i in ids])
+
+    def step(self, actions: Sequence[int | None]) -> list[tuple[Any, Any]]:
+        padded = list(actions) + [None] * (self.vec.num_envs - len(actions))
+        obs, _, _, _, info = self.vec.step(np.array([a or 0 for a in padded], np.int64))
+        return self._split(obs, info, [a is not None for a in padded])
+
+
 def run_episodes(episodes: Sequence[Episode], agent: Agent, *, height: int, width: int,
                  seed: int = 0, rngs: Sequence[np.random.Generator] | None = None,
                  batch: int = 1, record_images: bool = True, record_masks: bool = False,
-                 envs: Sequence[ActiveRecognitionEnv] | None = None,
+                 envs: Sequence[ActiveRecognitionEnv] | VectorEnvs | None = None,
                  progress: bool = False) -> Rollout:
     """Roll ``agent`` over ``episodes`` for T steps each (one step for a passive agent).
 
@@ -157,68 +209,74 @@ def run_episodes(episodes: Sequence[Episode], agent: Agent, *, height: int, widt
         seed: the seed of each episode's generator (:func:`episode_rng`).
         rngs: instead, one generator per episode (the same object may repeat: its draws
             are then taken in apartment order, episode after episode, with ``batch`` 1).
-        batch: B, environments run in lockstep in this process.
+        batch: B, environments run in lockstep (new ones, in this process, unless ``envs``).
         record_images, record_masks: keep every view's RGB / target mask.
-        envs: B environments to use instead of new ones (they must hold the episodes;
-            they are not closed).
+        envs: environments to use instead of new ones, holding the episodes (not closed):
+            a list of B :class:`ActiveRecognitionEnv` or a ``gymnasium`` vector env of them
+            (B is then its ``num_envs``).
         progress: show a progress bar over episodes.
 
     Returns:
-        The :class:`Rollout`, episodes in the given order.
+        The :class:`Rollout`, episodes in the given order; the same whatever B and whether
+        the environments are in-process or a vector env.
     """
+    count = len(episodes)
+    if isinstance(envs, VectorEnvs):
+        batch = envs.num_envs
     if batch < 1:
         raise ConfigError(f"batch must be >= 1, got {batch}")
-    count = len(episodes)
     if rngs is not None and len(rngs) != count:
         raise ConfigError(f"expected one generator per episode ({count}), got {len(rngs)}")
     steps = 1 if agent.passive else EPISODE_STEPS
     order = apartment_order(episodes)
     batch = min(batch, max(count, 1))
     slices = [order[k * count // batch:(k + 1) * count // batch] for k in range(batch)]
-    own = envs is None
+    owned: list[ActiveRecognitionEnv] = []
     if envs is None:
-        envs = [make_env(list(episodes), height=height, width=width, cache_apartments=1)
-                for _ in range(batch)]
-    elif len(envs) < batch:
+        owned = [make_env(list(episodes), height=height, width=width, cache_apartments=1)
+                 for _ in range(batch)]
+        envs = owned
+    elif not isinstance(envs, VectorEnvs) and len(envs) < batch:
         raise ConfigError(f"expected {batch} environments, got {len(envs)}")
+    runner = _Vector(envs) if isinstance(envs, VectorEnvs) else _InProcess(envs)
     record = _Recorder(episodes, steps, height, width, images=record_images,
                        masks=record_masks)
     bar = tqdm(total=count, desc=f"{agent.name or 'agent'} episodes", unit="ep",
                disable=not progress)
     try:
         for round_ in range(max((len(s) for s in slices), default=0)):
-            rows = [s[round_] for s in slices if round_ < len(s)]
-            active = [env for s, env in zip(slices, envs, strict=False) if round_ < len(s)]
-            generators = ([rngs[i] for i in rows] if rngs is not None else
-                          [episode_rng(agent.name, seed, episodes[i].episode_id) for i in rows])
-            _run_round(agent, [episodes[i] for i in rows], rows, active, generators, steps,
-                       record)
-            bar.update(len(rows))
+            rows = [s[round_] if round_ < len(s) else None for s in slices]
+            active = [i for i in rows if i is not None]
+            generators = ([rngs[i] for i in active] if rngs is not None else
+                          [episode_rng(agent.name, seed, episodes[i].episode_id)
+                           for i in active])
+            _run_round(agent, episodes, rows, runner, generators, steps, record)
+            bar.update(len(active))
     finally:
         bar.close()
-        if own:
-            for env in envs:
-                env.close()
+        for env in owned:
+            env.close()
     return record.rollout()
 
 
-def _run_round(agent: Agent, episodes: Sequence[Episode], rows: Sequence[int],
-               envs: Sequence[ActiveRecognitionEnv], rngs: Sequence[np.random.Generator],
-               steps: int, record: _Recorder) -> None:
-    """One episode in each of the environments, in lockstep."""
-    resets = [env.reset(options={"episode_id": episode.episode_id})
-              for episode, env in zip(episodes, envs, strict=True)]
-    observations = [obs for obs, _ in resets]
-    infos = [info for _, info in resets]
-    state = agent.initial_state(len(rows), rngs)
-    done = np.ones(len(rows), bool)
+def _run_round(agent: Agent, episodes: Sequence[Episode], rows: Sequence[int | None],
+               runner: _InProcess | _Vector, rngs: Sequence[np.random.Generator], steps: int,
+               record: _Recorder) -> None:
+    """One episode in each environment that has one left (``rows``), in lockstep."""
+    active = [j for j, i in enumerate(rows) if i is not None]
+    results = runner.reset([episodes[i].episode_id if i is not None else None for i in rows])
+    state = agent.initial_state(len(active), rngs)
+    done = np.ones(len(active), bool)
     for t in range(steps):
-        for j, i in enumerate(rows):
-            record.view(i, t, observations[j], infos[j])
+        for j in active:
+            obs, info = results[j]
+            record.view(int(rows[j]), t, obs, info)  # type: ignore[arg-type]
         if t == steps - 1:
             return
-        chosen, state = agent.act(_stack(observations), state, done)
-        done = np.zeros(len(rows), bool)
-        for j, (i, env) in enumerate(zip(rows, envs, strict=True)):
-            record.actions[i, t] = chosen[j]
-            observations[j], _, _, _, infos[j] = env.step(int(chosen[j]))
+        chosen, state = agent.act(_stack([results[j][0] for j in active]), state, done)
+        done = np.zeros(len(active), bool)
+        actions: list[int | None] = [None] * len(rows)
+        for k, j in enumerate(active):
+            actions[j] = int(chosen[k])
+            record.actions[int(rows[j]), t] = chosen[k]  # type: ignore[arg-type]
+        results = runner.step(actions)

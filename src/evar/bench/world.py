@@ -13,7 +13,8 @@ from evar.bench.machine import cpu_model
 from evar.world import AgentPose, Renderer, build_apartment
 
 PROTOTYPE_FPS = {(256, 320): 48.0, (128, 160): 62.0}
-"""DESIGN.md's prototype apartment, RGB + segmentation, fast settings, one core."""
+"""A prototype apartment measured when the world was designed (6 rooms, 60 furniture bodies,
+~480 geoms): RGB + segmentation, fast settings, one core."""
 
 
 def _free_camera(pose: AgentPose, camera_height: float) -> Any:
@@ -183,7 +184,7 @@ def format_world(result: dict[str, Any]) -> str:
         f"{result['ratio_to_ceiling']:.2f}",
     ]
     if result.get("prototype_fps"):
-        lines.append("  DESIGN.md prototype (RGB + segmentation): "
+        lines.append("  design-time prototype (RGB + segmentation): "
                      f"{result['prototype_fps']:.0f} fps")
     lines.append(f"  env steps: {result['env_steps_per_s']:.1f} /s in one process "
                  f"({result['env_ratio_to_render']:.2f}x our render rate), "

@@ -49,7 +49,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     world.add_argument("--width", type=int, default=320, help="image width (default 320)")
     world.add_argument("--seed", type=int, default=2,
                        help="apartment seed (default 2: 6 rooms, 67 objects, 473 geoms, the "
-                            "size of DESIGN.md's prototype)")
+                            "size of the prototype apartment measured when the world was designed)")
     world.add_argument("--apartments", type=int, default=5,
                        help="apartments to build for the build time (default 5)")
     world.add_argument("--episodes", type=int, default=20,

@@ -15,7 +15,7 @@ from typing import Any
 import torch
 
 from evar.cli.parsing import add_compile_argument, compile_mode, seed_list
-from evar.evidence import FUSION_RULES, fuse, opinion
+from evar.evidence import DEFAULT_FUSIONS, fuse, opinion
 
 CLASSES = ("chair", "stool", "seating")
 
@@ -67,7 +67,7 @@ def fusion_example() -> None:
     for (name, _), belief, unc in zip(views.items(), beliefs, uncertainties, strict=True):
         print(_row(name, belief, unc))
     print("\nFused over the three views:")
-    for rule in FUSION_RULES:
+    for rule in DEFAULT_FUSIONS:
         fused = fuse(beliefs.unsqueeze(1), uncertainties.unsqueeze(1), rule)
         print(_row(f"  {rule}", fused.belief[0], fused.uncertainty[0]))
     print("\nThe first view alone would say 'stool' with u = "

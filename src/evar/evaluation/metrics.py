@@ -1,4 +1,4 @@
-"""Metrics of rollouts, computed from :class:`Records` only (DESIGN.md's ``evar eval`` JSON)."""
+"""Metrics of rollouts, computed from :class:`Records` only (the ``evar eval`` JSON rows)."""
 
 from __future__ import annotations
 

@@ -55,7 +55,7 @@ def calibration(confidence: np.ndarray, correct: np.ndarray, bins: int = 15
 def recognition_metrics(belief: np.ndarray, uncertainty: np.ndarray, probability: np.ndarray,
                         labels: np.ndarray, difficulty: np.ndarray, *,
                         error_score: np.ndarray | None = None) -> dict[str, Any]:
-    """Single-view metrics, keyed as DESIGN.md's ``evar recognizer eval`` contract.
+    """Single-view metrics, keyed as the ``evar recognizer eval`` JSON contract.
 
     Args:
         belief: [N, K] beliefs (softmax: probabilities). Predictions are their argmax.

@@ -156,6 +156,10 @@ def _resume(out: Path, config: TrainConfig, model: QueryBoxRecognizer,
                            if k.startswith("model.")})
     restore_optimizer(tensors, optimizer)
     scheduler.load_state_dict(meta["scheduler"])
+    # the schedule's state holds the rate it last set; the optimiser's groups must get it
+    # back too, or a run resumed after a decay trains at the config's initial rate
+    for group, lr in zip(optimizer.param_groups, scheduler.get_last_lr(), strict=True):
+        group["lr"] = lr
     return (int(meta["iteration"]), list(meta["train_config"].get("history", [])),
             float(meta["train_config"].get("minutes", 0.0)))
 

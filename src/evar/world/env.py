@@ -151,6 +151,9 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         self._cache_size = cache_apartments
         self._samplers: OrderedDict[int, EpisodeSampler] = OrderedDict()
         self._order: Iterator[Episode] | None = None
+        self.next_episode_id: str | None = None
+        """The episode the next ``reset()`` replays (set per sub-environment of a vector env
+        with ``set_attr("next_episode_id", ids)``); ``options={"episode_id": ...}`` wins."""
         self.observation_space = spaces.Dict({
             "rgb": spaces.Box(0, 255, (self.height, self.width, 3), dtype=np.uint8),
             "target_mask": spaces.Box(0, 1, (self.height, self.width), dtype=np.uint8),
@@ -184,8 +187,10 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         return apartment, renderer
 
     def _next_episode(self, options: dict[str, Any] | None) -> Episode:
-        if options and "episode_id" in options:
-            episode_id = str(options["episode_id"])
+        queued, self.next_episode_id = self.next_episode_id, None
+        if (options and "episode_id" in options) or queued is not None:
+            episode_id = str(options["episode_id"] if options and "episode_id" in options
+                             else queued)
             if episode_id not in self._by_id:
                 raise UnknownEpisodeError(f"unknown episode id {episode_id!r}"
                                           + (" (training episodes are sampled online)"
@@ -216,7 +221,8 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[dict[str, Any], dict[str, Any]]:
-        """Start an episode: ``options={"episode_id": ID}`` replays one, else one is drawn."""
+        """Start an episode: ``options={"episode_id": ID}`` (or :attr:`next_episode_id`)
+        replays one, else the next is drawn."""
         if seed is None and not self._seeded:
             seed = self._seed
         super().reset(seed=seed)

@@ -1,4 +1,4 @@
-"""Statistics of an episode set next to the paper's test set (shared/paper-dataset.md)."""
+"""Statistics of an episode set next to the paper's released test set (docs/WORLD.md)."""
 
 from __future__ import annotations
 

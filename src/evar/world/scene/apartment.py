@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from evar.errors import ConfigError
-from evar.task import CATEGORIES, SPLITS
+from evar.task import SPLITS
 from evar.world.scene.layout import (
     DOOR_HEIGHT,
     WALL_THICKNESS,
@@ -23,7 +23,14 @@ from evar.world.scene.layout import (
     generate_floor_plan,
 )
 from evar.world.scene.materials import MaterialLibrary, style_for_split
-from evar.world.scene.objects import CLUTTER_KINDS, Parts, Shape, build_clutter, category_builder
+from evar.world.scene.objects import (
+    CATEGORY_BUILDERS,
+    CLUTTER_KINDS,
+    Parts,
+    Shape,
+    build_clutter,
+    category_builder,
+)
 from evar.world.scene.occupancy import OccupancyGrid
 from evar.world.scene.placement import Placer, Pose
 from evar.world.scene.priors import (
@@ -263,8 +270,8 @@ class _Builder:
         for room in self.plan.rooms:
             counts = {c: int(self.rng.poisson(m)) for c, m in ROOM_PRIORS[room.kind].items()}
             later = ("cushion", "curtain", "towel", "clothes", "tv_monitor")
-            for category in [c for c in CATEGORIES if c in counts and c not in later] + list(
-                    later):
+            for category in [c for c in CATEGORY_BUILDERS if c in counts and c not in later] + (
+                    list(later)):
                 for _ in range(counts.get(category, 0)):
                     placed_obj = self.add(category, category, room,
                                           SURFACE_HOSTS.get(category))

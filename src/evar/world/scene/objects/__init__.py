@@ -6,7 +6,7 @@ local frame (see :class:`Shape`) and draws every random choice from ``parts.rng`
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 from evar.errors import UnknownNameError
 from evar.task import CATEGORIES
@@ -45,6 +45,7 @@ from evar.world.scene.objects.storage import (
     build_furniture,
     build_table,
 )
+from evar.world.scene.priors import ROOM_PRIORS, SURFACE_HOSTS
 
 Builder = Callable[[Parts], Shape]
 
@@ -59,7 +60,35 @@ CATEGORY_BUILDERS: dict[str, Builder] = {
     "furniture": build_furniture, "bathtub": build_bathtub, "towel": build_towel,
     "shower": build_shower, "clothes": build_clothes, "toilet": build_toilet,
 }
+"""The registry of buildable categories, in placement order: the task's 27 first (in the
+task's order), then any added with :func:`register_category`."""
 assert tuple(CATEGORY_BUILDERS) == CATEGORIES, "builder registry must follow CATEGORIES order"
+
+
+def register_category(name: str, builder: Builder, *, rooms: Mapping[str, float],
+                      hosts: tuple[str, ...] | None = None) -> None:
+    """Make the world build and place a new category (e.g. an open-set object): one call.
+
+    Args:
+        name: the category name (not one of the registered ones).
+        builder: ``fn(parts) -> Shape``, drawing every random choice from ``parts.rng``.
+        rooms: Poisson mean count per room kind (see :data:`ROOM_PRIORS`).
+        hosts: for a ``surface`` item, the categories it may stand on.
+
+    The new category's draws come after the existing ones in each room, so apartments that
+    had none of it are unchanged. It is not a class of the task (``evar.task.CATEGORIES``):
+    recognizers are not trained on it.
+    """
+    if name in CATEGORY_BUILDERS:
+        raise ValueError(f"category {name!r} is already registered")
+    unknown = sorted(set(rooms) - set(ROOM_PRIORS))
+    if unknown:
+        raise UnknownNameError("room kind", unknown[0], list(ROOM_PRIORS))
+    CATEGORY_BUILDERS[name] = builder
+    for kind, mean in rooms.items():
+        ROOM_PRIORS[kind][name] = float(mean)
+    if hosts is not None:
+        SURFACE_HOSTS[name] = hosts
 
 
 def category_builder(category: str) -> Builder:
@@ -67,7 +96,7 @@ def category_builder(category: str) -> Builder:
     try:
         return CATEGORY_BUILDERS[category]
     except KeyError:
-        raise UnknownNameError("category", category, CATEGORIES) from None
+        raise UnknownNameError("category", category, list(CATEGORY_BUILDERS)) from None
 
 
 __all__ = [
@@ -79,4 +108,5 @@ __all__ = [
     "Surface",
     "build_clutter",
     "category_builder",
+    "register_category",
 ]
