@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -33,15 +34,43 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, target)
+    except OSError as error:  # a full disk, a directory in the way: the old file stays
+        Path(tmp).unlink(missing_ok=True)
+        raise EvarError(f"cannot write {target}: {error.strerror or error}") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return target
 
 
+def strict_json(obj: Any) -> Any:
+    """``obj`` with every NaN or infinite float replaced by None (JSON ``null``: not
+    measured), so that the JSON written is strict."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [strict_json(v) for v in obj]
+    return obj
+
+
+def nan_for_null(obj: Any) -> Any:
+    """The inverse of :func:`strict_json` for numbers read back: ``null`` becomes NaN."""
+    if obj is None:
+        return math.nan
+    if isinstance(obj, dict):
+        return {k: nan_for_null(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [nan_for_null(v) for v in obj]
+    return obj
+
+
 def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
-    """Write ``obj`` as indented JSON, atomically (see :func:`atomic_write_bytes`)."""
-    return atomic_write_bytes(path, (json.dumps(obj, indent=2) + "\n").encode())
+    """Write ``obj`` as indented strict JSON (NaN and infinities as ``null``), atomically
+    (see :func:`atomic_write_bytes`)."""
+    text = json.dumps(strict_json(obj), indent=2, allow_nan=False)
+    return atomic_write_bytes(path, (text + "\n").encode())
 
 
 def atomic_write_npz(path: str | os.PathLike[str], arrays: dict[str, Any], *,
@@ -80,3 +109,14 @@ def check_writable(directory: str | os.PathLike[str]) -> Path:
     except OSError as error:
         raise EvarError(f"cannot write to {path}: {error.strerror or error}") from None
     return path
+
+
+def check_output_file(path: str | os.PathLike[str]) -> Path:
+    """Check, before a long job, that ``path`` can be written as a file: not a directory,
+    in a writable directory. Raises :class:`EvarError` naming it."""
+    target = Path(path)
+    if target.is_dir():
+        raise EvarError(f"cannot write {target}: it is a directory; give a file path")
+    check_writable(target.parent)
+    return target
+

@@ -6,7 +6,8 @@ from evar.cli.main import main
 def test_bench_world_json(tmp_path, capsys):
     out = tmp_path / "world.json"
     assert main(["bench", "world", "--episodes", "2", "--apartments", "1", "--resets", "3",
-                 "--height", "64", "--width", "80", "--json", str(out)]) == 0
+                 "--motion-episodes", "4", "--height", "64", "--width", "80",
+                 "--json", str(out)]) == 0
     result = json.loads(out.read_text())
     assert result["height"] == 64 and result["width"] == 80
     assert result["frames"] == 20  # our renderer redid every observation of the 2 episodes
@@ -14,11 +15,14 @@ def test_bench_world_json(tmp_path, capsys):
                 "train_resets_per_s", "build_seconds_mean", "episodes_per_s"):
         assert isinstance(result[key], float) and result[key] > 0, key
     assert isinstance(result["train_pool"], bool) and "cores)" in result["cpu"]
+    assert result["motion_episodes"] == 4
+    for key in ("blocked_forward_rate", "identical_frame_rate"):
+        assert 0.0 <= result[key] <= 1.0
     assert "training resets:" in capsys.readouterr().out
 
 
 def test_bench_world_refuses_zero_counts(tmp_path, capsys):
     out = tmp_path / "world.json"
     assert main(["bench", "world", "--episodes", "0", "--json", str(out)]) == 2
-    assert "--episodes, --apartments and --resets must be >= 1" in capsys.readouterr().err
+    assert "must be >= 1" in capsys.readouterr().err
     assert not out.exists()

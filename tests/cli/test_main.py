@@ -69,3 +69,24 @@ def test_demo_runs_end_to_end(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "Table 1" in out and (tmp_path / "report" / "index.html").exists()
     assert "| Ours + Fixation (ours, 600 episodes" in out and "| Softmax + Fixation (ours" in out
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["eval", "--limit", "0", "--json", "x.json"], "--limit: expected an integer >= 1, got '0'"),
+    (["eval", "--limit", "-1", "--json", "x.json"], "expected an integer >= 1, got '-1'"),
+    (["eval", "--workers", "-3", "--json", "x.json"], "expected an integer >= 1"),
+    (["eval", "--limit", "2.5", "--json", "x.json"], "expected an integer, got '2.5'"),
+    (["recognizer", "eval", "--limit", "-998", "--json", "x.json"], "expected an integer >= 1"),
+    (["report", "x.json", "--out", "r", "--filmstrips", "-3"], "expected an integer >= 0"),
+    (["bench", "fusion", "--classes", "0"], "expected an integer >= 1, got '0'"),
+    (["episodes", "make", "--split", "val", "--count", "0", "--out", "e.json.gz"],
+     "expected an integer >= 1"),
+    (["world", "preview", "--out", "o", "--seed", "abc"], "expected an integer, got 'abc'"),
+])
+def test_counts_must_be_integers_in_range(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and err.count("\n") == 1 and message in err
+    assert not any(tmp_path.iterdir())  # nothing was written

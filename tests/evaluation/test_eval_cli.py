@@ -172,3 +172,59 @@ def test_several_recognizers_share_one_rollout(tiny, capsys):
                  "--recognizer-checkpoint", f"{checkpoint},{wide}", "--json",
                  str(root / "wide.json")])
     assert code == 2 and "different resolutions" in capsys.readouterr().err
+
+
+def _strict(text):
+    def refuse(constant):
+        raise ValueError(f"non-strict JSON constant {constant}")
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_results_are_strict_json_and_report_refuses_bad_rows(tiny, tmp_path, capsys):
+    root, checkpoint, episodes = tiny
+    results = tmp_path / "strict.json"
+    assert main(["eval", "--episodes", str(episodes), "--agents", "fixation", "--fusions", "ds",
+                 "--recognizer-checkpoint", str(checkpoint), "--json", str(results)]) == 0
+    rows = _strict(results.read_text())  # 4 episodes: some difficulty level is empty
+    assert any(v is None for row in rows for v in row["top1"].values())
+    report = tmp_path / "report"
+    assert main(["report", str(results), "--out", str(report), "--filmstrips", "0"]) == 0
+    assert "| - |" in (report / "tables.md").read_text()  # the empty level shows as "-"
+    before = (report / "tables.md").read_bytes()
+    for name, content, message in (
+            ("empty.json", "[]", "holds no results rows"),
+            ("partial.json", json.dumps([{k: v for k, v in rows[0].items() if k != "change"}]),
+             "row 0 lacks change")):
+        (tmp_path / name).write_text(content)
+        capsys.readouterr()
+        assert main(["report", str(tmp_path / name), "--out", str(report)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err
+    assert (report / "tables.md").read_bytes() == before  # the old report is intact
+    ids = tmp_path / "ids.json"
+    ids.write_text(json.dumps([rows[0] | {"episode_ids": ["nowhere-1"]}]))
+    assert main(["report", str(ids), "--out", str(tmp_path / "r3")]) == 2
+    assert "lacks 1 of the evaluated episodes" in capsys.readouterr().err
+
+
+def test_output_failures_are_one_line(tiny, tmp_path, capsys, monkeypatch):
+    root, checkpoint, episodes = tiny
+    directory = tmp_path / "is-a-dir.json"
+    directory.mkdir()
+    code = main(["eval", "--episodes", str(episodes), "--agents", "single-view",
+                 "--recognizer-checkpoint", str(checkpoint), "--json", str(directory)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "is a directory" in err
+    import evar.fileio as fileio
+
+    def full_disk(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    out = tmp_path / "full.json"
+    out.write_text("old")
+    monkeypatch.setattr(fileio.os, "fsync", full_disk)
+    code = main(["eval", "--episodes", str(episodes), "--agents", "single-view",
+                 "--recognizer-checkpoint", str(checkpoint), "--json", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "No space left on device" in err
+    assert out.read_text() == "old" and not list(tmp_path.glob(".full.json.*"))

@@ -30,7 +30,8 @@ def _free_camera(pose: AgentPose, camera_height: float) -> Any:
 
 
 def bench_world(*, seed: int = 2, split: str = "train", height: int = 256, width: int = 320,
-                episodes: int = 20, apartments: int = 5, resets: int = 200) -> dict[str, Any]:
+                episodes: int = 20, apartments: int = 5, resets: int = 200,
+                motion_episodes: int = 300) -> dict[str, Any]:
     """Measure apartment builds, episode sampling, env steps and rendering, in one run.
 
     ``env_steps_per_s``: the env (RGB + target mask, one process) over ``episodes`` sampled
@@ -40,6 +41,8 @@ def bench_world(*, seed: int = 2, split: str = "train", height: int = 256, width
     model and poses doing an RGB and a segmentation render per pose. ``train_resets_per_s``:
     ``resets`` consecutive ``reset()`` calls of ``make_env(split="train")``, apartment builds
     included (from the shipped training pool where there is one, else sampled online).
+    ``blocked_forward_rate`` and ``identical_frame_rate``: the fixation agent over the first
+    ``motion_episodes`` shipped test episodes (:func:`fixation_motion`).
     """
     import mujoco
 
@@ -113,6 +116,7 @@ def bench_world(*, seed: int = 2, split: str = "train", height: int = 256, width
         "ratio_to_ceiling": render_fps / ceiling,
         "prototype_fps": PROTOTYPE_FPS.get((height, width)),
         **_train_resets(resets, height, width),
+        **fixation_motion(motion_episodes, height, width),
     }
 
 
@@ -169,6 +173,33 @@ def _train_resets(count: int, height: int, width: int) -> dict[str, Any]:
     return {"train_resets_per_s": count / elapsed, "train_pool": pool}
 
 
+def fixation_motion(count: int, height: int, width: int) -> dict[str, Any]:
+    """How often the fixation agent's moves change nothing, over the first ``count`` shipped
+    test episodes: ``blocked_forward_rate``, the share of its ``move_forward`` actions that a
+    collision cancelled, and ``identical_frame_rate``, the share of its steps whose frame is
+    byte-identical to the previous one (fractions in [0, 1])."""
+    from evar.agents.heuristics import FixationAgent
+    from evar.agents.loop import run_episodes
+    from evar.data import split_file
+    from evar.task import MOVE_FORWARD
+    from evar.world.episodes.records import load_episodes
+
+    episodes = load_episodes(split_file("test"))[:count]
+    forward = blocked = identical = steps = 0
+    for start in range(0, len(episodes), 50):
+        rollout = run_episodes(episodes[start:start + 50], FixationAgent(), height=height,
+                               width=width)
+        moved = rollout.actions == MOVE_FORWARD
+        forward += int(moved.sum())
+        blocked += int((moved & rollout.collided[:, 1:]).sum())
+        same = (rollout.images[:, 1:] == rollout.images[:, :-1]).all(axis=(2, 3, 4))
+        identical += int(same.sum())
+        steps += same.size
+    return {"motion_episodes": len(episodes),
+            "blocked_forward_rate": blocked / forward if forward else 0.0,
+            "identical_frame_rate": identical / steps if steps else 0.0}
+
+
 def format_world(result: dict[str, Any]) -> str:
     """Text summary of :func:`bench_world`."""
     lines = [
@@ -190,6 +221,10 @@ def format_world(result: dict[str, Any]) -> str:
                  f"({result['env_ratio_to_render']:.2f}x our render rate), "
                  f"{result['env_steps_per_s_vec2']:.1f} /s with AsyncVectorEnv(2)")
     lines.append(f"  episode sampling at 640x800: {result['episodes_per_s']:.1f} /s")
+    lines.append(f"  fixation over {result['motion_episodes']} test episodes: "
+                 f"{100 * result['blocked_forward_rate']:.0f} % of forward moves blocked, "
+                 f"{100 * result['identical_frame_rate']:.0f} % of frames identical to the "
+                 "previous one")
     lines.append(f"  training resets: {result['train_resets_per_s']:.1f} /s ("
                  + ("from the shipped pool" if result["train_pool"] else "sampled online")
                  + ")")

@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import argparse
 
-from evar.cli.parsing import add_compile_argument, compile_mode, int_list, positive_float
+from evar.cli.parsing import (
+    add_compile_argument,
+    compile_mode,
+    int_list,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
 from evar.evidence import FUSION_RULES
-from evar.fileio import atomic_write_json
+from evar.fileio import atomic_write_json, check_output_file
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -28,8 +35,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="fusion rule to time (default: ds)")
     fusion.add_argument("--batches", type=int_list, default=[1, 1_000, 1_000_000],
                         help="comma-separated batch sizes (default: 1,1000,1000000)")
-    fusion.add_argument("--steps", type=int, default=10, help="steps T per episode (default 10)")
-    fusion.add_argument("--classes", type=int, default=27, help="classes K (default 27)")
+    fusion.add_argument("--steps", type=positive_int, default=10,
+                        help="steps T per episode (default 10)")
+    fusion.add_argument("--classes", type=positive_int, default=27, help="classes K (default 27)")
     fusion.add_argument("--min-time", type=positive_float, default=0.5,
                         help="seconds to spend timing each case (default 0.5)")
     fusion.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
@@ -45,17 +53,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "(render_ceiling_per_s); and time consecutive resets of the training env "
             "(train_resets_per_s, apartment builds included)."),
     )
-    world.add_argument("--height", type=int, default=256, help="image height (default 256)")
-    world.add_argument("--width", type=int, default=320, help="image width (default 320)")
-    world.add_argument("--seed", type=int, default=2,
+    world.add_argument("--height", type=positive_int, default=256,
+                       help="image height (default 256)")
+    world.add_argument("--width", type=positive_int, default=320, help="image width (default 320)")
+    world.add_argument("--seed", type=nonnegative_int, default=2,
                        help="apartment seed (default 2: 6 rooms, 67 objects, 473 geoms, the "
                             "size of the prototype apartment measured when the world was designed)")
-    world.add_argument("--apartments", type=int, default=5,
+    world.add_argument("--apartments", type=positive_int, default=5,
                        help="apartments to build for the build time (default 5)")
-    world.add_argument("--episodes", type=int, default=20,
+    world.add_argument("--episodes", type=positive_int, default=20,
                        help="episodes to sample and step through (10 renders each; default 20)")
-    world.add_argument("--resets", type=int, default=200,
+    world.add_argument("--resets", type=positive_int, default=200,
                        help="training-env resets to time (default 200)")
+    world.add_argument("--motion-episodes", type=positive_int, default=300,
+                       help="first test episodes over which the fixation agent's blocked "
+                            "moves and identical frames are counted (default 300)")
     world.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
     world.set_defaults(func=run_world)
     recognizer = kinds.add_parser(
@@ -70,7 +82,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                             help="comma-separated: default, paper (default both)")
     recognizer.add_argument("--fp32", action="store_true",
                             help="plain fp32 instead of channels_last + bf16 autocast")
-    recognizer.add_argument("--repeats", type=int, default=3, help="timed repeats (default 3)")
+    recognizer.add_argument("--repeats", type=positive_int, default=3,
+                            help="timed repeats (default 3)")
     add_compile_argument(recognizer)
     recognizer.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
     recognizer.set_defaults(func=run_recognizer)
@@ -78,6 +91,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run_fusion(args: argparse.Namespace) -> int:
     """Run the fusion benchmark and print its table."""
+    if args.json:
+        check_output_file(args.json)  # before the work
     from evar.bench.fusion import bench_fusion, format_fusion
 
     result = bench_fusion(rule=args.rule, batches=args.batches, steps=args.steps,
@@ -90,14 +105,17 @@ def run_fusion(args: argparse.Namespace) -> int:
 
 def run_world(args: argparse.Namespace) -> int:
     """Run the world benchmark and print its summary."""
+    if args.json:
+        check_output_file(args.json)  # before the work
     from evar.bench.world import bench_world, format_world
     from evar.errors import ConfigError
 
-    if args.episodes < 1 or args.apartments < 1 or args.resets < 1:
-        raise ConfigError("--episodes, --apartments and --resets must be >= 1")
+    if min(args.episodes, args.apartments, args.resets, args.motion_episodes) < 1:
+        raise ConfigError("--episodes, --apartments, --resets and --motion-episodes must be "
+                          ">= 1")
     result = bench_world(seed=args.seed, height=args.height, width=args.width,
                          episodes=args.episodes, apartments=args.apartments,
-                         resets=args.resets)
+                         resets=args.resets, motion_episodes=args.motion_episodes)
     print(format_world(result))
     if args.json:
         print(f"wrote {atomic_write_json(args.json, result)}")
@@ -106,6 +124,8 @@ def run_world(args: argparse.Namespace) -> int:
 
 def run_recognizer(args: argparse.Namespace) -> int:
     """Run the recognizer benchmark."""
+    if args.json:
+        check_output_file(args.json)  # before the work
     from evar.bench.recognizer import PROFILES, bench_recognizer, format_recognizer
     from evar.errors import UnknownNameError
     from evar.recognition.inference import resolve_compile
@@ -114,7 +134,7 @@ def run_recognizer(args: argparse.Namespace) -> int:
     for name in profiles:
         if name not in PROFILES:
             raise UnknownNameError("profile", name, list(PROFILES))
-    result = bench_recognizer(profiles, repeats=max(1, args.repeats), fast=not args.fp32,
+    result = bench_recognizer(profiles, repeats=args.repeats, fast=not args.fp32,
                               compile=resolve_compile(compile_mode(args)))
     print(format_recognizer(result))
     if args.json:

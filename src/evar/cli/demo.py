@@ -14,7 +14,7 @@ from typing import Any
 
 import torch
 
-from evar.cli.parsing import add_compile_argument, compile_mode, seed_list
+from evar.cli.parsing import add_compile_argument, compile_mode, positive_int, seed_list
 from evar.evidence import DEFAULT_FUSIONS, fuse, opinion
 
 CLASSES = ("chair", "stool", "seating")
@@ -41,7 +41,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     demo.add_argument("--full", action="store_true", help="evaluate on the whole test split")
     demo.add_argument("--seeds", type=seed_list, default=[0],
                       help="comma-separated seeds, e.g. 0,1,2,3,4 (default 0)")
-    demo.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    demo.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     add_compile_argument(demo)
     demo.set_defaults(func=run_demo)
 
@@ -112,7 +112,7 @@ def evaluate_agents(out: Path, *, full: bool, workers: int, seeds: list[int],
     results = out / ("results-full.json" if full else "results.json")
     checkpoints = [recognizer_checkpoint(name) for name in SHIPPED_RECOGNIZERS]
     rows = evaluate(split_file("test"), agents, checkpoints, limit=limit,
-                    seeds=seeds, workers=max(1, workers), compile=compile,
+                    seeds=seeds, workers=workers, compile=compile,
                     parts_dir=results.with_name(results.name + ".parts"), discard_stale=True)
     atomic_write_json(results, rows)
     print(report_markdown(rows))

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from evar.cli.parsing import nonnegative_int, positive_int
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``evar episodes`` and its subcommands."""
@@ -21,11 +23,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "The output is written atomically; an existing file is replaced only on success."),
     )
     make.add_argument("--split", required=True, choices=("train", "val", "test"))
-    make.add_argument("--count", type=int, help="episodes (default: the split's default)")
-    make.add_argument("--apartments", type=int,
+    make.add_argument("--count", type=positive_int, help="episodes (default: the split's default)")
+    make.add_argument("--apartments", type=positive_int,
                       help="apartments to spread them over (default: the split's default)")
-    make.add_argument("--seed", type=int, default=0, help="sampling seed (default 0)")
-    make.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    make.add_argument("--seed", type=nonnegative_int, default=0, help="sampling seed (default 0)")
+    make.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     make.add_argument("--out", required=True, type=Path, help="output PATH.json.gz")
     make.set_defaults(func=run_make)
     stats = actions.add_parser(
@@ -40,10 +42,12 @@ def run_make(args: argparse.Namespace) -> int:
     """Sample and write a split."""
     import time
 
+    from evar.fileio import check_output_file
     from evar.task import GENERATOR_VERSION, REFERENCE_RESOLUTION
     from evar.world.episodes.records import save_episodes
     from evar.world.episodes.sampling import make_episodes
 
+    check_output_file(args.out)  # before sampling
     start = time.perf_counter()
     episodes = make_episodes(args.split, count=args.count, apartments=args.apartments,
                              seed=args.seed, workers=args.workers)

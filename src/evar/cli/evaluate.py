@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from evar.cli.parsing import add_compile_argument, compile_mode, name_path_pairs, seed_list
+from evar.cli.parsing import (
+    add_compile_argument,
+    compile_mode,
+    name_path_pairs,
+    positive_int,
+    seed_list,
+)
 
 SHIPPED_RECOGNIZERS = ("evidential", "softmax")
 
@@ -45,8 +51,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                              f"(default {','.join(DEFAULT_FUSIONS)})")
     parser.add_argument("--seeds", type=seed_list, default=[0],
                         help="comma-separated seeds, e.g. 0,1,2,3,4 (default 0)")
-    parser.add_argument("--limit", type=int, help="first N episodes only")
-    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument("--limit", type=positive_int, help="first N episodes only")
+    parser.add_argument("--workers", type=positive_int, default=1, help="processes (default 1)")
     parser.add_argument("--json", required=True, type=Path, help="output JSON")
     parser.add_argument("--discard-stale-parts", action="store_true",
                         help="delete JSON.parts/ left by an evaluation of other episodes or "
@@ -74,16 +80,16 @@ def run_eval(args: argparse.Namespace) -> int:
     """Evaluate and print a summary table."""
     from evar.data import episodes_path
     from evar.evaluation.runner import evaluate
-    from evar.fileio import atomic_write_json, check_writable
+    from evar.fileio import atomic_write_json, check_output_file
 
     mode = compile_mode(args)
-    check_writable(args.json.parent)  # before any rollout
+    check_output_file(args.json)  # before any rollout
     checkpoints = recognizer_checkpoints(args.recognizer, args.recognizer_checkpoint)
     rows = evaluate(episodes_path(args.episodes), [a for a in args.agents.split(",") if a],
                     checkpoints, seeds=args.seeds,
                     fusions=[f for f in args.fusions.split(",") if f],
                     policy_checkpoints=args.policy_checkpoint,
-                    limit=args.limit, workers=max(1, args.workers), compile=mode,
+                    limit=args.limit, workers=args.workers, compile=mode,
                     parts_dir=args.json.with_name(args.json.name + ".parts"),
                     discard_stale=args.discard_stale_parts)
     atomic_write_json(args.json, rows)

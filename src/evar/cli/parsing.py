@@ -28,6 +28,32 @@ def int_list(text: str) -> list[int]:
     return values
 
 
+def _integer(text: str) -> int:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if not value.is_integer():
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+    return int(value)
+
+
+def positive_int(text: str) -> int:
+    """Parse an integer >= 1 (a count: episodes, workers, shards, ...)."""
+    value = _integer(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    """Parse an integer >= 0 (a seed, or a count where 0 means none)."""
+    value = _integer(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
 def seed_list(text: str) -> list[int]:
     """Parse ``"0,1,2"`` into non-negative integers."""
     try:

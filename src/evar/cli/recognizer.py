@@ -6,6 +6,8 @@ import argparse
 import os
 from pathlib import Path
 
+from evar.cli.parsing import nonnegative_int, positive_int
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``evar recognizer`` and its subcommands."""
@@ -23,14 +25,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "re-running resumes."),
     )
     collect.add_argument("--out", required=True, type=Path, help="shard directory")
-    collect.add_argument("--shards", type=int, default=60, help="shards (default 60)")
-    collect.add_argument("--apartments-per-shard", type=int, default=4,
+    collect.add_argument("--shards", type=positive_int, default=60, help="shards (default 60)")
+    collect.add_argument("--apartments-per-shard", type=positive_int, default=4,
                          help="training apartments visited per shard (default 4)")
-    collect.add_argument("--episodes-per-apartment", type=int, default=12,
+    collect.add_argument("--episodes-per-apartment", type=positive_int, default=12,
                          help="episodes rolled out in each (default 12)")
-    collect.add_argument("--height", type=int, default=256, help="frame height (default 256)")
-    collect.add_argument("--width", type=int, default=320, help="frame width (default 320)")
-    collect.add_argument("--seed", type=int, default=0, help="collection seed (default 0)")
+    collect.add_argument("--height", type=positive_int, default=256,
+                         help="frame height (default 256)")
+    collect.add_argument("--width", type=positive_int, default=320,
+                         help="frame width (default 320)")
+    collect.add_argument("--seed", type=nonnegative_int, default=0,
+                         help="collection seed (default 0)")
     collect.set_defaults(func=run_collect)
     train = actions.add_parser(
         "train", help="train a recognizer from a YAML config",
@@ -47,7 +52,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--resume", action="store_true", help="continue OUT/last.safetensors")
     train.add_argument("--backbone-weights", type=Path,
                        help="local ImageNet ResNet state dict (.pth or .safetensors)")
-    train.add_argument("--iterations", type=int, help="override the config's iterations")
+    train.add_argument("--iterations", type=positive_int, help="override the config's iterations")
     train.add_argument("--time-budget-min", type=float, help="override the time budget")
     train.set_defaults(func=run_train)
     evaluate = actions.add_parser(
@@ -61,7 +66,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                           default=Path("checkpoints/recognizer-evidential.safetensors"),
                           help="checkpoint (default: the shipped evidential recognizer)")
     evaluate.add_argument("--episodes", required=True, type=Path, help="episodes file")
-    evaluate.add_argument("--limit", type=int, help="first N episodes only")
+    evaluate.add_argument("--limit", type=positive_int, help="first N episodes only")
     evaluate.add_argument("--json", required=True, type=Path, help="output JSON")
     evaluate.set_defaults(func=run_eval)
     export = actions.add_parser(
@@ -110,12 +115,13 @@ def run_train(args: argparse.Namespace) -> int:
 def run_eval(args: argparse.Namespace) -> int:
     """Evaluate a checkpoint on episodes' first views."""
     from evar.agents.first_views import cached_first_views
-    from evar.fileio import atomic_write_json
+    from evar.fileio import atomic_write_json, check_output_file
     from evar.recognition.checkpoint import load_recognizer
     from evar.recognition.evaluate import evaluate_views, reliability_plot
     from evar.task import NUM_CLASSES
     from evar.world.episodes.records import load_episodes
 
+    check_output_file(args.json)
     load_episodes(args.episodes)  # validate before loading the model
     model, meta = load_recognizer(args.checkpoint, num_classes=NUM_CLASSES)
     height, width = meta["resolution"]

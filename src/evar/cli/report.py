@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from evar.cli.parsing import nonnegative_int
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``evar report``."""
@@ -23,7 +25,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="JSON written by `evar eval` (several: their rows together, e.g. "
                              "one per recognizer)")
     parser.add_argument("--out", required=True, type=Path, help="output directory")
-    parser.add_argument("--filmstrips", type=int, default=2,
+    parser.add_argument("--filmstrips", type=nonnegative_int, default=2,
                         help="episode filmstrips per difficulty level (default 2; 0: none)")
     parser.set_defaults(func=run_report)
 
@@ -31,7 +33,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run_report(args: argparse.Namespace) -> int:
     """Write and print the tables."""
     from evar.errors import DataFileError
+    from evar.evaluation.metrics import MEASURES, ROW_KEYS
     from evar.evaluation.tables import report_markdown
+    from evar.fileio import check_writable, nan_for_null
 
     rows = []
     for path in args.results:
@@ -44,13 +48,23 @@ def run_report(args: argparse.Namespace) -> int:
         if not isinstance(part, list) or not all(isinstance(r, dict) and "top1" in r
                                                  for r in part):
             raise DataFileError(f"{path}: not an `evar eval` results list")
-        rows += part
+        if not part:
+            raise DataFileError(f"{path}: holds no results rows")
+        for index, row in enumerate(part):
+            missing = [k for k in ROW_KEYS if k not in row]
+            if missing:
+                raise DataFileError(f"{path}: row {index} lacks {', '.join(missing)} (written "
+                                    "by another evar version? rerun evar eval)")
+        rows += [{k: nan_for_null(v) if k in MEASURES else v for k, v in row.items()}
+                 for row in part]
     keys = [(r.get("recognizer"), r.get("agent"), r.get("fusion")) for r in rows]
     repeated = sorted({k for k in keys if keys.count(k) > 1}, key=str)
     if repeated:
         raise DataFileError(f"rows repeat across the results files: {repeated[0]} (give each "
                             "recognizer's results once)")
     from evar.evaluation.report import build_report
+
+    check_writable(args.out)  # before any figure or filmstrip
 
     print(report_markdown(rows))
     written = build_report(rows, args.out, filmstrips_per_level=args.filmstrips)

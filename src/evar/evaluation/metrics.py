@@ -14,6 +14,16 @@ from evar.task import ACTIONS, CATEGORIES, LEVELS
 
 GROUPS = (*LEVELS, "all")
 
+MEASURES = ("top1", "top3", "top1_by_step", "top3_by_step", "change", "uncertainty_by_step",
+            "stderr_top1_all", "uncertainty_by_level", "by_category", "distance_by_step",
+            "visible_by_step", "action_shares_by_step")
+"""The numeric fields of a results row (JSON ``null`` in them: not measured, e.g. a
+difficulty level without episodes)."""
+
+ROW_KEYS = ("recognizer", "agent", "passive", "fusion", "episodes", "seeds", *MEASURES,
+            "action_names")
+"""The fields every results row has (:func:`summarize`)."""
+
 
 def fused_by_step(records: Records, rule: str, *, observed: int | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
