@@ -7,6 +7,8 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -119,4 +121,21 @@ def check_output_file(path: str | os.PathLike[str]) -> Path:
         raise EvarError(f"cannot write {target}: it is a directory; give a file path")
     check_writable(target.parent)
     return target
+
+
+@contextmanager
+def exclusive_lock(path: str | os.PathLike[str], *, what: str) -> Iterator[None]:
+    """Hold an exclusive advisory lock on ``path`` (created if needed) for the block; a
+    second holder gets an :class:`EvarError` naming ``what`` at once, never waits."""
+    import fcntl
+
+    handle = open(path, "a")
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise EvarError(f"cannot write {what}: it is locked") from None
+        yield
+    finally:
+        handle.close()
 

@@ -228,3 +228,36 @@ def test_output_failures_are_one_line(tiny, tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "No space left on device" in err
     assert out.read_text() == "old" and not list(tmp_path.glob(".full.json.*"))
+
+
+def test_parts_are_locked_and_a_corrupt_part_is_recomputed(tiny, tmp_path, capsys):
+    from evar.fileio import exclusive_lock
+
+    _, checkpoint, episodes = tiny
+    out = tmp_path / "locked.json"
+    args = ["eval", "--episodes", str(episodes), "--agents", "fixation", "--fusions", "ds",
+            "--recognizer-checkpoint", str(checkpoint), "--json", str(out)]
+    parts = tmp_path / "locked.json.parts"
+    parts.mkdir()
+    with exclusive_lock(parts / ".lock", what="test"):
+        assert main(args) == 2
+        assert "another evar eval is writing it" in capsys.readouterr().err
+    assert main(args) == 0
+    rows = json.loads(out.read_text())
+    part = parts / "fixation-s0-c0000-r0.npz"
+    part.write_bytes(part.read_bytes()[:100])  # truncated, as by a full disk
+    capsys.readouterr()
+    assert main(args) == 0
+    assert f"{part}: not a records file" in capsys.readouterr().err
+    assert json.loads(out.read_text()) == rows
+
+
+def test_an_empty_episodes_file_is_refused(tiny, tmp_path, capsys):
+    from evar.world.episodes.records import save_episodes
+
+    _, checkpoint, _ = tiny
+    empty = save_episodes(tmp_path / "empty.json.gz", [])
+    code = main(["eval", "--episodes", str(empty), "--recognizer-checkpoint", str(checkpoint),
+                 "--json", str(tmp_path / "e.json")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "no episodes" in err

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Sequence
+from types import FrameType
 
 from evar import __version__
 from evar.cli import bench, demo, episodes, evaluate, recognizer, report, world
@@ -32,17 +34,33 @@ def build_parser() -> Parser:
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``timeout``, job schedulers, ``docker stop``): stop like Ctrl-C."""
+
+
+def _terminate(signum: int, frame: FrameType | None) -> None:
+    raise Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``evar``; user errors print one line on stderr and return exit code 2."""
+    """Run ``evar``; user errors print one line on stderr and return exit code 2.
+
+    SIGINT and SIGTERM stop the command cleanly: worker processes are terminated, finished
+    parts and outputs are kept, and the exit code is 130 (SIGINT) or 143 (SIGTERM).
+    """
     args = build_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return int(args.func(args))
     except EvarError as error:
         print(f"evar: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("evar: interrupted; finished outputs were left as they were", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as interrupt:
+        name = "terminated" if isinstance(interrupt, Terminated) else "interrupted"
+        print(f"evar: {name}; finished outputs were left as they were", file=sys.stderr)
+        return 143 if isinstance(interrupt, Terminated) else 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

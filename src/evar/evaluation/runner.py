@@ -29,7 +29,7 @@ from evar.errors import ConfigError, DataFileError
 from evar.evaluation.metrics import summarize
 from evar.evaluation.rollout import RECORDS_VERSION, Records, recognise
 from evar.evidence import DEFAULT_FUSIONS, fusion_rule
-from evar.fileio import atomic_write_json, file_sha256
+from evar.fileio import atomic_write_json, exclusive_lock, file_sha256
 from evar.recognition.checkpoint import load_recognizer
 from evar.recognition.inference import Predictor
 from evar.task import CATEGORIES, NUM_CLASSES
@@ -37,6 +37,7 @@ from evar.world.episodes.records import Episode, load_episodes
 
 CHUNK = 30
 MANIFEST = "manifest.json"
+LOCK = ".lock"
 
 _PREDICTORS: dict[tuple[str, int, str], Predictor] = {}
 
@@ -98,6 +99,8 @@ def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoints: Seq
     if not agents or not checkpoints:
         raise ConfigError("give at least one agent and one recognizer checkpoint")
     episodes = load_episodes(episodes_path)
+    if not episodes:
+        raise DataFileError(f"{episodes_path}: holds no episodes")
     heads, resolutions = [], set()
     for checkpoint in checkpoints:
         model, meta = load_recognizer(checkpoint, num_classes=NUM_CLASSES)
@@ -173,9 +176,38 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     episodes, heads, resolution, built = validate_inputs(episodes_path, agents, checkpoints,
                                                          fusions, policies)
     episodes = episodes[:limit] if limit else episodes
+    parts_dir.mkdir(parents=True, exist_ok=True)
+    with exclusive_lock(parts_dir / LOCK, what=f"{parts_dir} (another evar eval is writing it)"):
+        _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints, policies,
+                         discard_stale=discard_stale)
+        return _evaluate_claimed(episodes, episodes_path, built, heads, resolution,
+                                 checkpoints, policies, seeds, fusions, workers, parts_dir,
+                                 compile, progress)
+
+
+def _finished(paths: Sequence[Path]) -> bool:
+    """Whether every part exists and reads; an unreadable part is named, then deleted so that
+    it is computed again."""
+    for path in paths:
+        if not path.exists():
+            return False
+        try:
+            Records.load(path)
+        except DataFileError as error:
+            print(f"evar: {error}; computing it again", file=sys.stderr)
+            path.unlink()
+            return False
+    return True
+
+
+def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[str, Agent],
+                      heads: list[str], resolution: tuple[int, int],
+                      checkpoints: Sequence[Path], policies: Mapping[str, Path],
+                      seeds: Sequence[int], fusions: Sequence[str], workers: int,
+                      parts_dir: Path, compile: str, progress: bool) -> list[dict[str, Any]]:
+    """The rollouts still missing from ``parts_dir``, then the rows."""
+    agents = list(built)
     chunks = _chunks(episodes)
-    _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints, policies,
-                     discard_stale=discard_stale)
     names = [str(c) for c in checkpoints]
     jobs: list[_Job] = []
     paths: dict[tuple[str, int, int], list[Path]] = {}
@@ -188,7 +220,7 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
                 chunk_paths = [parts_dir / f"{agent}-s{rollout_seed}-c{index:04d}-r{k}.npz"
                                for k in range(len(checkpoints))]
                 paths[(agent, seed, index)] = chunk_paths
-                if rollout_seed == seed and not all(p.exists() for p in chunk_paths):
+                if rollout_seed == seed and not _finished(chunk_paths):
                     jobs.append((names, compile, resolution, chunk, agent, policy[agent], seed,
                                  chunk_paths))
     sizes = {tuple(p): len(chunks[index]) for (_, _, index), p in paths.items()}
