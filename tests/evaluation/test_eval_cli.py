@@ -181,7 +181,7 @@ def _strict(text):
 
 
 def test_results_are_strict_json_and_report_refuses_bad_rows(tiny, tmp_path, capsys):
-    root, checkpoint, episodes = tiny
+    _root, checkpoint, episodes = tiny
     results = tmp_path / "strict.json"
     assert main(["eval", "--episodes", str(episodes), "--agents", "fixation", "--fusions", "ds",
                  "--recognizer-checkpoint", str(checkpoint), "--json", str(results)]) == 0
@@ -208,7 +208,7 @@ def test_results_are_strict_json_and_report_refuses_bad_rows(tiny, tmp_path, cap
 
 
 def test_output_failures_are_one_line(tiny, tmp_path, capsys, monkeypatch):
-    root, checkpoint, episodes = tiny
+    _root, checkpoint, episodes = tiny
     directory = tmp_path / "is-a-dir.json"
     directory.mkdir()
     code = main(["eval", "--episodes", str(episodes), "--agents", "single-view",

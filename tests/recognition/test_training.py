@@ -239,3 +239,42 @@ def test_every_shipped_config_loads():
     for path in paths:
         config = load_train_config(path)
         assert config.data.startswith("runs/frames-"), path
+
+
+def _rewrite(path, out, *, metadata=None, tensors=None):
+    with safe_open(str(path), "pt") as handle:
+        meta = handle.metadata()
+    weights = load_file(str(path))
+    save_file(tensors(weights) if tensors else weights, str(out),
+              metadata=metadata(meta) if metadata else meta)
+    return out
+
+
+def _config_change(change):
+    def edit(meta):
+        config = json.loads(meta["model_config"])
+        change(config)
+        return meta | {"model_config": json.dumps(config)}
+    return edit
+
+
+@pytest.mark.parametrize("edit,message", [
+    (dict(metadata=_config_change(lambda c: c.update(depth=3))), "unknown keys ['depth']"),
+    (dict(metadata=_config_change(lambda c: c.pop("head"))), "lacks ['head']"),
+    (dict(metadata=lambda m: {k: v for k, v in m.items() if k != "resolution"}),
+     "resolution None is not [height, width]"),
+    (dict(metadata=lambda m: m | {"iteration": "ten"}), "iteration 'ten' is not"),
+    (dict(metadata=lambda m: m | {"class_names": json.dumps(
+        list(reversed(json.loads(m["class_names"]))))}), "not the task's 27 categories"),
+    (dict(tensors=lambda t: t | {"model.classifier.bias": torch.full_like(
+        t["model.classifier.bias"], float("nan"))}), "model.classifier.bias holds NaN"),
+])
+def test_bad_checkpoint_metadata_is_one_line(tmp_path, capsys, edit, message, val_file):
+    torch.manual_seed(0)
+    good = save_checkpoint(tmp_path / "good.safetensors", build_recognizer().eval(),
+                           resolution=(64, 80))
+    bad = _rewrite(good, tmp_path / "bad.safetensors", **edit)
+    code = main(["recognizer", "eval", "--checkpoint", str(bad), "--episodes",
+                 str(val_file), "--json", str(tmp_path / "m.json")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and message in err, err

@@ -1,6 +1,7 @@
 import gzip
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -129,6 +130,22 @@ def test_bad_files_name_the_file_and_field(tmp_path, sampled):
         episode_from_record(dict(SHOWER, target_categrory="lamp"))
     with pytest.raises(DataFileError, match="difficulty"):
         episode_from_record(dict(SHOWER, difficulty=3))
+
+
+@pytest.mark.parametrize("change,message", [
+    ({"target_id": "abc"}, "'target_id' = 'abc' is not an integer >= 0"),
+    ({"target_id": 31.9}, "'target_id' = 31.9 is not an integer"),
+    ({"target_id": True}, "is not an integer"),
+    ({"episode_id": None}, "'episode_id' = None is not a non-empty string"),
+    ({"episode_id": ""}, "is not a non-empty string"),
+    ({"start_position": [1e300, 0.0, 0.0]}, "'start_position' must be a list of 3 numbers"),
+    ({"euclidean_distance": 9.5}, "contradicts its positions"),
+    ({"apartment_seed": 2.5}, "'apartment_seed' = 2.5 is not an integer"),
+])
+def test_invalid_fields_are_refused_not_coerced(sampled, change, message):
+    record = sampled[0].to_record() | change
+    with pytest.raises(DataFileError, match=re.escape(message)):
+        episode_from_record(record, "ep")
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):

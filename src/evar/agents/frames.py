@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from evar.agents.heuristics import FixationAgent
 from evar.agents.loop import run_episodes
-from evar.errors import ConfigError, require_fields
+from evar.errors import ConfigError, check_field_types, require_fields
 from evar.recognition.shards import load_manifest, save_manifest, write_shard
 from evar.world.env import TRAIN_APARTMENTS
 from evar.world.episodes.sampling import EpisodeSampler
@@ -55,6 +55,7 @@ class CollectConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        check_field_types(self)
         require_fields(self, ("shards", "apartments_per_shard", "episodes_per_apartment",
                               "height", "width"), at_least=1)
 

@@ -12,8 +12,10 @@ import numpy as np
 import torch
 import torchvision
 
+from evar.bench.machine import cpu_model
 from evar.recognition.inference import Predictor
 from evar.recognition.model import build_recognizer
+from evar.recognition.precision import native_bf16
 
 PROFILES: dict[str, tuple[str, int, int]] = {"default": ("resnet18", 256, 320),
                                              "paper": ("resnet50", 640, 800)}
@@ -103,13 +105,16 @@ def bench_recognizer(profiles: Sequence[str] = ("default", "paper"), *, repeats:
                           train_batch=16 if name == "default" else 4, fast=fast,
                           compile=compile)
             for name in profiles]
-    return {"benchmark": "recognizer", "threads": torch.get_num_threads(),
-            "torch": torch.__version__, "results": rows}
+    return {"benchmark": "recognizer", "cpu": cpu_model(), "bf16_native": native_bf16(),
+            "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+            "threads": torch.get_num_threads(), "torch": torch.__version__, "results": rows}
 
 
 def format_recognizer(result: dict[str, Any]) -> str:
     """Text table of :func:`bench_recognizer`."""
-    lines = [f"recognizer bench, {result['threads']} threads"]
+    lines = [f"recognizer bench, {result['threads']} threads, {result['cpu']}, "
+             f"{result['cpu_capability']}, native bf16: "
+             f"{'yes' if result['bf16_native'] else 'no'}"]
     for row in result["results"]:
         lines.append(
             f"  {row['profile']} ({row['backbone']}, {row['height']}x{row['width']}"

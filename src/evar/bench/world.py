@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from evar.bench.machine import cpu_model
+from evar.recognition.precision import native_bf16
 from evar.world import AgentPose, Renderer, build_apartment
 
 PROTOTYPE_FPS = {(256, 320): 48.0, (128, 160): 62.0}
@@ -96,6 +97,7 @@ def bench_world(*, seed: int = 2, split: str = "train", height: int = 256, width
     return {
         "benchmark": "world",
         "cpu": cpu_model(),
+        "bf16_native": native_bf16(),
         "height": height,
         "width": width,
         "apartment": apartment.apartment_id,

@@ -81,7 +81,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     recognizer.add_argument("--profiles", default="default,paper",
                             help="comma-separated: default, paper (default both)")
     recognizer.add_argument("--fp32", action="store_true",
-                            help="plain fp32 instead of channels_last + bf16 autocast")
+                            help="plain fp32 (default: channels_last + bf16 autocast where the "
+                                 "CPU has native bf16, else fp32; $EVAR_BF16=on|off forces)")
     recognizer.add_argument("--repeats", type=positive_int, default=3,
                             help="timed repeats (default 3)")
     add_compile_argument(recognizer)
@@ -134,7 +135,10 @@ def run_recognizer(args: argparse.Namespace) -> int:
     for name in profiles:
         if name not in PROFILES:
             raise UnknownNameError("profile", name, list(PROFILES))
-    result = bench_recognizer(profiles, repeats=args.repeats, fast=not args.fp32,
+    from evar.recognition.precision import default_bf16
+
+    result = bench_recognizer(profiles, repeats=args.repeats,
+                              fast=False if args.fp32 else default_bf16(),
                               compile=resolve_compile(compile_mode(args)))
     print(format_recognizer(result))
     if args.json:

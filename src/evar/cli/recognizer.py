@@ -116,7 +116,7 @@ def run_eval(args: argparse.Namespace) -> int:
     """Evaluate a checkpoint on episodes' first views."""
     from evar.agents.first_views import cached_first_views
     from evar.fileio import atomic_write_json, check_output_file
-    from evar.recognition.checkpoint import load_recognizer
+    from evar.recognition.checkpoint import check_task_classes, load_recognizer
     from evar.recognition.evaluate import evaluate_views, reliability_plot
     from evar.task import NUM_CLASSES
     from evar.world.episodes.records import load_episodes
@@ -124,6 +124,7 @@ def run_eval(args: argparse.Namespace) -> int:
     check_output_file(args.json)
     load_episodes(args.episodes)  # validate before loading the model
     model, meta = load_recognizer(args.checkpoint, num_classes=NUM_CLASSES)
+    check_task_classes(args.checkpoint, meta)
     height, width = meta["resolution"]
     views = cached_first_views(args.episodes, height, width, limit=args.limit)
     metrics = evaluate_views(model, views)

@@ -30,9 +30,9 @@ from evar.evaluation.metrics import summarize
 from evar.evaluation.rollout import RECORDS_VERSION, Records, recognise
 from evar.evidence import DEFAULT_FUSIONS, fusion_rule
 from evar.fileio import atomic_write_json, exclusive_lock, file_sha256
-from evar.recognition.checkpoint import load_recognizer
+from evar.recognition.checkpoint import check_task_classes, load_recognizer
 from evar.recognition.inference import Predictor
-from evar.task import CATEGORIES, NUM_CLASSES
+from evar.task import NUM_CLASSES
 from evar.world.episodes.records import Episode, load_episodes
 
 CHUNK = 30
@@ -104,9 +104,7 @@ def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoints: Seq
     heads, resolutions = [], set()
     for checkpoint in checkpoints:
         model, meta = load_recognizer(checkpoint, num_classes=NUM_CLASSES)
-        if meta["class_names"] != list(CATEGORIES):
-            raise DataFileError(f"{checkpoint}: its classes do not match the episodes' 27 "
-                                "categories")
+        check_task_classes(checkpoint, meta)
         heads.append(model.config.head)
         resolutions.add(tuple(meta["resolution"]))
     if len(resolutions) > 1:

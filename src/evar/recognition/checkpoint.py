@@ -7,6 +7,7 @@ buffers). Metadata: ``format``, ``model_config``, ``train_config``, ``class_name
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import asdict
 from pathlib import Path
@@ -19,7 +20,7 @@ from safetensors.torch import load as load_bytes
 from safetensors.torch import save as save_bytes
 
 from evar import __version__
-from evar.errors import DataFileError
+from evar.errors import DataFileError, EvarError
 from evar.fileio import atomic_write_bytes
 from evar.recognition.model import QueryBoxRecognizer, RecognizerConfig, build_recognizer
 from evar.task import CATEGORIES, GENERATOR_VERSION
@@ -80,10 +81,48 @@ def read_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str
     if metadata.get("format") != FORMAT:
         raise DataFileError(f"{path}: not an evar recognizer checkpoint (format "
                             f"{metadata.get('format')!r})")
-    decoded = {k: json.loads(v) for k, v in metadata.items()
-               if k not in ("format", "iteration")}
-    decoded["iteration"] = int(metadata.get("iteration", 0))
+    try:
+        decoded = {k: json.loads(v) for k, v in metadata.items()
+                   if k not in ("format", "iteration")}
+    except json.JSONDecodeError as error:
+        raise DataFileError(f"{path}: metadata is not valid JSON ({error})") from None
+    iteration = metadata.get("iteration", "0")
+    if not iteration.isdigit():
+        raise DataFileError(f"{path}: iteration {iteration!r} is not a non-negative integer")
+    decoded["iteration"] = int(iteration)
+    resolution = decoded.get("resolution")
+    if not (isinstance(resolution, list) and len(resolution) == 2 and all(
+            isinstance(v, int) and not isinstance(v, bool) and 8 <= v <= 4096
+            for v in resolution)):
+        raise DataFileError(f"{path}: resolution {resolution!r} is not [height, width] in "
+                            "pixels")
+    for name, tensor in tensors.items():
+        if tensor.is_floating_point() and not torch.isfinite(tensor).all():
+            raise DataFileError(f"{path}: tensor {name} holds NaN or infinite values")
     return tensors, decoded
+
+
+def _model_config(path: str | Path, saved: Any) -> RecognizerConfig:
+    """The architecture a checkpoint names: every field present, none unknown, valid."""
+    fields = {f.name for f in dataclasses.fields(RecognizerConfig)}
+    if not isinstance(saved, dict):
+        raise DataFileError(f"{path}: metadata has no model_config")
+    unknown, missing = sorted(set(saved) - fields), sorted(fields - set(saved))
+    if unknown or missing:
+        raise DataFileError(f"{path}: model_config " + "; ".join(
+            part for part in (f"has unknown keys {unknown}" if unknown else "",
+                              f"lacks {missing}" if missing else "") if part))
+    try:
+        return RecognizerConfig(**saved)
+    except (EvarError, TypeError) as error:
+        raise DataFileError(f"{path}: model_config is invalid ({error})") from None
+
+
+def check_task_classes(path: str | Path, meta: dict[str, Any]) -> None:
+    """Refuse a checkpoint whose class names are not the task's 27 categories in order."""
+    if meta.get("class_names") != list(CATEGORIES):
+        raise DataFileError(f"{path}: its classes are not the task's 27 categories in order "
+                            "(evar.task.CATEGORIES)")
 
 
 def load_recognizer(path: str | Path, *, num_classes: int | None = None,
@@ -96,7 +135,7 @@ def load_recognizer(path: str | Path, *, num_classes: int | None = None,
             than the one asked for, or weights that do not fit the architecture.
     """
     tensors, meta = read_checkpoint(path)
-    config = RecognizerConfig(**meta["model_config"])
+    config = _model_config(path, meta.get("model_config"))
     if num_classes is not None and config.num_classes != num_classes:
         raise DataFileError(f"{path}: checkpoint has {config.num_classes} classes, expected "
                             f"{num_classes}")

@@ -9,7 +9,7 @@ from typing import Any
 
 import yaml
 
-from evar.errors import ConfigError, require_fields
+from evar.errors import ConfigError, check_field_types, require_fields
 from evar.recognition.model import BACKBONES, HEADS, INPUTS
 
 
@@ -76,6 +76,7 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        check_field_types(self)
         if self.backbone not in BACKBONES:
             raise ConfigError(f"backbone must be one of {', '.join(BACKBONES)}, got "
                               f"{self.backbone!r}")
@@ -90,6 +91,12 @@ class TrainConfig:
         require_fields(self, ("max_shards",), at_least=0)
         if not 0 <= self.hflip <= 1 or self.box_jitter < 0 or self.color_jitter < 0:
             raise ConfigError("hflip must be in [0, 1]; box_jitter and color_jitter >= 0")
+        if not 0 <= self.momentum < 1 or self.weight_decay < 0:
+            raise ConfigError(f"momentum must be in [0, 1) and weight_decay >= 0, got "
+                              f"{self.momentum} and {self.weight_decay}")
+        if self.threads < 0 or self.seed < 0:
+            raise ConfigError(f"threads and seed must be >= 0, got {self.threads} and "
+                              f"{self.seed}")
         if self.time_budget_min is not None and self.time_budget_min <= 0:
             raise ConfigError(f"time_budget_min must be > 0, got {self.time_budget_min}")
 

@@ -45,7 +45,7 @@ def reliability_plot(metrics: dict[str, Any], path: str | Path, title: str) -> P
 
 
 def evaluate_views(model: QueryBoxRecognizer, views: dict[str, np.ndarray], *,
-                   channels_last: bool = True, bf16: bool = True) -> dict[str, Any]:
+                   channels_last: bool = True, bf16: bool | None = None) -> dict[str, Any]:
     """Metrics of a model on rendered first views (see :func:`recognition_metrics`)."""
     out = predict(model, views["images"], views["boxes"], channels_last=channels_last,
                   bf16=bf16)

@@ -1,7 +1,8 @@
 """Batch inference of a recognizer on uint8 frames: the one path that evaluation, the demo
 and the filmstrips use.
 
-:class:`Predictor` folds BatchNorm, switches to channels_last + bf16 autocast and, when asked,
+:class:`Predictor` folds BatchNorm, switches to channels_last, to bf16 autocast where the CPU
+has native bf16 (:mod:`evar.recognition.precision`; fp32 elsewhere) and, when asked,
 compiles the network with ``torch.compile`` (Inductor with weight freezing: about 3x the eager
 rate on a CPU with AMX, after a one-off compile of ~30 s per process). Compiled inference runs
 fixed-size batches (the last one padded) so that the graph compiles once.
@@ -22,6 +23,7 @@ from torch._inductor import config as inductor_config
 
 from evar.errors import ConfigError
 from evar.recognition.model import QueryBoxRecognizer, RecognizerOutput
+from evar.recognition.precision import default_bf16
 
 CompileMode = Literal["auto", "on", "off"]
 COMPILE_MODES: tuple[str, ...] = ("auto", "on", "off")
@@ -57,7 +59,7 @@ class Predictor:
     """
 
     def __init__(self, model: QueryBoxRecognizer, *, batch_size: int = 32,
-                 channels_last: bool = True, bf16: bool = True,
+                 channels_last: bool = True, bf16: bool | None = None,
                  compile: CompileMode | str = "off") -> None:
         if batch_size < 1:
             raise ConfigError(f"batch_size must be >= 1, got {batch_size}")
@@ -65,7 +67,7 @@ class Predictor:
         self.num_classes = model.config.num_classes
         self.batch_size = batch_size
         self.channels_last = channels_last
-        self.bf16 = bf16
+        self.bf16 = default_bf16() if bf16 is None else bf16
         self._strict = compile == "on"
         net = model if model.is_fused else model.fused()  # BatchNorm folded: ~1.4x faster
         self._eager = net.to(memory_format=torch.channels_last) if channels_last else net
@@ -145,7 +147,7 @@ class Predictor:
 
 
 def predict(model: QueryBoxRecognizer, images: np.ndarray, boxes: np.ndarray, *,
-            batch_size: int = 32, channels_last: bool = True, bf16: bool = True
+            batch_size: int = 32, channels_last: bool = True, bf16: bool | None = None
             ) -> dict[str, np.ndarray]:
     """One-off eager :class:`Predictor` call (see its ``__call__`` for the outputs)."""
     return Predictor(model, batch_size=batch_size, channels_last=channels_last,

@@ -24,7 +24,7 @@ from torch import Tensor, nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 from torchvision.ops import roi_align
 
-from evar.errors import ConfigError, DataFileError, UnknownNameError
+from evar.errors import ConfigError, DataFileError, UnknownNameError, check_field_types
 from evar.evidence import evidence_from_logits, opinion
 
 BACKBONES: tuple[str, ...] = ("resnet18", "resnet50")
@@ -112,6 +112,7 @@ class RecognizerConfig:
     crop_min: float = 48.0
 
     def __post_init__(self) -> None:
+        check_field_types(self)
         if self.backbone not in BACKBONES:
             raise UnknownNameError("backbone", self.backbone, BACKBONES)
         if self.head not in HEADS:

@@ -121,14 +121,34 @@ def _number(record: dict[str, Any], name: str, where: str, low: float, high: flo
     return float(value)
 
 
-def _vector(record: dict[str, Any], name: str, where: str, length: int) -> list[float]:
+MAX_COORDINATE = 1e4
+"""Positions (m) beyond this are refused: no scene is 10 km across."""
+
+
+def _vector(record: dict[str, Any], name: str, where: str, length: int,
+            bound: float = MAX_COORDINATE) -> list[float]:
     value = _field(record, name, where)
     if not (isinstance(value, list) and len(value) == length and all(
             isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            for v in value)):
-        raise DataFileError(f"{where}: field {name!r} must be a list of {length} finite "
-                            f"numbers, got {value!r}")
+            and abs(v) <= bound for v in value)):
+        raise DataFileError(f"{where}: field {name!r} must be a list of {length} numbers "
+                            f"within +-{bound:g}, got {value!r}")
     return [float(v) for v in value]
+
+
+def _integer(record: dict[str, Any], name: str, where: str, low: int, default: int | None = None
+             ) -> int:
+    value = record.get(name, default) if default is not None else _field(record, name, where)
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise DataFileError(f"{where}: field {name!r} = {value!r} is not an integer >= {low}")
+    return value
+
+
+def _text(record: dict[str, Any], name: str, where: str) -> str:
+    value = _field(record, name, where)
+    if isinstance(value, bool) or not isinstance(value, str | int) or str(value) == "":
+        raise DataFileError(f"{where}: field {name!r} = {value!r} is not a non-empty string")
+    return str(value)
 
 
 def episode_from_record(record: dict[str, Any], where: str = "record") -> Episode:
@@ -151,18 +171,25 @@ def episode_from_record(record: dict[str, Any], where: str = "record") -> Episod
     level = _field(record, "difficulty", where)
     if level not in (0, 1, 2) or isinstance(level, bool):
         raise DataFileError(f"{where}: difficulty must be 0, 1 or 2, got {level!r}")
-    episode_id = str(_field(record, "episode_id", where))
-    resolution = record.get("reference_resolution", list(REFERENCE_RESOLUTION))
+    episode_id = _text(record, "episode_id", where)
+    resolution = _vector(record, "reference_resolution", where, 2, 1e5) if (
+        "reference_resolution" in record) else list(REFERENCE_RESOLUTION)
+    start = from_habitat(_vector(record, "start_position", where, 3))
+    center = from_habitat(_vector(record, "target_center", where, 3))
+    generator = str(record.get("generator", "released"))
+    if generator != "released" and abs(math.dist(start, center) - distance) > 1e-3:
+        raise DataFileError(f"{where}: euclidean_distance {distance} contradicts its positions "
+                            f"({math.dist(start, center):.3f} m apart)")
     return Episode(
         episode_id=episode_id,
-        scene_id=str(_field(record, "scene_id", where)),
+        scene_id=_text(record, "scene_id", where),
         split=str(record.get("split", "released")),
-        apartment_seed=int(record.get("apartment_seed", -1)),
-        start_position=from_habitat(_vector(record, "start_position", where, 3)),
+        apartment_seed=_integer(record, "apartment_seed", where, -1, default=-1),
+        start_position=start,
         start_yaw=quaternion_to_yaw(_vector(record, "start_rotation", where, 4)),
-        target_id=int(_field(record, "target_id", where)),
+        target_id=_integer(record, "target_id", where, 0),
         target_category=category,
-        target_center=from_habitat(_vector(record, "target_center", where, 3)),
+        target_center=center,
         euclidean_distance=distance,
         unocc_percent=unocc,
         vis_percent=vis,
@@ -172,7 +199,7 @@ def episode_from_record(record: dict[str, Any], where: str = "record") -> Episod
         difficulty=int(level),
         difficulty_score=float(record.get("difficulty_score",
                                           difficulty_score(vis, distance, pixels[0]))),
-        generator=str(record.get("generator", "released")),
+        generator=generator,
         reference_resolution=(int(resolution[0]), int(resolution[1])),
     )
 

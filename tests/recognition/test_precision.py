@@ -1,0 +1,43 @@
+"""Inference precision follows the CPU: bf16 only where it is native, honouring ISA caps."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+import torch
+
+CODE = ("import torch; from evar.recognition.model import build_recognizer; "
+        "from evar.recognition.inference import Predictor; "
+        "from evar.recognition.precision import native_bf16; "
+        "print(native_bf16(), Predictor(build_recognizer().eval()).bf16)")
+
+
+def _run(**env):
+    result = subprocess.run([sys.executable, "-c", CODE], env=os.environ | env,
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    return result.stdout.split()
+
+
+def test_a_capped_isa_takes_the_fp32_path():
+    assert _run(ATEN_CPU_CAPABILITY="avx2", EVAR_BF16="auto") == ["False", "False"]
+    assert _run(ONEDNN_MAX_CPU_ISA="AVX2", EVAR_BF16="auto")[1] == "False"
+
+
+def test_the_default_follows_the_machine_and_the_override():
+    native = bool(torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported())
+    detected, default = _run(EVAR_BF16="auto")
+    if torch.backends.cpu.get_cpu_capability() == "AVX512":
+        assert detected == str(native) and default == str(native)
+    assert _run(EVAR_BF16="on", ATEN_CPU_CAPABILITY="avx2")[1] == "True"
+    assert _run(EVAR_BF16="off")[1] == "False"
+
+
+def test_a_bad_override_is_a_config_error(monkeypatch):
+    from evar.errors import ConfigError
+    from evar.recognition.precision import default_bf16
+
+    monkeypatch.setenv("EVAR_BF16", "maybe")
+    with pytest.raises(ConfigError, match="EVAR_BF16='maybe'"):
+        default_bf16()
