@@ -7,17 +7,35 @@ from evar.task import ACTIONS
 
 
 def _obs(batch):
-    return {"rgb": np.zeros((batch, 8, 10, 3), np.uint8),
+    return {"rgb": np.zeros((batch, 16, 16, 3), np.uint8),
             "query_box": np.tile(np.array([1, 1, 4, 4], np.float32), (batch, 1)),
             "target_visible": np.ones(batch, np.int64)}
 
 
+def _policy_checkpoint(path):
+    """A freshly initialised policy checkpoint at the observations' 16x16."""
+    import torch
+
+    from evar.agents.policy_net import PolicyNetwork
+    from evar.agents.ppo import PPOConfig, save_policy
+
+    torch.manual_seed(0)
+    config = PPOConfig(height=16, width=16, policy_height=16, policy_width=16, hidden=8,
+                       channels=4)
+    return save_policy(path, PolicyNetwork(config.policy_config()).eval(), config=config,
+                       update=0, env_steps=0, history=[], recognizer_sha256="")
+
+
 @pytest.mark.parametrize("name", agent_names())
-def test_every_agent_meets_the_contract(name):
+def test_every_agent_meets_the_contract(name, tmp_path):
     """Actions in range, shaped [B], int64; the same seed gives the same actions."""
+    from evar.agents import agent_entry
+
+    checkpoint = (_policy_checkpoint(tmp_path / "p.safetensors")
+                  if agent_entry(name).learned else None)
     runs = []
     for _ in range(2):
-        agent = make_agent(name)
+        agent = make_agent(name, checkpoint=checkpoint)
         state = agent.initial_state(3, [np.random.default_rng(s) for s in (1, 2, 3)])
         done = np.ones(3, bool)
         actions = []

@@ -68,7 +68,7 @@ class Agent(ABC):
     """
 
     name: ClassVar[str] = ""
-    title: ClassVar[str] = ""
+    title: ClassVar[str] = ""  # "" names a method after its recognizer alone
     passive: ClassVar[bool] = False
     fuses_features: ClassVar[bool] = False
 
@@ -156,10 +156,11 @@ def agent_names(*, default_only: bool = False) -> list[str]:
 
 
 def agent_title(name: str) -> str:
-    """An agent's display name (its own name if it is not registered)."""
+    """An agent's display name: its ``title`` ("" for an agent named after its recognizer
+    alone, as the paper's "Ours"), or its own name if it is not registered."""
     _load_builtin_agents()
     entry = AGENTS.get(name)
-    return entry.cls.title or name if entry else name
+    return entry.cls.title if entry else name
 
 
 def make_agent(name: str, *, checkpoint: str | Path | None = None,
@@ -202,4 +203,5 @@ def _shipped(entry: AgentEntry) -> Path:
 
 def _load_builtin_agents() -> None:
     """Import the modules that register the built-in agents (once)."""
-    import evar.agents.heuristics  # noqa: F401
+    import evar.agents.heuristics
+    import evar.agents.learned  # noqa: F401

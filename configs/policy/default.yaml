@@ -1,0 +1,30 @@
+# The shipped policies: `evar policy train --config configs/policy/default.yaml
+#   --reward uncertainty --out runs/policy-uncertainty` (and --reward binary).
+# The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
+# 1 / 0.5 / 0.01, clip 0.2). The budget is in env-steps so that another CPU trains the same
+# amount.
+total_env_steps: 500000
+num_envs: 4
+vector: async
+episodes_per_rollout: 2
+epochs: 4
+minibatches: 2
+lr: 2.5e-5
+adam_eps: 5.0e-5
+gamma: 0.99
+gae_lambda: 0.95
+clip: 0.2
+policy_coef: 1.0
+value_coef: 0.5
+entropy_coef: 0.01
+height: 256
+width: 320
+policy_height: 64
+policy_width: 80
+recognizer: checkpoints/recognizer-evidential.safetensors
+reward: uncertainty
+val_episodes: val
+val_limit: 60
+eval_every: 20
+checkpoint_every: 5
+seed: 0

@@ -1,0 +1,137 @@
+"""The paper's policy network: a recurrent actor-critic on the first view, the current view and
+the query mask.
+
+Input at step t: v^1 (the first view), v^t (the current view) and q^t (the query box
+rasterised as a binary mask), each at the policy's reduced resolution (default 64x80, an
+exact 4x4 average of the 256x320 frame), concatenated channel-wise (3 + 3 + 1 = 7 channels);
+an encoder of 4 blocks [5x5 conv, BatchNorm, ReLU, 2x2 max-pool]; the previous action
+embedded and concatenated; a one-layer GRU; a linear actor over the 5 actions and a linear
+critic (supplementary, "Policy").
+
+BatchNorm runs on its running statistics whenever actions or losses are computed, so that
+the acting policy and the learner's policy are the same function; the trainer refreshes the
+statistics from each minibatch in a separate no-grad pass (:meth:`refresh_batchnorm`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from evar.errors import ConfigError, check_field_types
+from evar.task import ACTIONS
+
+START_ACTION = len(ACTIONS)
+"""The "previous action" at an episode's first step (an embedding of its own)."""
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """Architecture of a :class:`PolicyNetwork`.
+
+    Attributes:
+        height, width: the policy's input resolution (the frame is average-pooled to it; the
+            frame size must be a whole multiple of it).
+        channels: the encoder's channels per block.
+        action_embedding: size of the previous action's embedding.
+        hidden: the GRU's hidden size.
+    """
+
+    height: int = 64
+    width: int = 80
+    channels: int = 32
+    action_embedding: int = 16
+    hidden: int = 256
+
+    def __post_init__(self) -> None:
+        check_field_types(self)
+        if self.height % 16 or self.width % 16 or min(self.height, self.width) < 16:
+            raise ConfigError(f"the policy resolution must be multiples of 16 (4 pools), got "
+                              f"{self.height}x{self.width}")
+        if min(self.channels, self.action_embedding, self.hidden) < 1:
+            raise ConfigError("channels, action_embedding and hidden must be >= 1")
+
+
+def policy_inputs(first: np.ndarray, current: np.ndarray, boxes: np.ndarray,
+                  config: PolicyConfig) -> Tensor:
+    """The network's image input [B, 7, h, w] in [0, 1] from uint8 frames [B, H, W, 3] (first
+    and current views) and xyxy query boxes [B, 4] in frame pixels."""
+    height, width = current.shape[1:3]
+    fy, fx = height // config.height, width // config.width
+    if fy * config.height != height or fx * config.width != width:
+        raise ConfigError(f"frames of {height}x{width} are not a whole multiple of the "
+                          f"policy's {config.height}x{config.width}")
+
+    def pool(frames: np.ndarray) -> Tensor:
+        x = torch.from_numpy(np.ascontiguousarray(frames)).float().div_(255)
+        x = x.reshape(len(frames), config.height, fy, config.width, fx, 3).mean(dim=(2, 4))
+        return x.permute(0, 3, 1, 2)
+
+    scale = np.array([fx, fy, fx, fy], np.float64)
+    cells = np.asarray(boxes, np.float64) / scale
+    ys = np.arange(config.height)[None, :] + 0.5
+    xs = np.arange(config.width)[None, :] + 0.5
+    inside_y = (ys >= cells[:, 1:2]) & (ys < cells[:, 3:4])  # [B, h]
+    inside_x = (xs >= cells[:, 0:1]) & (xs < cells[:, 2:3])  # [B, w]
+    mask = torch.from_numpy((inside_y[:, :, None] & inside_x[:, None, :]).astype(np.float32))
+    return torch.cat([pool(first), pool(current), mask[:, None]], dim=1)
+
+
+class PolicyNetwork(nn.Module):
+    """``forward(images[T, B, 7, h, w], previous[T, B], hidden[B, H], done[T, B])`` ->
+    ``(logits[T, B, 5], values[T, B], hidden[B, H])``. ``done[t, b]`` marks the first step
+    of an episode: the hidden state is zeroed there before the step."""
+
+    def __init__(self, config: PolicyConfig | None = None) -> None:
+        super().__init__()
+        self.config = config or PolicyConfig()
+        c = self.config.channels
+        blocks: list[nn.Module] = []
+        for index in range(4):
+            blocks += [nn.Conv2d(7 if index == 0 else c, c, 5, padding=2),
+                       nn.BatchNorm2d(c), nn.ReLU(inplace=True), nn.MaxPool2d(2)]
+        self.encoder = nn.Sequential(*blocks, nn.Flatten())
+        features = c * (self.config.height // 16) * (self.config.width // 16)
+        self.previous_action = nn.Embedding(len(ACTIONS) + 1, self.config.action_embedding)
+        self.gru = nn.GRU(features + self.config.action_embedding, self.config.hidden)
+        self.actor = nn.Linear(self.config.hidden, len(ACTIONS))
+        self.critic = nn.Linear(self.config.hidden, 1)
+        nn.init.orthogonal_(self.actor.weight, 0.01)
+        nn.init.zeros_(self.actor.bias)
+        nn.init.orthogonal_(self.critic.weight, 1.0)
+        nn.init.zeros_(self.critic.bias)
+
+    def initial_hidden(self, batch: int) -> Tensor:
+        """Zeros [B, H]."""
+        return torch.zeros(batch, self.config.hidden)
+
+    def encode(self, images: Tensor) -> Tensor:
+        """Encoder features [N, F] of images [N, 7, h, w]."""
+        return self.encoder(images)
+
+    def forward(self, images: Tensor, previous: Tensor, hidden: Tensor, done: Tensor
+                ) -> tuple[Tensor, Tensor, Tensor]:
+        """Logits and values for a sequence of T steps of B environments."""
+        steps, batch = images.shape[:2]
+        features = self.encode(images.flatten(0, 1)).view(steps, batch, -1)
+        x = torch.cat([features, self.previous_action(previous)], dim=-1)
+        outputs = []
+        h = hidden[None]
+        for t in range(steps):
+            h = h * (~done[t]).float()[None, :, None]
+            out, h = self.gru(x[t:t + 1], h)
+            outputs.append(out)
+        y = torch.cat(outputs)
+        return self.actor(y), self.critic(y).squeeze(-1), h[0]
+
+    @torch.no_grad()
+    def refresh_batchnorm(self, images: Tensor) -> None:
+        """Update the encoder's BatchNorm running statistics from images [N, 7, h, w] (no
+        gradient; the network's mode is left as it was)."""
+        mode = self.training
+        self.encoder.train()
+        self.encoder(images)
+        self.train(mode)

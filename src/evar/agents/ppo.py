@@ -1,0 +1,584 @@
+"""Uncertainty-aware PPO: the paper's policy trained with a frozen recognizer's reward.
+
+One readable module, in the spirit of CleanRL's ``ppo_atari_lstm.py``: :class:`PPOConfig`,
+the pure :func:`compute_gae`, a rollout of whole episodes from a ``gymnasium`` vector env
+wrapped in :class:`~evar.agents.rewards.RecognitionReward`, recurrent minibatches of whole
+episodes (each starting from a zero hidden state, as every episode does), atomic safetensors
+checkpoints that resume identically, TensorBoard logs, and DD-PPO-style data parallelism
+under ``torchrun`` (each rank collects its own rollouts; gradients and BatchNorm statistics
+are averaged across ranks; gloo on CPU, nccl on GPU).
+
+Every episode lasts T = 10 observations (9 actions), so the N environments of a rank stay in
+lockstep: an update collects ``episodes_per_rollout`` rounds of N episodes. The env
+terminates at T, so nothing is bootstrapped past it. Each update reseeds the environments
+and the action sampler from (seed, rank, update), which is what makes a resumed run continue
+exactly as the uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+import zlib
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+import yaml
+from safetensors.torch import load as load_bytes
+from safetensors.torch import save as save_bytes
+from torch.utils.tensorboard import SummaryWriter
+from tqdm import tqdm
+
+from evar import __version__
+from evar.agents.policy_net import START_ACTION, PolicyConfig, PolicyNetwork, policy_inputs
+from evar.agents.rewards import REWARDS, RecognitionReward
+from evar.errors import (
+    ConfigError,
+    DataFileError,
+    EvarError,
+    check_field_types,
+    require_fields,
+)
+from evar.fileio import atomic_write_bytes, atomic_write_json, file_sha256
+from evar.task import EPISODE_STEPS, GENERATOR_VERSION
+
+FORMAT = "evar-policy-1"
+LAST = "last.safetensors"
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """A policy training run. The paper's settings are the defaults where it gives them.
+
+    Attributes:
+        total_env_steps: the budget, in environment steps over all ranks (not minutes, so a
+            run on another CPU trains the same amount).
+        num_envs: environments per rank (a ``gymnasium`` vector env).
+        vector: ``async`` (one subprocess per environment) or ``sync`` (in this process).
+        episodes_per_rollout: rounds of ``num_envs`` episodes collected per update.
+        epochs: passes over each rollout.
+        minibatches: minibatches of whole episodes per epoch.
+        lr: Adam learning rate (paper 2.5e-5).
+        adam_eps: Adam epsilon (paper 5e-5).
+        gamma: discount (paper 0.99).
+        gae_lambda: GAE's tau (paper 0.95).
+        clip: PPO's ratio clip (0.2).
+        policy_coef, value_coef, entropy_coef: loss weights (paper 1 / 0.5 / 0.01).
+        max_grad_norm: gradient clipping norm.
+        height, width: the environment's render size (the recognizer's resolution).
+        policy_height, policy_width, channels, action_embedding, hidden: the
+            :class:`~evar.agents.policy_net.PolicyConfig`.
+        recognizer: the frozen recognizer's checkpoint (the reward's source).
+        reward: ``uncertainty`` (r = b_y) or ``binary`` (1 when the top class is right).
+        compile: ``torch.compile`` the recognizer (``auto``, ``on``, ``off``).
+        val_episodes: split name or file validated on every ``eval_every`` updates.
+        val_limit: validation episodes (the first N of the file; never the test split).
+        eval_every, checkpoint_every, log_every: in updates.
+        seed: the run's seed.
+        threads: torch threads per rank (0: torch's default).
+    """
+
+    total_env_steps: int = 500_000
+    num_envs: int = 4
+    vector: str = "async"
+    episodes_per_rollout: int = 2
+    epochs: int = 4
+    minibatches: int = 2
+    lr: float = 2.5e-5
+    adam_eps: float = 5e-5
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip: float = 0.2
+    policy_coef: float = 1.0
+    value_coef: float = 0.5
+    entropy_coef: float = 0.01
+    max_grad_norm: float = 0.5
+    height: int = 256
+    width: int = 320
+    policy_height: int = 64
+    policy_width: int = 80
+    channels: int = 32
+    action_embedding: int = 16
+    hidden: int = 256
+    recognizer: str = "checkpoints/recognizer-evidential.safetensors"
+    reward: str = "uncertainty"
+    compile: str = "auto"
+    val_episodes: str = "val"
+    val_limit: int = 60
+    eval_every: int = 20
+    checkpoint_every: int = 5
+    log_every: int = 1
+    seed: int = 0
+    threads: int = 0
+
+    def __post_init__(self) -> None:
+        check_field_types(self)
+        require_fields(self, ("total_env_steps", "num_envs", "episodes_per_rollout", "epochs",
+                              "minibatches", "height", "width", "val_limit", "eval_every",
+                              "checkpoint_every", "log_every"), at_least=1)
+        require_fields(self, ("lr", "adam_eps", "clip", "max_grad_norm"))
+        require_fields(self, ("policy_coef", "value_coef", "entropy_coef", "seed", "threads"),
+                       at_least=0)
+        if not (0 <= self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
+            raise ConfigError("gamma and gae_lambda must be in [0, 1]")
+        if self.vector not in ("async", "sync"):
+            raise ConfigError(f"vector must be async or sync, got {self.vector!r}")
+        if self.reward not in REWARDS:
+            raise ConfigError(f"reward must be one of {', '.join(REWARDS)}, got "
+                              f"{self.reward!r}")
+        if self.minibatches > self.num_envs * self.episodes_per_rollout:
+            raise ConfigError("minibatches must not exceed the episodes per rollout "
+                              f"({self.num_envs * self.episodes_per_rollout})")
+        self.policy_config()  # validates the architecture
+
+    def policy_config(self) -> PolicyConfig:
+        """The network's architecture."""
+        return PolicyConfig(self.policy_height, self.policy_width, self.channels,
+                            self.action_embedding, self.hidden)
+
+    @property
+    def steps_per_update(self) -> int:
+        """Environment steps one rank collects per update."""
+        return self.num_envs * self.episodes_per_rollout * (EPISODE_STEPS - 1)
+
+
+def load_ppo_config(path: str | Path, **overrides: Any) -> PPOConfig:
+    """Read a YAML file into a :class:`PPOConfig` (unknown keys and bad values are one
+    :class:`ConfigError` naming them)."""
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: config file does not exist") from None
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML ({error})") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: expected a mapping of config keys")
+    unknown = sorted(set(raw) - {f.name for f in dataclasses.fields(PPOConfig)})
+    if unknown:
+        raise ConfigError(f"{path}: unknown config key {unknown[0]!r}")
+    return PPOConfig(**(raw | {k: v for k, v in overrides.items() if v is not None}))
+
+
+def compute_gae(rewards: np.ndarray, values: np.ndarray, terminated: np.ndarray,
+                last_value: np.ndarray, gamma: float, lam: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimates and returns of a rollout.
+
+    Args:
+        rewards, values: [S, N], the reward of step s and the critic's value of its state.
+        terminated: [S, N], True where step s ended its episode (no bootstrap past it).
+        last_value: [N], the value of the state after the last step (bootstrap when that
+            step did not end its episode).
+        gamma, lam: discount and GAE's lambda.
+
+    Returns:
+        ``(advantages, returns)``, both [S, N]; returns = advantages + values.
+    """
+    steps = len(rewards)
+    advantages = np.zeros_like(values, dtype=np.float64)
+    running = np.zeros(values.shape[1:], np.float64)
+    for s in reversed(range(steps)):
+        following = last_value if s == steps - 1 else values[s + 1]
+        alive = 1.0 - terminated[s].astype(np.float64)
+        delta = rewards[s] + gamma * following * alive - values[s]
+        running = delta + gamma * lam * alive * running
+        advantages[s] = running
+    return advantages, advantages + values
+
+
+@dataclass
+class Rollout:
+    """One update's experience of one rank, episodes on the second axis: ``images``
+    [9, E, 7, h, w], ``previous``, ``actions`` [9, E] int64, ``logprobs``, ``values``,
+    ``rewards`` [9, E] float32, ``terminated`` [9, E] bool, ``belief_true`` [10, E] (the
+    recognizer's belief in the true class at each observation)."""
+
+    images: torch.Tensor
+    previous: torch.Tensor
+    actions: torch.Tensor
+    logprobs: torch.Tensor
+    values: torch.Tensor
+    rewards: np.ndarray
+    terminated: np.ndarray
+    belief_true: np.ndarray
+
+
+def _distributed() -> tuple[int, int]:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    return (dist.get_rank(), world) if world > 1 else (0, 1)
+
+
+def _update_seed(config: PPOConfig, rank: int, update: int) -> int:
+    return int(np.random.SeedSequence([zlib.crc32(b"ppo"), config.seed, rank, update])
+               .generate_state(1)[0])
+
+
+def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed: int
+            ) -> Rollout:
+    """``episodes_per_rollout`` rounds of episodes in every environment, actions sampled
+    from the policy (BatchNorm on its running statistics)."""
+    net.eval()
+    generator = torch.Generator().manual_seed(seed)
+    policy = net.config
+    rounds, n, steps = config.episodes_per_rollout, env.num_envs, EPISODE_STEPS - 1
+    rewards = np.zeros((steps, rounds * n), np.float32)
+    terminated = np.zeros((steps, rounds * n), bool)
+    belief_true = np.zeros((EPISODE_STEPS, rounds * n), np.float32)
+    keys = ("images", "previous", "actions", "logprobs", "values")
+    buffers: dict[str, list[torch.Tensor]] = {key: [] for key in keys}
+    for k in range(rounds):
+        seeds = [(seed + k * n + j) % 2**31 for j in range(n)] if k == 0 else None
+        obs, info = env.reset(seed=seeds)
+        labels = np.asarray(info["target_category_index"])
+        columns = slice(k * n, (k + 1) * n)
+        belief_true[0, columns] = info["belief"][np.arange(n), labels]
+        first = obs["rgb"].copy()
+        hidden = net.initial_hidden(n)
+        prev = torch.full((n,), START_ACTION, dtype=torch.long)
+        done = torch.ones(n, dtype=torch.bool)
+        steps_of: dict[str, list[torch.Tensor]] = {key: [] for key in keys}
+        for t in range(steps):
+            x = policy_inputs(first, obs["rgb"], obs["query_box"], policy)
+            with torch.no_grad():
+                logits, value, hidden = net(x[None], prev[None], hidden, done[None])
+            dist_t = torch.distributions.Categorical(logits=logits[0])
+            action = torch.multinomial(dist_t.probs, 1, generator=generator)[:, 0]
+            for key, item in zip(keys, (x, prev, action, dist_t.log_prob(action), value[0]),
+                                 strict=True):
+                steps_of[key].append(item)
+            obs, reward, term, _, info = env.step(action.numpy())
+            rewards[t, columns] = reward
+            terminated[t, columns] = term
+            belief_true[t + 1, columns] = info["belief"][np.arange(n), labels]
+            prev, done = action, torch.zeros(n, dtype=torch.bool)
+        for key in keys:
+            buffers[key].append(torch.stack(steps_of[key]))
+    stacked = {key: torch.cat(buffers[key], dim=1) for key in keys}
+    return Rollout(**stacked, rewards=rewards, terminated=terminated, belief_true=belief_true)
+
+
+def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Rollout,
+               config: PPOConfig, seed: int, world: int) -> dict[str, float]:
+    """Epochs of clipped-PPO minibatch updates over whole episodes; returns the losses and
+    diagnostics of the last epoch (approx-KL, clip fraction)."""
+    advantages, returns = compute_gae(rollout.rewards, rollout.values.numpy(),
+                                      rollout.terminated,
+                                      np.zeros(rollout.values.shape[1], np.float32),
+                                      config.gamma, config.gae_lambda)
+    adv = torch.from_numpy(advantages).float()
+    ret = torch.from_numpy(returns).float()
+    episodes = rollout.actions.shape[1]
+    rng = np.random.default_rng(seed)
+    stats: dict[str, float] = {}
+    steps = rollout.actions.shape[0]
+    start = torch.zeros(steps, episodes, dtype=torch.bool)
+    start[0] = True
+    for _ in range(config.epochs):
+        clipped, kls = [], []
+        for mb in np.array_split(rng.permutation(episodes), config.minibatches):
+            index = torch.from_numpy(mb)
+            net.refresh_batchnorm(rollout.images[:, index].flatten(0, 1))
+            _average_buffers(net, world)
+            net.eval()
+            logits, values, _ = net(rollout.images[:, index], rollout.previous[:, index],
+                                    net.initial_hidden(len(mb)), start[:, index])
+            dist_t = torch.distributions.Categorical(logits=logits)
+            logp = dist_t.log_prob(rollout.actions[:, index])
+            ratio = (logp - rollout.logprobs[:, index]).exp()
+            a = adv[:, index]
+            a = (a - a.mean()) / (a.std() + 1e-8) if a.numel() > 1 else a
+            policy_loss = torch.max(-a * ratio,
+                                    -a * ratio.clamp(1 - config.clip, 1 + config.clip)).mean()
+            value_loss = 0.5 * ((values - ret[:, index]) ** 2).mean()
+            entropy = dist_t.entropy().mean()
+            loss = (config.policy_coef * policy_loss + config.value_coef * value_loss
+                    - config.entropy_coef * entropy)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            _average_gradients(net, world)
+            torch.nn.utils.clip_grad_norm_(net.parameters(), config.max_grad_norm)
+            optimizer.step()
+            with torch.no_grad():
+                log_ratio = logp - rollout.logprobs[:, index]
+                kls.append(float(((ratio - 1) - log_ratio).mean()))
+                clipped.append(float(((ratio - 1).abs() > config.clip).float().mean()))
+        stats = {"policy_loss": policy_loss.item(), "value_loss": value_loss.item(),
+                 "entropy": entropy.item(), "approx_kl": float(np.mean(kls)),
+                 "clip_fraction": float(np.mean(clipped))}
+    return stats
+
+
+def _average_gradients(net: torch.nn.Module, world: int) -> None:
+    if world == 1:
+        return
+    for parameter in net.parameters():
+        if parameter.grad is not None:
+            dist.all_reduce(parameter.grad)
+            parameter.grad /= world
+
+
+def _average_buffers(net: torch.nn.Module, world: int) -> None:
+    """BatchNorm statistics averaged over ranks, so that every rank acts alike."""
+    if world == 1:
+        return
+    for name, buffer in net.named_buffers():
+        if buffer.is_floating_point():
+            dist.all_reduce(buffer)
+            buffer /= world
+        elif name.endswith("num_batches_tracked"):
+            dist.broadcast(buffer, 0)
+
+
+# -- checkpoints ------------------------------------------------------------------------------
+
+
+def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: int,
+                env_steps: int, history: list[dict[str, Any]], recognizer_sha256: str,
+                optimizer: torch.optim.Optimizer | None = None, half: bool = False) -> Path:
+    """One ``.safetensors`` file: the network (``model.``), Adam's state (``optim.``) and
+    JSON metadata (config, recognizer sha256, versions, progress, history); atomic."""
+    tensors = {f"model.{k}": (v.half() if half and v.is_floating_point() else v).contiguous()
+               for k, v in net.state_dict().items()}
+    steps = {}
+    if optimizer is not None:
+        params = [p for group in optimizer.param_groups for p in group["params"]]
+        for i, parameter in enumerate(params):
+            state = optimizer.state.get(parameter, {})
+            for key in ("exp_avg", "exp_avg_sq"):
+                if key in state:
+                    tensors[f"optim.{i}.{key}"] = state[key].contiguous()
+            if "step" in state:
+                steps[str(i)] = float(state["step"])
+    metadata = {"format": FORMAT, "config": json.dumps(asdict(config)),
+                "policy_config": json.dumps(asdict(net.config)),
+                "recognizer_sha256": recognizer_sha256, "update": str(update),
+                "env_steps": str(env_steps), "history": json.dumps(history),
+                "optimizer_steps": json.dumps(steps),
+                "versions": json.dumps({"evar": __version__, "torch": torch.__version__,
+                                        "world": GENERATOR_VERSION})}
+    return atomic_write_bytes(path, save_bytes(tensors, metadata=metadata))
+
+
+def read_policy(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """Tensors and decoded metadata of a policy checkpoint; one :class:`DataFileError` for a
+    file that is not one."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(f"{path}: policy checkpoint does not exist")
+    raw = path.read_bytes()
+    try:
+        tensors = load_bytes(raw)
+        header = json.loads(raw[8:8 + int.from_bytes(raw[:8], "little")])
+        meta = header.get("__metadata__", {})
+        if meta.get("format") != FORMAT:
+            raise ValueError(f"format {meta.get('format')!r}")
+        decoded = {k: json.loads(v) for k, v in meta.items()
+                   if k in ("config", "policy_config", "history", "optimizer_steps",
+                            "versions")}
+        decoded |= {"update": int(meta["update"]), "env_steps": int(meta["env_steps"]),
+                    "recognizer_sha256": meta["recognizer_sha256"]}
+    except Exception as error:  # any unreadable file is the user's input
+        raise DataFileError(f"{path}: not an evar policy checkpoint ({error})") from None
+    return tensors, decoded
+
+
+def load_policy(path: str | Path) -> tuple[PolicyNetwork, dict[str, Any]]:
+    """The network a policy checkpoint holds (fp32, eval mode) and its metadata."""
+    tensors, meta = read_policy(path)
+    try:
+        net = PolicyNetwork(PolicyConfig(**meta["policy_config"]))
+        net.load_state_dict({k.removeprefix("model."): v.float() if v.is_floating_point()
+                             else v for k, v in tensors.items() if k.startswith("model.")})
+    except (TypeError, RuntimeError, ConfigError) as error:
+        raise DataFileError(f"{path}: weights do not fit the policy it describes "
+                            f"({str(error).splitlines()[0]})") from None
+    return net.eval(), meta
+
+
+def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
+             optimizer: torch.optim.Optimizer, recognizer_sha256: str, resume: bool
+             ) -> tuple[int, int, list[dict[str, Any]]]:
+    if not (out / LAST).exists():
+        return 0, 0, []
+    if not resume:
+        raise ConfigError(f"{out} already holds a run; pass --resume or use a new --out")
+    tensors, meta = read_policy(out / LAST)
+    saved = meta["config"] | {"total_env_steps": config.total_env_steps}
+    now = asdict(config)
+    if saved != now:
+        changed = sorted(k for k in now if saved.get(k) != now[k])
+        raise ConfigError(f"{out / LAST} was trained with another config (differs in "
+                          f"{', '.join(changed)}); resume needs the same one, except "
+                          "total_env_steps, or a new --out")
+    if meta["recognizer_sha256"] != recognizer_sha256:
+        raise ConfigError(f"{out / LAST} was trained with another recognizer; resume needs "
+                          "the same checkpoint contents")
+    net.load_state_dict({k.removeprefix("model."): v for k, v in tensors.items()
+                         if k.startswith("model.")})
+    params = [p for group in optimizer.param_groups for p in group["params"]]
+    for i, parameter in enumerate(params):
+        if f"optim.{i}.exp_avg" in tensors:
+            optimizer.state[parameter] = {
+                "step": torch.tensor(meta["optimizer_steps"][str(i)]),
+                "exp_avg": tensors[f"optim.{i}.exp_avg"].clone(),
+                "exp_avg_sq": tensors[f"optim.{i}.exp_avg_sq"].clone()}
+    return meta["update"], meta["env_steps"], list(meta["history"])
+
+
+# -- the run ----------------------------------------------------------------------------------
+
+
+Validate = Callable[[PolicyNetwork], dict[str, Any]]
+"""``net -> metrics`` (e.g. top-1 of the ds-fused answer on a fixed val subset)."""
+
+
+def validation(config: PPOConfig) -> Validate:
+    """Top-1 of the ds-fused answer at T (and of the first view alone) and the final belief
+    in the true class, with the network acting on the first ``val_limit`` episodes of
+    ``val_episodes`` (seed 0, the training recognizer)."""
+    from evar.agents.learned import OursAgent
+    from evar.agents.loop import run_episodes
+    from evar.data import episodes_path
+    from evar.evidence import fuse
+    from evar.recognition.checkpoint import load_recognizer
+    from evar.recognition.inference import Predictor
+    from evar.world.episodes.records import load_episodes
+
+    episodes = load_episodes(episodes_path(config.val_episodes))[:config.val_limit]
+    predictor = Predictor(load_recognizer(config.recognizer)[0], compile=config.compile)
+
+    def validate(net: PolicyNetwork) -> dict[str, Any]:
+        rollout = run_episodes(episodes, OursAgent(None, network=net), height=config.height,
+                               width=config.width, seed=0)
+        count, steps = rollout.boxes.shape[:2]
+        out = predictor(rollout.images.reshape(-1, config.height, config.width, 3),
+                        rollout.boxes.reshape(-1, 4))
+        belief = torch.from_numpy(out["belief"].reshape(count, steps, -1)).double()
+        unc = torch.from_numpy(out["uncertainty"].reshape(count, steps)).double()
+        fused = fuse(belief.transpose(0, 1), unc.transpose(0, 1), "ds")
+        labels = torch.from_numpy(rollout.labels)
+        return {"top1": float((fused.belief.argmax(-1) == labels).double().mean() * 100),
+                "top1_first_view": float((belief[:, 0].argmax(-1) == labels).double().mean()
+                                         * 100),
+                "b_y_final": float(belief[torch.arange(count), -1, labels].mean())}
+
+    return validate
+
+
+def make_training_env(config: PPOConfig, rank: int) -> RecognitionReward:
+    """This rank's vector env of training episodes with the recognizer's reward."""
+    import gymnasium as gym
+
+    from evar.recognition.checkpoint import check_task_classes, load_recognizer
+    from evar.recognition.inference import Predictor
+    from evar.world.env import make_env, make_vector_env
+
+    model, meta = load_recognizer(config.recognizer)
+    check_task_classes(config.recognizer, meta)
+    if tuple(meta["resolution"]) != (config.height, config.width):
+        raise ConfigError(f"{config.recognizer} was trained at {meta['resolution'][0]}x"
+                          f"{meta['resolution'][1]}; set height and width to match")
+    seed = config.seed * 1000 + rank * config.num_envs
+    if config.vector == "async":
+        vec: Any = make_vector_env(config.num_envs, split="train", height=config.height,
+                                   width=config.width, seed=seed)
+    else:
+        def factory(i: int) -> Callable[[], Any]:
+            return lambda: make_env(split="train", height=config.height, width=config.width,
+                                    seed=seed + i)
+
+        vec = gym.vector.SyncVectorEnv([factory(i) for i in range(config.num_envs)])
+    return RecognitionReward(vec, Predictor(model, compile=config.compile), config.reward)
+
+
+def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | None = None,
+                 resume: bool = False, progress: bool = True) -> dict[str, Any]:
+    """Train (or resume) a policy; the checkpoint is ``out/last.safetensors``.
+
+    Returns the updates, env steps and history of the run.
+    """
+    out = Path(out)
+    rank, world = _distributed()
+    if config.threads:
+        torch.set_num_threads(config.threads)
+    torch.manual_seed(config.seed)
+    recognizer_sha256 = file_sha256(config.recognizer) if Path(config.recognizer).is_file() \
+        else ""
+    net = PolicyNetwork(config.policy_config())
+    optimizer = torch.optim.Adam(net.parameters(), lr=config.lr, eps=config.adam_eps)
+    update, env_steps, history = _restore(out, config, net, optimizer, recognizer_sha256,
+                                          resume)
+    if world > 1:  # every rank starts from rank 0's parameters
+        for tensor in net.state_dict().values():
+            dist.broadcast(tensor, 0)
+    env = make_training_env(config, rank)
+    per_update = config.steps_per_update * world
+    total_updates = -(-config.total_env_steps // per_update)
+    writer = SummaryWriter(str(out / "tensorboard")) if rank == 0 else None
+    bar = tqdm(total=total_updates * per_update, initial=update * per_update,
+               desc="policy env-steps", unit="step", disable=not progress or rank != 0)
+    began, first_steps = time.perf_counter(), env_steps
+    try:
+        while update < total_updates:
+            seed = _update_seed(config, rank, update)
+            rollout = collect(env, net, config, seed)
+            stats = ppo_update(net, optimizer, rollout, config, seed, world)
+            update += 1
+            env_steps += per_update
+            bar.update(per_update)
+            if rank == 0 and writer is not None:
+                rate = (env_steps - first_steps) / max(time.perf_counter() - began, 1e-9)
+                _log(writer, rollout, stats | {"env_steps_per_s": rate}, env_steps, update,
+                     config)
+                if validate is not None and (update % config.eval_every == 0
+                                             or update == total_updates):
+                    metrics = validate(net) | {"update": update, "env_steps": env_steps}
+                    history.append(metrics)
+                    for key, value in metrics.items():
+                        if isinstance(value, float):
+                            writer.add_scalar(f"val/{key}", value, env_steps)
+                    atomic_write_json(out / "history.json", history)
+                if update % config.checkpoint_every == 0 or update == total_updates:
+                    save_policy(out / LAST, net, config=config, update=update,
+                                env_steps=env_steps, history=history,
+                                recognizer_sha256=recognizer_sha256, optimizer=optimizer)
+    finally:
+        bar.close()
+        env.close()
+        if writer is not None:
+            writer.close()
+    if world > 1:
+        _check_ranks_agree(net)
+    return {"updates": update, "env_steps": env_steps, "history": history}
+
+
+def _check_ranks_agree(net: PolicyNetwork) -> None:
+    """Every rank must end with the same parameters and statistics (DD-PPO's invariant)."""
+    digest = torch.stack([t.double().sum() for t in net.state_dict().values()])
+    gathered = [torch.zeros_like(digest) for _ in range(dist.get_world_size())]
+    dist.all_gather(gathered, digest)
+    if any(not torch.equal(g, gathered[0]) for g in gathered):
+        raise EvarError("the ranks' policies diverged (gradients or statistics were not "
+                        "averaged alike)")
+
+
+def _log(writer: SummaryWriter, rollout: Rollout, stats: dict[str, float], env_steps: int,
+         update: int, config: PPOConfig) -> None:
+    """Return, b_y by step, the losses, entropy, approx-KL, clip fraction and speed."""
+    if update % config.log_every:
+        return
+    writer.add_scalar("train/return", float(rollout.rewards.sum(0).mean()), env_steps)
+    for t, value in enumerate(rollout.belief_true.mean(1), start=1):
+        writer.add_scalar(f"train/b_y_step{t:02d}", float(value), env_steps)
+    for key, value in stats.items():
+        writer.add_scalar(f"losses/{key}", value, env_steps)

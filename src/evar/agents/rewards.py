@@ -1,0 +1,70 @@
+"""Rewards from a frozen recognizer, for training policies (paper Sec. 4.4).
+
+``uncertainty`` is the paper's r^t = b^t_y: the belief in the true class of step t's opinion
+(t = 2..T: the view each action leads to). With an evidential recognizer it is low both when
+the view shows another class and when the view shows nothing recognisable (high u).
+``binary`` is 1 when step t's top class is the true one (the paper's "w/o u-aware reward"
+ablation).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from evar.errors import UnknownNameError
+from evar.recognition.inference import Predictor
+
+REWARDS: tuple[str, ...] = ("uncertainty", "binary")
+
+
+def step_reward(belief: np.ndarray, labels: np.ndarray, kind: str) -> np.ndarray:
+    """Rewards float32[B] of opinions' beliefs [B, K] for the true classes ``labels`` [B]."""
+    if kind not in REWARDS:
+        raise UnknownNameError("reward", kind, REWARDS)
+    belief = np.asarray(belief)
+    labels = np.asarray(labels, np.int64)
+    if kind == "uncertainty":
+        return belief[np.arange(len(labels)), labels].astype(np.float32)
+    return (belief.argmax(axis=-1) == labels).astype(np.float32)
+
+
+class RecognitionReward(gym.vector.VectorWrapper):
+    """A vector env of :class:`~evar.world.env.ActiveRecognitionEnv` whose rewards come from
+    a frozen recognizer, run once per step on every environment's view in one batch.
+
+    ``step`` returns the reward of the view each action led to; a step that only reset an
+    environment (gymnasium's next-step autoreset) gets 0. ``info["belief"]`` [N, K] and
+    ``info["uncertainty"]`` [N] hold the recognizer's opinions, ``reset`` includes the first
+    view's (which earns no reward).
+    """
+
+    def __init__(self, env: gym.vector.VectorEnv, predictor: Predictor, kind: str) -> None:
+        super().__init__(env)
+        if kind not in REWARDS:
+            raise UnknownNameError("reward", kind, REWARDS)
+        self.predictor, self.kind = predictor, kind
+        self._ended = np.zeros(env.num_envs, bool)
+
+    def _opinion(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> dict[str, Any]:
+        out = self.predictor(obs["rgb"], obs["query_box"])
+        return info | {"belief": out["belief"], "uncertainty": out["uncertainty"]}
+
+    def reset(self, *, seed: int | list[int] | None = None,
+              options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        """Reset every environment; the first views' opinions are in ``info``."""
+        obs, info = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
+        self._ended[:] = False
+        return obs, self._opinion(obs, info)
+
+    def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray,
+                                          dict[str, Any]]:
+        """Step every environment; rewards from the recognizer's opinion on the new views."""
+        obs, _, terminated, truncated, info = self.env.step(actions)
+        info = self._opinion(obs, info)
+        rewards = step_reward(info["belief"], info["target_category_index"], self.kind)
+        rewards[self._ended] = 0.0  # those environments were only reset
+        self._ended = np.asarray(terminated) | np.asarray(truncated)
+        return obs, rewards, terminated, truncated, info

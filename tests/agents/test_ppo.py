@@ -1,0 +1,163 @@
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import evar.agents.ppo as ppo
+from evar.agents.policy_net import PolicyConfig, PolicyNetwork, policy_inputs
+from evar.agents.ppo import PPOConfig, compute_gae, read_policy, train_policy, validation
+from evar.agents.rewards import step_reward
+from evar.errors import ConfigError, UnknownNameError
+from evar.recognition.checkpoint import save_checkpoint
+from evar.recognition.model import build_recognizer
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_gae_by_hand():
+    # one environment, three steps, the episode ends at step 2 (index 1); step 3 starts anew
+    rewards = np.array([[1.0], [2.0], [4.0]])
+    values = np.array([[0.5], [1.0], [2.0]])
+    terminated = np.array([[False], [True], [False]])
+    adv, ret = compute_gae(rewards, values, terminated, np.array([3.0]), gamma=0.9, lam=0.5)
+    d2 = 4.0 + 0.9 * 3.0 - 2.0              # bootstraps from last_value
+    d1 = 2.0 - 1.0                           # the episode's last step: no bootstrap
+    d0 = 1.0 + 0.9 * 1.0 - 0.5
+    expected = np.array([[d0 + 0.9 * 0.5 * d1], [d1], [d2]])
+    np.testing.assert_allclose(adv, expected)
+    np.testing.assert_allclose(ret, expected + values)
+
+
+def test_rewards_on_hand_made_opinions():
+    belief = np.array([[0.6, 0.1, 0.1], [0.05, 0.05, 0.1], [0.2, 0.5, 0.1]])  # u = 0.2, .8, .2
+    labels = np.array([0, 2, 0])
+    np.testing.assert_allclose(step_reward(belief, labels, "uncertainty"), [0.6, 0.1, 0.2])
+    # the second view's top class is right but it is nearly vacuous: binary pays it in full
+    np.testing.assert_array_equal(step_reward(belief, labels, "binary"), [1.0, 1.0, 0.0])
+    with pytest.raises(UnknownNameError):
+        step_reward(belief, labels, "accuracy")
+
+
+def test_policy_inputs_pool_and_rasterise():
+    frames = np.zeros((1, 32, 32, 3), np.uint8)
+    frames[0, :16] = 255
+    x = policy_inputs(frames, frames, np.array([[8.0, 0.0, 24.0, 16.0]]), PolicyConfig(16, 16))
+    assert x.shape == (1, 7, 16, 16)
+    assert x[0, 0, :8].eq(1).all() and x[0, 0, 8:].eq(0).all()  # exact 2x2 averages
+    mask = x[0, 6]
+    assert mask[:8, 4:12].eq(1).all() and mask.sum() == 64
+
+
+def test_network_resets_memory_at_episode_starts():
+    torch.manual_seed(0)
+    net = PolicyNetwork(PolicyConfig(16, 16, channels=4, hidden=8)).eval()
+    images = torch.rand(3, 2, 7, 16, 16)
+    previous = torch.randint(0, 6, (3, 2))
+    hidden = torch.randn(2, 8)
+    done = torch.tensor([[True, False], [False, False], [False, False]])
+    logits, values, _ = net(images, previous, hidden, done)
+    fresh, _, _ = net(images[:, :1], previous[:, :1], torch.zeros(1, 8), done[:, :1])
+    torch.testing.assert_close(logits[:, 0], fresh[:, 0])  # env 0 started anew
+    assert logits.shape == (3, 2, 5) and values.shape == (3, 2)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ppo")
+    torch.manual_seed(0)
+    recognizer = save_checkpoint(root / "rec.safetensors", build_recognizer().eval(),
+                                 resolution=(64, 80))
+    config = PPOConfig(total_env_steps=54, num_envs=2, vector="sync", episodes_per_rollout=1,
+                       epochs=2, minibatches=2, height=64, width=80, policy_height=16,
+                       policy_width=16, channels=4, hidden=16, recognizer=str(recognizer),
+                       compile="off", val_limit=2, eval_every=2, checkpoint_every=1,
+                       lr=1e-3)
+    return root, config
+
+
+def test_training_resumes_identically_after_a_kill(tiny_run, monkeypatch):
+    root, config = tiny_run
+    full = root / "full"
+    result = train_policy(config, full, validate=validation(config), progress=False)
+    assert result["updates"] == 3 and result["env_steps"] == 54
+    history = json.loads((full / "history.json").read_text())
+    assert [h["update"] for h in history] == [2, 3]
+    assert all(0 <= h["top1"] <= 100 for h in history)
+    assert any((full / "tensorboard").iterdir())
+    killed = root / "killed"
+    original = ppo.ppo_update
+    calls = {"n": 0}
+
+    def dies_in_update_three(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt  # as a kill -9 after update 2's checkpoint
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(ppo, "ppo_update", dies_in_update_three)
+    with pytest.raises(KeyboardInterrupt):
+        train_policy(config, killed, validate=validation(config), progress=False)
+    monkeypatch.setattr(ppo, "ppo_update", original)
+    assert read_policy(killed / "last.safetensors")[1]["update"] == 2
+    with pytest.raises(ConfigError, match="--resume"):
+        train_policy(config, killed, progress=False)
+    train_policy(config, killed, validate=validation(config), resume=True, progress=False)
+    a, meta_a = read_policy(full / "last.safetensors")
+    b, meta_b = read_policy(killed / "last.safetensors")
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)  # Adam's too
+    assert meta_a["history"] == meta_b["history"] and meta_b["env_steps"] == 54
+    import dataclasses
+
+    with pytest.raises(ConfigError, match="differs in lr"):
+        train_policy(dataclasses.replace(config, lr=0.5), killed, resume=True, progress=False)
+
+
+def test_trained_policy_is_an_agent(tiny_run):
+    from evar.agents import make_agent, run_episodes
+    from evar.world.episodes.sampling import make_episodes
+
+    root, _ = tiny_run
+    agent = make_agent("ours", checkpoint=root / "full" / "last.safetensors")
+    assert agent.stochastic
+    episodes = make_episodes("val", count=2, apartments=1, seed=1, progress=False)
+    rollout = run_episodes(episodes, agent, height=64, width=80, seed=3)
+    again = run_episodes(episodes, agent, height=64, width=80, seed=3)
+    assert np.array_equal(rollout.actions, again.actions)
+    assert ((rollout.actions >= 0) & (rollout.actions < 5)).all()
+
+
+@pytest.mark.parametrize("change,message", [
+    ({"reward": "accuracy"}, "reward must be one of uncertainty, binary"),
+    ({"vector": "threads"}, "vector must be async or sync"),
+    ({"minibatches": 9}, "minibatches must not exceed"),
+    ({"policy_width": 70}, "multiples of 16"),
+    ({"lr": float("inf")}, "PPOConfig.lr must be float"),
+])
+def test_bad_config(change, message):
+    with pytest.raises(ConfigError, match=message):
+        PPOConfig(**({"num_envs": 2, "episodes_per_rollout": 2} | change))
+
+
+def test_two_ranks_end_identical(tiny_run, tmp_path):
+    """torchrun with 2 processes (gloo) for 2 updates: the run checks that the ranks'
+    parameters and BatchNorm statistics agree at the end, and exits 0."""
+    from dataclasses import asdict
+
+    import yaml
+
+    _, config = tiny_run
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(asdict(config) | {"total_env_steps": 72}))
+    env = os.environ | {"OMP_NUM_THREADS": "1", "EVAR_COMPILE": "off"}
+    result = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node",
+                             "2", "-m", "evar.cli.main", "policy", "train", "--config",
+                             str(path), "--out", str(tmp_path / "run")], cwd=REPO, env=env,
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    meta = read_policy(tmp_path / "run" / "last.safetensors")[1]
+    assert meta["update"] == 2 and meta["env_steps"] == 72  # 2 ranks x 2 envs x 9 steps x 2
