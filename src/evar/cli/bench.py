@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from evar.cli.parsing import (
     add_compile_argument,
@@ -19,7 +20,7 @@ from evar.fileio import atomic_write_json, check_output_file
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``evar bench`` and its subcommands."""
     bench = subparsers.add_parser(
-        "bench", help="measure throughput (fusion, world, recognizer)",
+        "bench", help="measure throughput (fusion, world, recognizer, policy)",
         description="Throughput benchmarks. Each prints a table and, with --json, writes it.",
     )
     kinds = bench.add_subparsers(dest="bench_kind", metavar="KIND", required=True)
@@ -70,6 +71,23 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                             "moves and identical frames are counted (default 300)")
     world.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
     world.set_defaults(func=run_world)
+    policy = kinds.add_parser(
+        "policy", help="PPO env-steps/s (1 and 2 processes), learner vs sb3-contrib",
+        description=(
+            "Env-steps per second of the whole PPO training loop (collection, the "
+            "recognizer's reward and updates) with 1 and 2 processes, and of the learner "
+            "alone (a zero reward instead of the recognizer) beside sb3-contrib's "
+            "RecurrentPPO (MultiInputLstmPolicy) on the same environment, number of "
+            "environments, rollout length and input size (needs the dev extra)."),
+    )
+    policy.add_argument("--config", type=Path, default=Path("configs/policy/default.yaml"),
+                        help="policy config (default configs/policy/default.yaml)")
+    policy.add_argument("--updates", type=positive_int, default=3,
+                        help="timed updates per measurement (default 3)")
+    policy.add_argument("--one-process", action="store_true",
+                        help="skip the 2-process measurement")
+    policy.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
+    policy.set_defaults(func=run_policy)
     recognizer = kinds.add_parser(
         "recognizer", help="recognizer images/s (inference, training) vs plain torchvision",
         description=(
@@ -144,3 +162,19 @@ def run_recognizer(args: argparse.Namespace) -> int:
     if args.json:
         print(f"wrote {atomic_write_json(args.json, result)}")
     return 0
+
+
+def run_policy(args: argparse.Namespace) -> int:
+    """Run the policy benchmark."""
+    if args.json:
+        check_output_file(args.json)  # before the work
+    from evar.agents.ppo import load_ppo_config
+    from evar.bench.policy import bench_policy, format_policy
+
+    result = bench_policy(load_ppo_config(args.config), updates=args.updates,
+                          two_processes=not args.one_process)
+    print(format_policy(result))
+    if args.json:
+        print(f"wrote {atomic_write_json(args.json, result)}")
+    return 0
+

@@ -1,0 +1,185 @@
+"""``evar bench policy``: env-steps per second of PPO training, and of its learner alone next
+to sb3-contrib's RecurrentPPO on the same environment.
+
+(a) The whole training loop (collection, the recognizer's reward and PPO updates) with 1 and 2
+processes (DD-PPO over gloo). (b) The learner alone: the same environments and policy input
+with a zero reward instead of the recognizer, beside sb3-contrib's ``RecurrentPPO``
+(``MultiInputLstmPolicy``) given the same observation (the policy's 7-channel 64x80 input as
+an image), the same number of environments, rollout length and number of steps. sb3-contrib
+is a development dependency (the ``dev`` extra); the library never imports it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from evar.agents.policy_net import policy_inputs
+from evar.agents.ppo import PPOConfig, collect, make_training_env, ppo_update
+from evar.agents.rewards import RecognitionReward
+from evar.bench.machine import cpu_model
+from evar.recognition.precision import native_bf16
+
+
+class _ZeroPredictor:
+    """A recognizer stand-in: vacuous opinions (reward 0), at no cost."""
+
+    def __init__(self, num_classes: int = 27) -> None:
+        self.num_classes = num_classes
+
+    def __call__(self, images: np.ndarray, boxes: np.ndarray) -> dict[str, np.ndarray]:
+        count = len(images)
+        return {"belief": np.zeros((count, self.num_classes), np.float32),
+                "uncertainty": np.ones(count, np.float32)}
+
+
+def _loop_rate(config: PPOConfig, updates: int, rank: int = 0, world: int = 1, *,
+               learner_only: bool = False) -> float:
+    """Env-steps per second (this rank's) of ``updates`` collect + update rounds, after a
+    warm-up round (recognizer compilation, apartment builds)."""
+    from evar.agents.policy_net import PolicyNetwork
+
+    env = make_training_env(config, rank)
+    if learner_only:
+        env = RecognitionReward(env.env, _ZeroPredictor(), config.reward)  # type: ignore
+    net = PolicyNetwork(config.policy_config())
+    optimizer = torch.optim.Adam(net.parameters(), lr=config.lr, eps=config.adam_eps)
+    try:
+        for update in range(updates + 1):
+            if update == 1:
+                start = time.perf_counter()
+            rollout = collect(env, net, config, seed=update)
+            ppo_update(net, optimizer, rollout, config, update, world)
+        elapsed = time.perf_counter() - start
+    finally:
+        env.close()
+    return updates * config.steps_per_update / elapsed
+
+
+def _rank(rank: int, port: int, config: PPOConfig, updates: int, queue: Any) -> None:
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), RANK=str(rank),
+                      WORLD_SIZE="2")
+    torch.set_num_threads(1)
+    torch.distributed.init_process_group("gloo")
+    try:
+        queue.put(_loop_rate(config, updates, rank, 2))
+    finally:
+        torch.distributed.destroy_process_group()
+
+
+def _two_processes(config: PPOConfig, updates: int) -> float:
+    """Env-steps per second of the training loop over 2 DD-PPO processes (all ranks)."""
+    import multiprocessing
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    context = multiprocessing.get_context("spawn")
+    queue = context.Queue()
+    procs = [context.Process(target=_rank, args=(r, port, config, updates, queue))
+             for r in range(2)]
+    for proc in procs:
+        proc.start()
+    rates = [queue.get() for _ in procs]
+    for proc in procs:
+        proc.join()
+    return float(sum(rates))
+
+
+class PolicyObservation(gym.ObservationWrapper):
+    """The policy's own input as one image observation, for another library's learner:
+    ``image`` uint8[h, w, 7] (first view, current view, query mask)."""
+
+    def __init__(self, env: gym.Env, config: PPOConfig) -> None:
+        super().__init__(env)
+        self.policy = config.policy_config()
+        self.first: np.ndarray | None = None
+        self.observation_space = gym.spaces.Dict({"image": gym.spaces.Box(
+            0, 255, (self.policy.height, self.policy.width, 7), np.uint8)})
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Remember the first view."""
+        obs, info = self.env.reset(**kwargs)
+        self.first = obs["rgb"].copy()
+        return self.observation(obs), info
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, np.ndarray]:
+        """The 7 channels, scaled back to uint8."""
+        assert self.first is not None
+        x = policy_inputs(self.first[None], observation["rgb"][None],
+                          observation["query_box"][None], self.policy)[0]
+        return {"image": (x.permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)}
+
+
+def _sb3_rate(config: PPOConfig, updates: int) -> float:
+    """Env-steps per second of sb3-contrib's RecurrentPPO on the same env and input."""
+    from sb3_contrib import RecurrentPPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from evar.world.env import make_env
+
+    seed = config.seed * 1000
+
+    def factory(i: int) -> Any:
+        return lambda: PolicyObservation(make_env(split="train", height=config.height,
+                                                  width=config.width, seed=seed + i), config)
+
+    vec = DummyVecEnv([factory(i) for i in range(config.num_envs)])
+    steps = config.episodes_per_rollout * 9
+    model = RecurrentPPO("MultiInputLstmPolicy", vec, n_steps=steps,
+                         batch_size=steps * config.num_envs // config.minibatches,
+                         n_epochs=config.epochs, learning_rate=config.lr, gamma=config.gamma,
+                         gae_lambda=config.gae_lambda, clip_range=config.clip,
+                         ent_coef=config.entropy_coef, vf_coef=config.value_coef,
+                         device="cpu", seed=config.seed, verbose=0)
+    model.learn(steps * config.num_envs)  # warm-up
+    start = time.perf_counter()
+    model.learn(steps * config.num_envs * updates, reset_num_timesteps=False)
+    elapsed = time.perf_counter() - start
+    vec.close()
+    return updates * steps * config.num_envs / elapsed
+
+
+def bench_policy(config: PPOConfig, *, updates: int = 3, two_processes: bool = True
+                 ) -> dict[str, Any]:
+    """The rates of the module docstring for ``config`` (its vector setting is replaced by
+    in-process environments, as sb3's ``DummyVecEnv`` runs them)."""
+    config = dataclasses.replace(config, vector="sync")
+    result: dict[str, Any] = {
+        "benchmark": "policy", "cpu": cpu_model(), "bf16_native": native_bf16(),
+        "num_envs": config.num_envs, "rollout_steps": config.episodes_per_rollout * 9,
+        "height": config.height, "width": config.width,
+        "policy_input": [config.policy_height, config.policy_width], "updates": updates,
+        "env_steps_per_s": _loop_rate(config, updates),
+    }
+    if two_processes:
+        result["env_steps_per_s_2proc"] = _two_processes(config, updates)
+    result["learner_steps_per_s"] = _loop_rate(config, updates, learner_only=True)
+    result["sb3_env_steps_per_s"] = _sb3_rate(config, updates)
+    result["learner_ratio_to_sb3"] = result["learner_steps_per_s"] / result[
+        "sb3_env_steps_per_s"]
+    return result
+
+
+def format_policy(result: dict[str, Any]) -> str:
+    """Text summary of :func:`bench_policy`."""
+    lines = [f"policy bench, {result['cpu']}, native bf16: "
+             f"{'yes' if result['bf16_native'] else 'no'}; {result['num_envs']} envs, "
+             f"{result['rollout_steps']} steps per rollout, {result['height']}x"
+             f"{result['width']} frames, policy input {result['policy_input'][0]}x"
+             f"{result['policy_input'][1]}",
+             f"  training loop (collection + recognizer reward + updates): "
+             f"{result['env_steps_per_s']:.1f} env-steps/s in 1 process"
+             + (f", {result['env_steps_per_s_2proc']:.1f} in 2"
+                if "env_steps_per_s_2proc" in result else ""),
+             f"  learner alone (zero reward): {result['learner_steps_per_s']:.1f} /s; "
+             f"sb3-contrib RecurrentPPO on the same env: {result['sb3_env_steps_per_s']:.1f} /s "
+             f"(ratio {result['learner_ratio_to_sb3']:.2f})"]
+    return "\n".join(lines)
