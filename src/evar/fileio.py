@@ -139,3 +139,28 @@ def exclusive_lock(path: str | os.PathLike[str], *, what: str) -> Iterator[None]
     finally:
         handle.close()
 
+
+def read_safetensors(path: str | os.PathLike[str], what: str
+                     ) -> tuple[dict[str, Any], dict[str, str]]:
+    """The tensors and the raw string metadata of a ``.safetensors`` file; one
+    :class:`DataFileError` naming ``what`` (e.g. "checkpoint") for a missing or unreadable
+    file."""
+    import json
+
+    from safetensors import SafetensorError
+    from safetensors.torch import load
+
+    from evar.errors import DataFileError
+
+    target = Path(path)
+    if not target.is_file():
+        raise DataFileError(f"{target}: {what} does not exist")
+    raw = target.read_bytes()
+    try:
+        tensors = load(raw)
+        header = json.loads(raw[8:8 + int.from_bytes(raw[:8], "little")])
+    except (SafetensorError, ValueError, OverflowError) as error:
+        raise DataFileError(f"{target}: not a {what} ({error})") from None
+    metadata = header.get("__metadata__", {}) if isinstance(header, dict) else {}
+    return tensors, metadata
+

@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from evar.cli.main import main
 
 
@@ -23,6 +25,8 @@ def test_bench_world_json(tmp_path, capsys):
 
 def test_bench_world_refuses_zero_counts(tmp_path, capsys):
     out = tmp_path / "world.json"
-    assert main(["bench", "world", "--episodes", "0", "--json", str(out)]) == 2
-    assert "must be >= 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", "world", "--episodes", "0", "--json", str(out)])
+    assert exit_info.value.code == 2
+    assert "--episodes: expected an integer >= 1, got '0'" in capsys.readouterr().err
     assert not out.exists()

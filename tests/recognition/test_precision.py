@@ -41,3 +41,22 @@ def test_a_bad_override_is_a_config_error(monkeypatch):
     monkeypatch.setenv("EVAR_BF16", "maybe")
     with pytest.raises(ConfigError, match="EVAR_BF16='maybe'"):
         default_bf16()
+
+
+def test_compiled_kernels_are_cached_apart_per_isa(monkeypatch, tmp_path):
+    """A capped run's cached kernels crashed an uncapped run that loaded them: each cap gets
+    its own directory under torch's default, and a directory of the user's own is kept."""
+    from torch._inductor.runtime.cache_dir_utils import default_cache_dir
+
+    from evar.recognition.precision import isa_tag, isolate_kernel_cache
+
+    monkeypatch.delenv("TORCHINDUCTOR_CACHE_DIR", raising=False)
+    isolate_kernel_cache()
+    assert os.environ["TORCHINDUCTOR_CACHE_DIR"].endswith(f"evar-{isa_tag()}")
+    monkeypatch.setenv("TORCHINDUCTOR_CACHE_DIR", default_cache_dir())  # torch's own default
+    monkeypatch.setenv("ONEDNN_MAX_CPU_ISA", "AVX2")
+    isolate_kernel_cache()
+    assert os.environ["TORCHINDUCTOR_CACHE_DIR"].endswith("-onednn-AVX2")
+    monkeypatch.setenv("TORCHINDUCTOR_CACHE_DIR", str(tmp_path))
+    isolate_kernel_cache()
+    assert os.environ["TORCHINDUCTOR_CACHE_DIR"] == str(tmp_path)

@@ -17,7 +17,6 @@ exactly as the uninterrupted one.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import time
@@ -30,8 +29,6 @@ from typing import Any
 import numpy as np
 import torch
 import torch.distributed as dist
-import yaml
-from safetensors.torch import load as load_bytes
 from safetensors.torch import save as save_bytes
 from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
@@ -39,6 +36,7 @@ from tqdm import tqdm
 from evar import __version__
 from evar.agents.policy_net import START_ACTION, PolicyConfig, PolicyNetwork, policy_inputs
 from evar.agents.rewards import REWARDS, RecognitionReward
+from evar.configfile import load_yaml_config
 from evar.errors import (
     ConfigError,
     DataFileError,
@@ -46,7 +44,7 @@ from evar.errors import (
     check_field_types,
     require_fields,
 )
-from evar.fileio import atomic_write_bytes, atomic_write_json, file_sha256
+from evar.fileio import atomic_write_bytes, atomic_write_json, file_sha256, read_safetensors
 from evar.task import EPISODE_STEPS, GENERATOR_VERSION
 
 FORMAT = "evar-policy-1"
@@ -150,21 +148,8 @@ class PPOConfig:
 
 
 def load_ppo_config(path: str | Path, **overrides: Any) -> PPOConfig:
-    """Read a YAML file into a :class:`PPOConfig` (unknown keys and bad values are one
-    :class:`ConfigError` naming them)."""
-    path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text()) or {}
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: config file does not exist") from None
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML ({error})") from None
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: expected a mapping of config keys")
-    unknown = sorted(set(raw) - {f.name for f in dataclasses.fields(PPOConfig)})
-    if unknown:
-        raise ConfigError(f"{path}: unknown config key {unknown[0]!r}")
-    return PPOConfig(**(raw | {k: v for k, v in overrides.items() if v is not None}))
+    """Read a YAML file into a :class:`PPOConfig` (see :func:`load_yaml_config`)."""
+    return load_yaml_config(path, PPOConfig, **overrides)
 
 
 def compute_gae(rewards: np.ndarray, values: np.ndarray, terminated: np.ndarray,
@@ -373,13 +358,8 @@ def read_policy(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, An
     """Tensors and decoded metadata of a policy checkpoint; one :class:`DataFileError` for a
     file that is not one."""
     path = Path(path)
-    if not path.is_file():
-        raise DataFileError(f"{path}: policy checkpoint does not exist")
-    raw = path.read_bytes()
+    tensors, meta = read_safetensors(path, "policy checkpoint")
     try:
-        tensors = load_bytes(raw)
-        header = json.loads(raw[8:8 + int.from_bytes(raw[:8], "little")])
-        meta = header.get("__metadata__", {})
         if meta.get("format") != FORMAT:
             raise ValueError(f"format {meta.get('format')!r}")
         decoded = {k: json.loads(v) for k, v in meta.items()

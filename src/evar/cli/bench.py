@@ -127,11 +127,7 @@ def run_world(args: argparse.Namespace) -> int:
     if args.json:
         check_output_file(args.json)  # before the work
     from evar.bench.world import bench_world, format_world
-    from evar.errors import ConfigError
 
-    if min(args.episodes, args.apartments, args.resets, args.motion_episodes) < 1:
-        raise ConfigError("--episodes, --apartments, --resets and --motion-episodes must be "
-                          ">= 1")
     result = bench_world(seed=args.seed, height=args.height, width=args.width,
                          episodes=args.episodes, apartments=args.apartments,
                          resets=args.resets, motion_episodes=args.motion_episodes)

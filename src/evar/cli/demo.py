@@ -22,6 +22,19 @@ CLASSES = ("chair", "stool", "seating")
 
 SHIPPED_RECOGNIZERS = ("evidential", "softmax")
 DEMO_EPISODES = 600  # the first 20 test apartments; --full runs all 2,700
+LIGHT_DEMO_EPISODES = 240
+"""The first 8 test apartments: the demo's evaluation on a CPU without native bf16, where
+the recognizer runs in fp32 at about a seventh of the bf16 rate (docs/RESULTS.md)."""
+
+
+def demo_episodes() -> tuple[int, str]:
+    """How many test episodes the demo evaluates here, and why."""
+    from evar.recognition.precision import default_bf16
+
+    if default_bf16():
+        return DEMO_EPISODES, "20 apartments"
+    return LIGHT_DEMO_EPISODES, ("8 apartments: this CPU has no native bf16, so the "
+                                 "recognizer runs in fp32; --full evaluates all 2,700")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -31,7 +44,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "The main job: a worked fusion example; previews of the procedural world; every "
             f"agent (single-view, random, fixation) evaluated on the first {DEMO_EPISODES} "
-            "shipped test episodes (20 apartments; --full: all 2,700) with the shipped "
+            "shipped test episodes (20 apartments; on a CPU without native bf16 the first "
+            f"{LIGHT_DEMO_EPISODES}; --full: all 2,700) with the shipped "
             "evidential and softmax recognizers, Tables 1 and 2 printed; one hard episode "
             "with the recognizer's per-step and fused opinions and its filmstrip; and the "
             "HTML report written to OUT/report/index.html."),
@@ -105,9 +119,11 @@ def evaluate_agents(out: Path, *, full: bool, workers: int, seeds: list[int],
     from evar.fileio import atomic_write_json
 
     agents = agent_names(default_only=True)
-    limit = None if full else DEMO_EPISODES
-    print(f"== Evaluation: {'all' if full else f'the first {DEMO_EPISODES}'} test episodes, "
-          f"agents {', '.join(agents)}, seeds {','.join(map(str, seeds))} ==")
+    count, why = demo_episodes()
+    limit = None if full else count
+    scope = "all 2,700 test episodes" if full else f"the first {count} test episodes ({why})"
+    print(f"== Evaluation: {scope}, agents {', '.join(agents)}, seeds "
+          f"{','.join(map(str, seeds))} ==")
     start = time.perf_counter()
     results = out / ("results-full.json" if full else "results.json")
     checkpoints = [recognizer_checkpoint(name) for name in SHIPPED_RECOGNIZERS]

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from evar.agents.heuristics import SingleViewAgent
 from evar.agents.loop import run_episodes
@@ -30,9 +31,11 @@ def first_view_features(episodes: Sequence[Episode], height: int, width: int, *,
     float64[N, 6] (mean and standard deviation of R, G, B over the target's visible pixels,
     in [0, 1]) and ``labels`` int64[N]."""
     boxes, colours = [], []
+    bar = tqdm(total=len(episodes), desc="first views", unit="ep", disable=not progress)
     for start in range(0, len(episodes), CHUNK):
         rollout = run_episodes(episodes[start:start + CHUNK], SingleViewAgent(), height=height,
-                               width=width, record_masks=True, progress=progress)
+                               width=width, record_masks=True)
+        bar.update(len(rollout.episode_ids))
         assert rollout.masks is not None
         x0, y0, x1, y1 = rollout.boxes[:, 0].astype(np.float64).T
         boxes.append(np.stack([(x0 + x1) / 2 / width, (y0 + y1) / 2 / height,
@@ -43,6 +46,7 @@ def first_view_features(episodes: Sequence[Episode], height: int, width: int, *,
                 colours.append(np.zeros(6))
             else:
                 colours.append(np.concatenate([pixels.mean(0), pixels.std(0)]))
+    bar.close()
     return {"box": np.concatenate(boxes) if boxes else np.zeros((0, 4)),
             "colour": np.array(colours).reshape(-1, 6),
             "labels": np.array([e.target_category_index for e in episodes], np.int64)}

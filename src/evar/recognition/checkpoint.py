@@ -15,13 +15,11 @@ from typing import Any
 
 import torch
 import torchvision
-from safetensors import SafetensorError
-from safetensors.torch import load as load_bytes
 from safetensors.torch import save as save_bytes
 
 from evar import __version__
 from evar.errors import DataFileError, EvarError
-from evar.fileio import atomic_write_bytes
+from evar.fileio import atomic_write_bytes, read_safetensors
 from evar.recognition.model import QueryBoxRecognizer, RecognizerConfig, build_recognizer
 from evar.task import CATEGORIES, GENERATOR_VERSION
 
@@ -67,17 +65,7 @@ def read_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str
     Raises:
         DataFileError: if the file is missing, not safetensors, or not an evar checkpoint.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise DataFileError(f"{path}: checkpoint does not exist")
-    raw = path.read_bytes()
-    try:
-        tensors = load_bytes(raw)
-        header_len = int.from_bytes(raw[:8], "little")
-        header = json.loads(raw[8:8 + header_len])
-    except (SafetensorError, ValueError, json.JSONDecodeError, OverflowError) as error:
-        raise DataFileError(f"{path}: not a checkpoint ({error})") from None
-    metadata = header.get("__metadata__", {})
+    tensors, metadata = read_safetensors(path, "checkpoint")
     if metadata.get("format") != FORMAT:
         raise DataFileError(f"{path}: not an evar recognizer checkpoint (format "
                             f"{metadata.get('format')!r})")

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import difflib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from evar.configfile import load_yaml_config
 from evar.errors import ConfigError, check_field_types, require_fields
 from evar.recognition.model import BACKBONES, HEADS, INPUTS
 
@@ -102,28 +100,5 @@ class TrainConfig:
 
 
 def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:
-    """Read a YAML file into a :class:`TrainConfig`; unknown keys name the closest valid one.
-
-    Raises:
-        ConfigError: for a missing or unreadable file, an unknown key or a bad value.
-    """
-    path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text()) or {}
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: config file does not exist") from None
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML ({error})") from None
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: expected a mapping of config keys")
-    valid = [f.name for f in fields(TrainConfig)]
-    for key in raw:
-        if key not in valid:
-            close = difflib.get_close_matches(str(key), valid, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ConfigError(f"{path}: unknown config key {key!r}{hint}")
-    raw.update({k: v for k, v in overrides.items() if v is not None})
-    try:
-        return TrainConfig(**raw)
-    except TypeError as error:
-        raise ConfigError(f"{path}: {error}") from None
+    """Read a YAML file into a :class:`TrainConfig` (see :func:`load_yaml_config`)."""
+    return load_yaml_config(path, TrainConfig, **overrides)

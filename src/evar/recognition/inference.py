@@ -23,7 +23,7 @@ from torch._inductor import config as inductor_config
 
 from evar.errors import ConfigError
 from evar.recognition.model import QueryBoxRecognizer, RecognizerOutput
-from evar.recognition.precision import default_bf16
+from evar.recognition.precision import default_bf16, isolate_kernel_cache
 
 CompileMode = Literal["auto", "on", "off"]
 COMPILE_MODES: tuple[str, ...] = ("auto", "on", "off")
@@ -73,8 +73,10 @@ class Predictor:
         self._eager = net.to(memory_format=torch.channels_last) if channels_last else net
         # weights are frozen into the graph (oneDNN prepacks them): read by Dynamo from the
         # global Inductor config at trace time, so it is patched around each call
-        self._compiled = (torch.compile(self._eager, dynamic=False)
-                          if resolve_compile(compile) else None)
+        compiled = resolve_compile(compile)
+        if compiled:
+            isolate_kernel_cache()
+        self._compiled = torch.compile(self._eager, dynamic=False) if compiled else None
         self._verified = False  # set once a compiled batch has run
 
     @property

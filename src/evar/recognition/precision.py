@@ -38,3 +38,26 @@ def default_bf16() -> bool:
     if mode not in ("auto", "on", "off"):
         raise ConfigError(f"{PRECISION_ENV}={mode!r}: expected auto, on or off")
     return native_bf16() if mode == "auto" else mode == "on"
+
+
+def isa_tag() -> str:
+    """The instruction sets torch and oneDNN may use here, e.g. ``AVX512`` or
+    ``AVX2-onednn-AVX2`` (a name for caches of compiled kernels)."""
+    tag = torch.backends.cpu.get_cpu_capability()
+    onednn = os.environ.get("ONEDNN_MAX_CPU_ISA", "").strip().upper()
+    return f"{tag}-onednn-{onednn}" if onednn else tag
+
+
+def isolate_kernel_cache() -> None:
+    """Keep ``torch.compile``'s cached kernels apart per instruction-set cap (under
+    Inductor's default directory, ``evar-<isa_tag()>``): kernels cached by a run under
+    ``ATEN_CPU_CAPABILITY=avx2`` corrupted the heap of a later uncapped run that loaded them.
+    A ``$TORCHINDUCTOR_CACHE_DIR`` of the user's own is left alone (torch sets the variable
+    to its default on import; that default is replaced)."""
+    from torch._inductor.runtime.cache_dir_utils import default_cache_dir
+
+    default = os.path.abspath(default_cache_dir())
+    current = os.environ.get("TORCHINDUCTOR_CACHE_DIR")
+    if current is None or os.path.abspath(current) == default:
+        os.environ["TORCHINDUCTOR_CACHE_DIR"] = os.path.join(default, f"evar-{isa_tag()}")
+
