@@ -36,8 +36,11 @@ def test_signal_stops_the_command_and_its_workers(tmp_path, command, sig, code):
     out = tmp_path / "eval.json"
     argv = (["eval", "--agents", "fixation", "--limit", "120", "--workers", "2", "--json",
              str(out)] if command == "eval" else ["demo", "--out", str(tmp_path)])
+    # a shell's background job (CI's, say) starts with SIGINT ignored, which Python keeps;
+    # give the command the SIGINT of an interactive Ctrl-C
     proc = subprocess.Popen([sys.executable, "-m", "evar.cli.main", *argv], cwd=REPO, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while len(_marked(marker)) < 3 and time.monotonic() < deadline:  # parent + 2 workers
         time.sleep(0.2)
