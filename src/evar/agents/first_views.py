@@ -5,15 +5,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from evar.agents.heuristics import SingleViewAgent
 from evar.agents.loop import run_episodes
 from evar.fileio import atomic_write_npz
-from evar.recognition.config import TrainConfig
-from evar.recognition.train import ValViews
 from evar.world.episodes.records import Episode, load_episodes
+
+if TYPE_CHECKING:  # the training module (TensorBoard and all) is not needed to render views
+    from evar.recognition.config import TrainConfig
+    from evar.recognition.train import ValViews
 
 
 def render_first_views(episodes: Sequence[Episode], height: int, width: int, *,

@@ -56,11 +56,12 @@ class PolicyAgent(Agent):
         """One policy step for every environment."""
         memory = state.memory
         rgb = np.asarray(observations["rgb"])
-        fresh = torch.from_numpy(np.asarray(done, bool))
+        starts = np.asarray(done, bool)
+        fresh = torch.from_numpy(starts)
         if memory["first"] is None:
             memory["first"] = rgb.copy()
         else:
-            memory["first"][np.asarray(done, bool)] = rgb[np.asarray(done, bool)]
+            memory["first"][starts] = rgb[starts]
         memory["previous"] = torch.where(fresh, START_ACTION, memory["previous"])
         x = policy_inputs(memory["first"], rgb, np.asarray(observations["query_box"]),
                           self.net.config)

@@ -18,7 +18,6 @@ exactly as the uninterrupted one.
 from __future__ import annotations
 
 import json
-import os
 import time
 import zlib
 from collections.abc import Callable
@@ -37,6 +36,7 @@ from evar import __version__
 from evar.agents.policy_net import START_ACTION, PolicyConfig, PolicyNetwork, policy_inputs
 from evar.agents.rewards import REWARDS, RecognitionReward
 from evar.configfile import load_yaml_config
+from evar.distributed import rank_and_world
 from evar.errors import (
     ConfigError,
     DataFileError,
@@ -194,13 +194,6 @@ class Rollout:
     rewards: np.ndarray
     terminated: np.ndarray
     belief_true: np.ndarray
-
-
-def _distributed() -> tuple[int, int]:
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    if world > 1 and not dist.is_initialized():
-        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
-    return (dist.get_rank(), world) if world > 1 else (0, 1)
 
 
 def _update_seed(config: PPOConfig, rank: int, update: int) -> int:
@@ -488,7 +481,7 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     Returns the updates, env steps and history of the run.
     """
     out = Path(out)
-    rank, world = _distributed()
+    rank, world = rank_and_world()
     if config.threads:
         torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)

@@ -8,7 +8,6 @@ checkpoint continues exactly as if it had never stopped.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict
@@ -22,6 +21,7 @@ import torch.nn.functional as F
 from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
 
+from evar.distributed import rank_and_world
 from evar.errors import ConfigError
 from evar.evidence import edl_loss
 from evar.fileio import atomic_write_json
@@ -108,13 +108,6 @@ def loss_fn(model: QueryBoxRecognizer, logits: torch.Tensor, labels: torch.Tenso
         return F.cross_entropy(logits, labels)
     return edl_loss(logits, labels, iteration, annealing_steps=config.kl_annealing_steps,
                     clamp=config.evidence_clamp)
-
-
-def _distributed() -> tuple[int, int]:
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    if world > 1 and not dist.is_initialized():
-        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
-    return (dist.get_rank(), world) if world > 1 else (0, 1)
 
 
 def build_training(config: TrainConfig) -> tuple[QueryBoxRecognizer, torch.optim.SGD, Any]:
@@ -213,7 +206,7 @@ def train(config: TrainConfig, out: str | Path, *, val_views: ValViews | None = 
     ``val_views`` gives the views validated on every ``eval_every`` iterations (into
     ``history.json`` and TensorBoard); without it nothing is validated."""
     out = Path(out)
-    rank, world = _distributed()
+    rank, world = rank_and_world()
     if config.batch_size % world:
         raise ConfigError(f"batch_size {config.batch_size} must divide by {world} processes")
     if config.threads:
