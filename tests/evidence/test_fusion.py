@@ -11,6 +11,8 @@ from evar.evidence import (
     FusionRule,
     Opinion,
     RunningFusion,
+    bind_fusion,
+    discount,
     ds_combine,
     fuse,
     opinion,
@@ -205,7 +207,8 @@ def test_none_is_the_identity_on_each_step():
 
 def test_unknown_rule_and_bad_shapes():
     b, u = _steps()
-    with pytest.raises(UnknownNameError, match="valid: ds, max, last, average, vote, none"):
+    with pytest.raises(UnknownNameError,
+                       match="valid: ds, max, last, average, vote, none, sl_average, ds_disc"):
         fuse(b, u, "mean")
     with pytest.raises(ValueError, match="uncertainties must be shaped"):
         fuse(b, u[:, :, None], "ds")
@@ -213,3 +216,97 @@ def test_unknown_rule_and_bad_shapes():
         RunningFusion("nope")
     with pytest.raises(ValueError, match="before any update"):
         _ = RunningFusion("ds").value
+
+
+def test_discount_hand_computed_and_equal_to_scaled_evidence():
+    # evidence (2, 0, 1), K = 3: S = 6, b = (1/3, 0, 1/6), u = 1/2; w = 1/2 gives evidence
+    # (1, 0, 1/2), S = 4.5: b = (2/9, 0, 1/9), u = 2/3 (D = 1/2 * 1/2 + 1/2 = 3/4)
+    b, u = opinion(torch.tensor([2.0, 0.0, 1.0], dtype=F64))
+    d = discount(b, u, 0.5)
+    torch.testing.assert_close(d.belief, torch.tensor([2 / 9, 0.0, 1 / 9], dtype=F64))
+    assert float(d.uncertainty) == pytest.approx(2 / 3, abs=1e-15)
+    for prior in (1.0, 0.1):  # the prior weight cancels
+        e = torch.tensor([5.0, 1.0, 0.5], dtype=F64)
+        scaled = opinion(0.3 * e, prior_weight=prior)
+        torch.testing.assert_close(tuple(discount(*opinion(e, prior_weight=prior), 0.3)),
+                                   tuple(scaled))
+    dogmatic = discount(torch.tensor([0.2, 0.8], dtype=F64), torch.tensor(0.0, dtype=F64), 0.1)
+    torch.testing.assert_close(dogmatic.belief, torch.tensor([0.2, 0.8], dtype=F64))
+    for bad in (0.0, -0.5, 1.5):
+        with pytest.raises(ValueError, match=r"w must be in \(0, 1\]"):
+            discount(b, u, bad)
+
+
+@given(st.lists(raw_opinions(), min_size=1, max_size=8))
+@settings(max_examples=40)
+def test_discount_w1_equals_ds(steps):
+    b = torch.stack([s[0] for s in steps]).unsqueeze(1)
+    u = torch.stack([s[1] for s in steps]).unsqueeze(1)
+    ds, discounted = fuse(b, u, "ds"), fuse(b, u, "ds_discount", {"w": 1.0})
+    torch.testing.assert_close(discounted.belief, ds.belief, atol=1e-12, rtol=0)
+    torch.testing.assert_close(discounted.uncertainty, ds.uncertainty, atol=1e-12, rtol=0)
+
+
+@given(st.lists(evidence(), min_size=2, max_size=8), st.floats(0.05, 0.95))
+@settings(max_examples=40)
+def test_discounting_keeps_more_uncertainty_than_ds(steps, w):
+    b, u = opinion(torch.stack(steps))
+    discounted = fuse(b, u, "ds_discount", {"w": w})
+    assert float(discounted.uncertainty) >= float(fuse(b, u, "ds").uncertainty) - 1e-12
+    assert float(discounted.belief.sum() + discounted.uncertainty) == pytest.approx(1.0)
+
+
+def test_sl_average_hand_computed():
+    # evidence (2, 0, 1) and (4, 2, 0) average to (3, 1, 0.5): S = 7.5, u = 0.4
+    e = torch.tensor([[2.0, 0.0, 1.0], [4.0, 2.0, 0.0]], dtype=F64)
+    b, u = opinion(e)
+    fused = fuse(b, u, "sl_average")
+    torch.testing.assert_close(fused.belief, torch.tensor([0.4, 2 / 15, 1 / 15], dtype=F64))
+    assert float(fused.uncertainty) == pytest.approx(0.4, abs=1e-15)
+    # Josang's two-source form: b = (b_A u_B + b_B u_A) / (u_A + u_B), u = 2 u_A u_B / (...)
+    ua, ub = u
+    torch.testing.assert_close(fused.belief, (b[0] * ub + b[1] * ua) / (ua + ub))
+    # dogmatic opinions dominate, and are averaged among themselves
+    bd = torch.tensor([[0.5, 0.2, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], dtype=F64)
+    ud = torch.tensor([0.3, 0.0, 0.0], dtype=F64)
+    dogma = fuse(bd, ud, "sl_average")
+    torch.testing.assert_close(dogma.belief, torch.tensor([0.5, 0.0, 0.5], dtype=F64))
+    assert float(dogma.uncertainty) == 0.0
+
+
+@given(evidence(), st.integers(1, 10))
+@settings(max_examples=40)
+def test_sl_average_of_identical_opinions_is_that_opinion(e, steps):
+    b, u = opinion(e)
+    fused = fuse(b.expand(steps, -1), u.expand(steps), "sl_average")
+    torch.testing.assert_close(fused.belief, b, atol=1e-12, rtol=1e-12)
+    torch.testing.assert_close(fused.uncertainty, u, atol=1e-12, rtol=1e-12)
+
+
+@given(st.lists(raw_opinions(), min_size=1, max_size=8), st.permutations(range(8)))
+@settings(max_examples=40)
+def test_sl_average_is_valid_order_invariant_and_between_the_steps(steps, order):
+    b = torch.stack([s[0] for s in steps])
+    u = torch.stack([s[1] for s in steps])
+    fused = fuse(b, u, "sl_average")
+    assert float(fused.belief.sum() + fused.uncertainty) == pytest.approx(1.0, abs=1e-9)
+    assert float(fused.belief.min()) >= 0 and 0 <= float(fused.uncertainty) <= 1
+    assert float(u.min()) - 1e-12 <= float(fused.uncertainty) <= float(u.max()) + 1e-12
+    index = [i for i in order if i < len(steps)]
+    permuted = fuse(b[index], u[index], "sl_average")
+    torch.testing.assert_close(permuted.belief, fused.belief, atol=1e-9, rtol=1e-9)
+
+
+def test_rule_parameters_are_checked():
+    b, u = _steps()
+    with pytest.raises(ValueError, match="takes no parameter 'w'"):
+        fuse(b, u, "ds", {"w": 0.5})
+    with pytest.raises(ValueError, match="takes no parameter 'v'"):
+        RunningFusion("ds_discount", {"v": 0.5})
+    with pytest.raises(ValueError, match=r"w must be in \(0, 1\]"):
+        fuse(b, u, "ds_discount", {"w": 2.0})
+    assert bind_fusion("ds") is FUSION_RULES["ds"]
+    running = RunningFusion("ds_discount", {"w": 0.5})
+    for t in range(b.shape[0]):
+        online = running.update(b[t], u[t])
+    torch.testing.assert_close(tuple(online), tuple(fuse(b, u, "ds_discount", {"w": 0.5})))

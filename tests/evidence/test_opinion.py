@@ -3,7 +3,7 @@ import torch
 from hypothesis import given
 from hypothesis import strategies as st
 
-from evar.evidence import opinion, vacuous_opinion
+from evar.evidence import opinion, projected_probability, vacuous_opinion
 from tests.evidence.strategies import evidence
 
 
@@ -46,3 +46,15 @@ def test_vacuous_opinion():
     b, u = vacuous_opinion((2,), 27, dtype=torch.float64)
     assert b.shape == (2, 27) and b.dtype == torch.float64
     assert torch.all(u == 1)
+
+
+def test_prior_weight_hand_computed_and_projected_probability():
+    # e = (2, 0, 1), lambda = 1/2: S = 3 + 3/2 -> b = (4/9, 0, 2/9), u = lambda K / S = 1/3;
+    # b + u / K = (5/9, 1/9, 1/3) = (e + lambda) / S
+    b, u = opinion(torch.tensor([2.0, 0.0, 1.0], dtype=torch.float64), prior_weight=0.5)
+    torch.testing.assert_close(b, torch.tensor([4 / 9, 0.0, 2 / 9], dtype=torch.float64))
+    assert abs(float(u) - 1 / 3) < 1e-12
+    torch.testing.assert_close(projected_probability(b, u),
+                               torch.tensor([5 / 9, 1 / 9, 1 / 3], dtype=torch.float64))
+    with pytest.raises(ValueError, match="prior_weight must be > 0"):
+        opinion(torch.ones(3), prior_weight=0.0)

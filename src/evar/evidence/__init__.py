@@ -9,28 +9,40 @@ from evar.evidence.fusion import (
     FUSION_RULES,
     FusionRule,
     RunningFusion,
+    bind_fusion,
+    discount,
     ds_combine,
     fuse,
     fusion_rule,
     register_fusion,
 )
-from evar.evidence.loss import EDL_ACTIVATIONS, edl_loss, evidence_from_logits, kl_to_uniform
-from evar.evidence.opinion import Opinion, opinion, vacuous_opinion
+from evar.evidence.loss import (
+    EDL_ACTIVATIONS,
+    EDL_FITS,
+    edl_loss,
+    evidence_from_logits,
+    kl_to_prior,
+)
+from evar.evidence.opinion import Opinion, opinion, projected_probability, vacuous_opinion
 
 __all__ = [
     "DEFAULT_FUSIONS",
     "EDL_ACTIVATIONS",
+    "EDL_FITS",
     "FUSION_RULES",
     "FusionRule",
     "Opinion",
     "RunningFusion",
+    "bind_fusion",
+    "discount",
     "ds_combine",
     "edl_loss",
     "evidence_from_logits",
     "fuse",
     "fusion_rule",
-    "kl_to_uniform",
+    "kl_to_prior",
     "opinion",
+    "projected_probability",
     "register_fusion",
     "vacuous_opinion",
 ]

@@ -1,16 +1,19 @@
-"""Fusing per-step opinions: the reduced Dempster-Shafer rule (paper Eq. 4) and Table 2's rules.
+"""Fusing per-step opinions: the reduced Dempster-Shafer rule (paper Eq. 4), Table 2's rules
+and two rules for correlated views (averaging belief fusion, ds on discounted opinions).
 
 All rules are late fusion: they take the per-step opinions of one rollout, so a single rollout
 serves every rule. Every rule is an online fold, registered once in :data:`FUSION_RULES`:
 ``start`` makes a state from the first step's opinion, ``update`` adds a step, ``read`` gives
 the fused opinion. :func:`fuse` (all steps at once) and :class:`RunningFusion` (one step at a
-time) both run that fold, so a rule is written in one place.
+time) both run that fold, so a rule is written in one place. A rule may take numeric
+parameters (``ds_discount``'s ``w``), passed to ``start`` and ``update`` as keywords.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+import functools
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import torch
@@ -54,6 +57,25 @@ def ds_combine(belief_a: Tensor, unc_a: Tensor, belief_b: Tensor, unc_b: Tensor)
     return Opinion(belief, uncertainty)
 
 
+def discount(belief: Tensor, uncertainty: Tensor, w: float) -> Opinion:
+    """The opinion of the same evidence scaled by ``w`` in (0, 1].
+
+    With ``e`` the evidence behind ``(b, u)`` and ``W`` its prior weight (``S = sum e + W``),
+    the evidence ``w e`` gives ``b' = w b / D`` and ``u' = u / D`` with ``D = w (1 - u) + u``:
+    ``W`` and K cancel, so the records' opinions suffice. ``w = 1`` is the identity; a
+    dogmatic opinion (``u = 0``, e.g. softmax) is unchanged; smaller ``w`` moves the opinion
+    towards vacuous. Unlike subjective logic's trust discounting (``b' = w b``), it keeps the
+    ratios of the beliefs.
+
+    Raises:
+        ValueError: if ``w`` is not in (0, 1].
+    """
+    if not 0 < w <= 1:
+        raise ValueError(f"the discount factor w must be in (0, 1], got {w}")
+    scale = w * (1 - uncertainty) + uncertainty
+    return Opinion(w * belief / scale.unsqueeze(-1), uncertainty / scale)
+
+
 def _check_steps(beliefs: Tensor, uncertainties: Tensor) -> None:
     if beliefs.ndim < 2:
         raise ValueError(f"beliefs must be [T, ..., K], got shape {tuple(beliefs.shape)}")
@@ -79,19 +101,24 @@ class FusionRule:
         update: ``(state, belief, unc) -> state`` adding one step.
         read: ``state -> Opinion``, the opinion fused so far.
         summary: one line for ``--help`` and the docs.
+        defaults: the rule's numeric parameters and their default values; ``start`` and
+            ``update`` take them as keywords.
     """
 
-    start: Callable[[Tensor, Tensor], State]
-    update: Callable[[State, Tensor, Tensor], State]
+    start: Callable[..., State]
+    update: Callable[..., State]
     read: Callable[[State], Opinion]
     summary: str
+    defaults: Mapping[str, float] = field(default_factory=dict)
 
 
 FUSION_RULES: dict[str, FusionRule] = {}
 """The registry of fusion rules: name -> :class:`FusionRule`, in registration order."""
 
-DEFAULT_FUSIONS: tuple[str, ...] = ("ds", "max", "last", "average", "vote")
-"""The rules ``evar eval`` derives by default (the paper's Table 2)."""
+DEFAULT_FUSIONS: tuple[str, ...] = ("ds", "max", "last", "average", "vote", "sl_average",
+                                     "ds_discount")
+"""The rules ``evar eval`` derives by default: the paper's Table 2, then the two rules for
+correlated views."""
 
 
 def register_fusion(name: str, rule: FusionRule) -> FusionRule:
@@ -108,6 +135,27 @@ def fusion_rule(name: str) -> FusionRule:
         return FUSION_RULES[name]
     except KeyError:
         raise UnknownNameError("fusion rule", name, list(FUSION_RULES)) from None
+
+
+def bind_fusion(name: str, params: Mapping[str, float] | None = None) -> FusionRule:
+    """The rule ``name`` with its parameters fixed: ``params`` over the rule's defaults.
+
+    Raises:
+        UnknownNameError: for an unknown rule.
+        ValueError: for a parameter the rule does not take.
+    """
+    rule = fusion_rule(name)
+    params = dict(params or {})
+    unknown = sorted(set(params) - set(rule.defaults))
+    if unknown:
+        takes = ", ".join(rule.defaults) or "none"
+        raise ValueError(f"fusion rule {name!r} takes no parameter {unknown[0]!r} "
+                         f"(parameters: {takes})")
+    if not rule.defaults:
+        return rule
+    values = {**rule.defaults, **params}
+    return FusionRule(functools.partial(rule.start, **values),
+                      functools.partial(rule.update, **values), rule.read, rule.summary)
 
 
 def _as_opinion(belief: Tensor, uncertainty: Tensor) -> Opinion:
@@ -183,6 +231,52 @@ def _vote_read(state: dict[str, Tensor]) -> Opinion:
     return Opinion(summed / count, unc / count.squeeze(-1))
 
 
+def _discounted_start(belief: Tensor, uncertainty: Tensor, *, w: float) -> Opinion:
+    return discount(belief, uncertainty, w)
+
+
+def _discounted_update(state: Opinion, belief: Tensor, uncertainty: Tensor, *, w: float
+                       ) -> Opinion:
+    return ds_combine(state.belief, state.uncertainty, *discount(belief, uncertainty, w))
+
+
+def _abf_start(belief: Tensor, uncertainty: Tensor) -> dict[str, Tensor]:
+    dogmatic = uncertainty < torch.finfo(uncertainty.dtype).tiny
+    return {"belief": belief, "unc": torch.where(dogmatic, 0.0, uncertainty),
+            "steps": torch.ones_like(uncertainty), "dogmatic": dogmatic.to(uncertainty.dtype)}
+
+
+def _abf_update(state: dict[str, Tensor], belief: Tensor, uncertainty: Tensor
+                ) -> dict[str, Tensor]:
+    """Averaging belief fusion of the ``n`` steps so far (fused ``b_n, u_n``) with one more.
+
+    Over steps ``i``: ``b = sum(b_i / u_i) / sum(1 / u_i)`` and ``u = n / sum(1 / u_i)`` (the
+    evidence averaged), here as ``b = (n b_n u + b u_n) / (n u + u_n)`` and
+    ``u = (n + 1) u_n u / (n u + u_n)``, which never divide by a small u. Dogmatic opinions
+    (u = 0) are the limit: once one is seen, the fused opinion is the mean of the dogmatic
+    ones and u = 0.
+    """
+    n, b_n, u_n, d = state["steps"], state["belief"], state["unc"], state["dogmatic"]
+    new_dogmatic = uncertainty < torch.finfo(uncertainty.dtype).tiny
+    old_dogmatic = d > 0
+    both_open = ~new_dogmatic & ~old_dogmatic
+    denom = torch.where(both_open, n * uncertainty + u_n, torch.ones_like(u_n))
+    open_belief = (n.unsqueeze(-1) * b_n * uncertainty.unsqueeze(-1)
+                   + belief * u_n.unsqueeze(-1)) / denom.unsqueeze(-1)
+    open_unc = u_n * ((n + 1) * uncertainty / denom)
+    dogmatic_belief = (d.unsqueeze(-1) * b_n + belief) / (d + 1).unsqueeze(-1)
+    fused_belief = torch.where(both_open.unsqueeze(-1), open_belief,
+                               torch.where(new_dogmatic.unsqueeze(-1),
+                                           torch.where(old_dogmatic.unsqueeze(-1),
+                                                       dogmatic_belief, belief), b_n))
+    return {"belief": fused_belief, "unc": torch.where(both_open, open_unc, 0.0),
+            "steps": n + 1, "dogmatic": d + new_dogmatic.to(d.dtype)}
+
+
+def _abf_read(state: dict[str, Tensor]) -> Opinion:
+    return Opinion(state["belief"], state["unc"])
+
+
 register_fusion("ds", FusionRule(_as_opinion, _ds_update, _identity,
                                  "reduced Dempster-Shafer combination (paper Eq. 4)"))
 register_fusion("max", FusionRule(_as_opinion, _max_update, _identity,
@@ -196,26 +290,38 @@ register_fusion("vote", FusionRule(_vote_start, _vote_update, _vote_read,
 register_fusion("none", FusionRule(_as_opinion, _replace, _identity,
                                    "identity: the recognizer's own output at step t (for "
                                    "recognizers that fuse features over steps)"))
+register_fusion("sl_average", FusionRule(_abf_start, _abf_update, _abf_read,
+                                         "averaging belief fusion (subjective logic): the "
+                                         "steps' evidence averaged, not summed"))
+register_fusion("ds_discount", FusionRule(_discounted_start, _discounted_update, _identity,
+                                          "ds on the steps' opinions with their evidence "
+                                          "scaled by w (chosen on val rollouts)",
+                                          defaults={"w": 1.0}))
 
 
-def fuse(beliefs: Tensor, uncertainties: Tensor, rule: str = "ds") -> Opinion:
+def fuse(beliefs: Tensor, uncertainties: Tensor, rule: str = "ds",
+         params: Mapping[str, float] | None = None) -> Opinion:
     """Fuse T per-step opinions into one by folding ``rule`` over the steps.
 
     Rules: ``ds`` folds :func:`ds_combine` over the steps (order-invariant); ``max`` takes the
     single step whose top belief is highest; ``last`` the final step; ``average`` the mean of the
     per-step opinions; ``vote`` the majority class of the per-step argmaxes (ties broken by the
     summed belief) and returns the mean opinion of the steps that voted for it; ``none`` is the
-    identity on the last step's output.
+    identity on the last step's output; ``sl_average`` is subjective logic's averaging belief
+    fusion (the steps' evidence averaged: identical opinions fuse to themselves, for views
+    that are not independent); ``ds_discount`` is ``ds`` on each step's opinion discounted by
+    ``params["w"]`` (:func:`discount`; w = 1 is ``ds``).
 
     Args:
         beliefs: Tensor[T, ..., K].
         uncertainties: Tensor[T, ...].
         rule: a name in :data:`FUSION_RULES`.
+        params: the rule's parameters (see :func:`bind_fusion`).
 
     Returns:
         ``Opinion(belief[..., K], uncertainty[...])``.
     """
-    fold = fusion_rule(rule)
+    fold = bind_fusion(rule, params)
     _check_steps(beliefs, uncertainties)
     state = fold.start(beliefs[0], uncertainties[0])
     for step in range(1, beliefs.shape[0]):
@@ -226,14 +332,14 @@ def fuse(beliefs: Tensor, uncertainties: Tensor, rule: str = "ds") -> Opinion:
 class RunningFusion:
     """Online form of :func:`fuse`: feed one step at a time, read the fused opinion any time.
 
-    ``RunningFusion(rule)``; ``update(belief[..., K], unc[...])`` returns the opinion fused over
-    all steps so far, equal to ``fuse(stack(steps), rule)``. State is O(batch * K) except for
-    ``vote``, which keeps per-class sums (O(batch * K * K)).
+    ``RunningFusion(rule, params)``; ``update(belief[..., K], unc[...])`` returns the opinion
+    fused over all steps so far, equal to ``fuse(stack(steps), rule, params)``. State is
+    O(batch * K) except for ``vote``, which keeps per-class sums (O(batch * K * K)).
     """
 
-    def __init__(self, rule: str = "ds") -> None:
+    def __init__(self, rule: str = "ds", params: Mapping[str, float] | None = None) -> None:
         self.rule = rule
-        self._fold = fusion_rule(rule)  # validates early
+        self._fold = bind_fusion(rule, params)  # validates early
         self.reset()
 
     def reset(self) -> None:

@@ -1,4 +1,5 @@
-"""Evidential deep learning loss (paper Eq. 6-8; Sensoy et al. 2018, log form)."""
+"""Evidential deep learning losses: the paper's (Eq. 6-8; Sensoy et al. 2018, log form) and
+its variants (KL off, Pandey & Yu's zero-evidence correction, R-EDL)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ from evar.errors import UnknownNameError
 
 Activation = Literal["exp", "softplus", "relu", "none"]
 EDL_ACTIVATIONS: tuple[str, ...] = ("exp", "softplus", "relu", "none")
+EDL_FITS: tuple[str, ...] = ("log", "redl")
+"""The fit terms of :func:`edl_loss`: ``log`` (the paper's) and ``redl`` (R-EDL)."""
 
 
 def evidence_from_logits(
@@ -42,15 +45,19 @@ def evidence_from_logits(
     raise UnknownNameError("evidence activation", activation, EDL_ACTIVATIONS)
 
 
-def kl_to_uniform(alpha: Tensor) -> Tensor:
-    """``KL(Dir(alpha) || Dir(1, ..., 1))`` for ``alpha`` Tensor[..., K]; returns Tensor[...]."""
+def kl_to_prior(alpha: Tensor, prior_weight: float = 1.0) -> Tensor:
+    """``KL(Dir(alpha) || Dir(lambda, ..., lambda))`` for ``alpha`` Tensor[..., K]; returns
+    Tensor[...]. ``lambda = 1`` (the default) is the uniform Dirichlet of the paper's Eq. 7."""
     num_classes = alpha.shape[-1]
     strength = alpha.sum(dim=-1)
+    prior = alpha.new_tensor(float(prior_weight))
     return (
         torch.lgamma(strength)
-        - torch.lgamma(alpha.new_tensor(float(num_classes)))
         - torch.lgamma(alpha).sum(dim=-1)
-        + ((alpha - 1) * (torch.digamma(alpha) - torch.digamma(strength).unsqueeze(-1))).sum(-1)
+        - torch.lgamma(prior * num_classes)
+        + num_classes * torch.lgamma(prior)
+        + ((alpha - prior) * (torch.digamma(alpha) - torch.digamma(strength).unsqueeze(-1))
+           ).sum(-1)
     )
 
 
@@ -63,21 +70,41 @@ def edl_loss(
     activation: str = "exp",
     clamp: float = 10.0,
     reduction: Literal["mean", "sum", "none"] = "mean",
+    fit: str = "log",
+    kl_weight: float = 1.0,
+    prior_weight: float = 1.0,
+    zero_evidence_correction: bool = False,
 ) -> Tensor:
-    """The log-form EDL loss plus the annealed KL regulariser.
+    """An EDL loss: a fit term plus the annealed KL regulariser, optionally corrected.
 
-    ``L = log S - log alpha_y + lambda_t * KL(Dir(alpha~) || Dir(1))`` with ``alpha = e + 1``,
-    ``alpha~ = y + (1 - y) * alpha`` (the true class's evidence removed) and
-    ``lambda_t = min(1, step / annealing_steps)``; ``step`` may count epochs (as Sensoy et al.)
-    or iterations.
+    With ``alpha = e + lambda`` (``lambda = prior_weight``, 1 in the paper), ``S = sum(alpha)``,
+    ``y`` the one-hot target:
+
+    - ``fit="log"``: ``log S - log alpha_y`` (the log form of Sensoy et al. 2018; the paper's
+      Eq. 6 with ``lambda = 1``).
+    - ``fit="redl"``: ``sum_k (y_k - alpha_k / S)^2``, the squared error of the projected
+      probability ``(e + lambda) / (sum e + lambda K)`` without the variance term (R-EDL, Chen
+      et al., ICLR 2024).
+    - KL: ``kl_weight * min(1, step / annealing_steps) * KL(Dir(alpha~) || Dir(lambda))``
+      with ``alpha~ = lambda y + (1 - y) alpha`` (the true class's evidence removed; the
+      paper's Eq. 7-8 with ``lambda = 1``); ``kl_weight = 0`` turns it off. ``step`` may count
+      epochs (as Sensoy et al.) or iterations.
+    - ``zero_evidence_correction`` adds ``-nu * z_y`` with ``z_y`` the true class's output
+      before the activation and ``nu = lambda K / S`` (the vacuity, ``K / S`` for
+      ``lambda = 1``) detached (Pandey & Yu, ICML 2023): a gradient for samples whose
+      evidence sits where the activation is flat.
 
     Args:
         outputs: Tensor[B, K] logits (or evidence with ``activation="none"``).
         target: Tensor[B] class indices.
         step: current epoch or iteration (>= 0).
-        annealing_steps: steps until the KL weight reaches 1 (> 0).
+        annealing_steps: steps until the KL weight reaches ``kl_weight`` (> 0).
         activation, clamp: see :func:`evidence_from_logits`.
         reduction: ``mean`` | ``sum`` | ``none`` over the batch.
+        fit: one of :data:`EDL_FITS`.
+        kl_weight: the KL weight once annealed (>= 0).
+        prior_weight: ``lambda`` (> 0).
+        zero_evidence_correction: add Pandey & Yu's term.
 
     Returns:
         A scalar, or Tensor[B] with ``reduction="none"``.
@@ -86,18 +113,31 @@ def edl_loss(
         raise ValueError(f"annealing_steps must be > 0, got {annealing_steps}")
     if step < 0:
         raise ValueError(f"step must be >= 0, got {step}")
+    if kl_weight < 0 or not prior_weight > 0:
+        raise ValueError(f"kl_weight must be >= 0 and prior_weight > 0, got {kl_weight} and "
+                         f"{prior_weight}")
     if outputs.ndim != 2 or target.shape != outputs.shape[:1]:
         raise ValueError(
             f"outputs must be [B, K] and target [B]; got {tuple(outputs.shape)} and "
             f"{tuple(target.shape)}"
         )
     evidence = evidence_from_logits(outputs, activation, clamp=clamp)
-    alpha = evidence + 1
+    alpha = evidence + prior_weight
+    strength = alpha.sum(dim=-1)
     one_hot = F.one_hot(target.long(), alpha.shape[-1]).to(alpha.dtype)
-    fit = torch.log(alpha.sum(dim=-1)) - torch.log((alpha * one_hot).sum(dim=-1))
-    alpha_tilde = one_hot + (1 - one_hot) * alpha
-    weight = min(1.0, float(step) / float(annealing_steps))
-    loss = fit + weight * kl_to_uniform(alpha_tilde)
+    if fit == "log":
+        loss = torch.log(strength) - torch.log((alpha * one_hot).sum(dim=-1))
+    elif fit == "redl":
+        loss = ((one_hot - alpha / strength.unsqueeze(-1)) ** 2).sum(dim=-1)
+    else:
+        raise UnknownNameError("EDL fit term", fit, EDL_FITS)
+    weight = kl_weight * min(1.0, float(step) / float(annealing_steps))
+    if weight:
+        alpha_tilde = prior_weight * one_hot + (1 - one_hot) * alpha
+        loss = loss + weight * kl_to_prior(alpha_tilde, prior_weight)
+    if zero_evidence_correction:
+        vacuity = (prior_weight * alpha.shape[-1] / strength).detach()
+        loss = loss - vacuity * (outputs * one_hot).sum(dim=-1)
     if reduction == "mean":
         return loss.mean()
     if reduction == "sum":
