@@ -90,11 +90,18 @@ def read_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str
     return tensors, decoded
 
 
+ADDED_MODEL_FIELDS: dict[str, Any] = {"prior_weight": 1.0}
+"""Model-config fields added after checkpoints were shipped, with the value that the older
+checkpoints were trained with."""
+
+
 def _model_config(path: str | Path, saved: Any) -> RecognizerConfig:
-    """The architecture a checkpoint names: every field present, none unknown, valid."""
+    """The architecture a checkpoint names: every field present (or one added since, with the
+    value older checkpoints had), none unknown, valid."""
     fields = {f.name for f in dataclasses.fields(RecognizerConfig)}
     if not isinstance(saved, dict):
         raise DataFileError(f"{path}: metadata has no model_config")
+    saved = ADDED_MODEL_FIELDS | saved
     unknown, missing = sorted(set(saved) - fields), sorted(fields - set(saved))
     if unknown or missing:
         raise DataFileError(f"{path}: model_config " + "; ".join(

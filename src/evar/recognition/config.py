@@ -7,7 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from evar.configfile import load_yaml_config
-from evar.errors import ConfigError, check_field_types, require_fields
+from evar.errors import ConfigError, UnknownNameError, check_field_types, require_fields
+from evar.evidence import EDL_FITS
 from evar.recognition.model import BACKBONES, HEADS, INPUTS
 
 
@@ -31,7 +32,19 @@ class TrainConfig:
         batch_size: images per step (paper: 30).
         lr, momentum, weight_decay: SGD (paper: 0.005, 0.9, 5e-4).
         lr_step, lr_gamma: StepLR every ``lr_step`` iterations by ``lr_gamma`` (5000, 0.9).
-        kl_annealing_steps: iterations until the KL weight reaches 1.
+        kl_annealing_steps: iterations until the KL weight reaches ``kl_weight``.
+        edl_fit: the evidential head's fit term: ``log`` (``log S - log alpha_y``, the log
+            form of Sensoy et al.; with the defaults below, the paper's loss, Eq. 6-8) or
+            ``redl`` (R-EDL, Chen et al. 2024: squared error of the projected probability
+            ``(e + lambda) / (sum e + lambda K)``, no variance term).
+        kl_weight: the KL term's weight once annealed (1: the paper; 0: no KL term).
+        prior_weight: the Dirichlet prior weight per class ``lambda`` (``alpha = e + lambda``;
+            1: the paper; R-EDL's relaxation uses another). The model is built with it, so
+            the checkpoint's ``model_config`` records it and inference gives
+            ``u = lambda K / S``.
+        zero_evidence_correction: add ``-nu * z_y`` (``nu = lambda K / S`` detached, ``z_y``
+            the true class's logit) to the loss: Pandey & Yu (ICML 2023), a gradient in the
+            zero-evidence regions of the activation.
         evidence_clamp: logits are clamped to +-clamp before ``exp``.
         hflip, box_jitter, color_jitter: augmentation (flip chance; box scale/shift as a
             fraction of its size; brightness/contrast amplitude).
@@ -61,6 +74,10 @@ class TrainConfig:
     lr_step: int = 5000
     lr_gamma: float = 0.9
     kl_annealing_steps: int = 2000
+    edl_fit: str = "log"
+    kl_weight: float = 1.0
+    prior_weight: float = 1.0
+    zero_evidence_correction: bool = False
     evidence_clamp: float = 10.0
     hflip: float = 0.5
     box_jitter: float = 0.1
@@ -85,7 +102,11 @@ class TrainConfig:
         require_fields(self, ("iterations", "batch_size", "lr_step", "kl_annealing_steps",
                               "eval_every", "checkpoint_every", "log_every", "val_limit"),
                        at_least=1)
-        require_fields(self, ("lr", "lr_gamma", "evidence_clamp"))
+        require_fields(self, ("lr", "lr_gamma", "evidence_clamp", "prior_weight"))
+        if self.edl_fit not in EDL_FITS:
+            raise UnknownNameError("edl_fit", self.edl_fit, EDL_FITS)
+        if self.kl_weight < 0:
+            raise ConfigError(f"kl_weight must be >= 0, got {self.kl_weight}")
         require_fields(self, ("max_shards",), at_least=0)
         if not 0 <= self.hflip <= 1 or self.box_jitter < 0 or self.color_jitter < 0:
             raise ConfigError("hflip must be in [0, 1]; box_jitter and color_jitter >= 0")

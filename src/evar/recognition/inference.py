@@ -22,6 +22,7 @@ import torch
 from torch._inductor import config as inductor_config
 
 from evar.errors import ConfigError
+from evar.evidence import projected_probability
 from evar.recognition.model import QueryBoxRecognizer, RecognizerOutput
 from evar.recognition.precision import default_bf16, isolate_kernel_cache
 
@@ -86,8 +87,9 @@ class Predictor:
 
     @torch.no_grad()
     def __call__(self, images: np.ndarray, boxes: np.ndarray) -> dict[str, np.ndarray]:
-        """``belief`` [N, K], ``uncertainty`` [N], ``probability`` [N, K] (evidential:
-        alpha / S; softmax: the softmax) and ``error_score`` [N] (evidential: u; softmax:
+        """``belief`` [N, K], ``uncertainty`` [N], ``probability`` [N, K] (evidential: the
+        projected probability b + u / K = alpha / S, whatever the prior weight; softmax: the
+        softmax) and ``error_score`` [N] (evidential: u; softmax:
         one minus the top probability), all float32."""
         if len(images) != len(boxes):
             raise ValueError(f"{len(images)} images but {len(boxes)} boxes")
@@ -100,11 +102,8 @@ class Predictor:
             x = torch.from_numpy(np.ascontiguousarray(images[start:start + self.batch_size]))
             b = torch.from_numpy(np.asarray(boxes[start:start + self.batch_size], np.float32))
             out = self._forward(x.permute(0, 3, 1, 2).float() / 255.0, b)
-            if out.evidence is not None:
-                alpha = out.evidence.float() + 1
-                probability = alpha / alpha.sum(-1, keepdim=True)
-            else:
-                probability = out.belief.float()
+            probability = (projected_probability(out.belief.float(), out.uncertainty.float())
+                           if out.evidence is not None else out.belief.float())
             parts["belief"].append(out.belief.float().numpy())
             parts["uncertainty"].append(out.uncertainty.float().numpy())
             parts["probability"].append(probability.numpy())

@@ -52,17 +52,19 @@ class RecognizerOutput(NamedTuple):
 
 class EvidentialHead(nn.Module):
     """Logits to an evidential opinion: evidence ``exp(min(logits, clamp))`` (an upper clamp
-    only, see :func:`~evar.evidence.evidence_from_logits`), ``b = e / S``, ``u = K / S``.
-    Invalid boxes get zero evidence: belief 0, u = 1."""
+    only, see :func:`~evar.evidence.evidence_from_logits`), ``b = e / S``,
+    ``u = lambda K / S``, ``S = sum(e) + lambda K`` (``lambda = prior_weight``, 1 in the
+    paper). Invalid boxes get zero evidence: belief 0, u = 1."""
 
-    def __init__(self, clamp: float = 10.0) -> None:
+    def __init__(self, clamp: float = 10.0, prior_weight: float = 1.0) -> None:
         super().__init__()
         self.clamp = clamp
+        self.prior_weight = prior_weight
 
     def forward(self, logits: Tensor, valid: Tensor) -> RecognizerOutput:
         """``logits`` [B, K] (already zero for invalid boxes), ``valid`` bool [B]."""
         evidence = evidence_from_logits(logits, "exp", clamp=self.clamp) * valid[:, None]
-        belief, uncertainty = opinion(evidence)
+        belief, uncertainty = opinion(evidence, prior_weight=self.prior_weight)
         return RecognizerOutput(logits, evidence, belief, uncertainty)
 
 
@@ -81,7 +83,7 @@ def make_head(config: RecognizerConfig) -> nn.Module:
     """The output head module that ``config.head`` names."""
     if config.head == "softmax":
         return SoftmaxHead()
-    return EvidentialHead(config.evidence_clamp)
+    return EvidentialHead(config.evidence_clamp, config.prior_weight)
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,9 @@ class RecognizerConfig:
             resamples a square context window around the query box (``crop_context`` times
             the box's longer side, at least ``crop_min`` pixels of the input image; black
             beyond the image) to ``crop_size`` x ``crop_size`` and runs the trunk on that.
+        prior_weight: the evidential head's Dirichlet prior weight per class ``lambda``
+            (``alpha = e + lambda``, ``u = lambda K / S``): 1 in the paper; R-EDL trains with
+            another, and inference must use the same (checkpoints record it).
     """
 
     backbone: str = "resnet18"
@@ -110,11 +115,14 @@ class RecognizerConfig:
     crop_size: int = 128
     crop_context: float = 2.0
     crop_min: float = 48.0
+    prior_weight: float = 1.0
 
     def __post_init__(self) -> None:
         check_field_types(self)
         if self.backbone not in BACKBONES:
             raise UnknownNameError("backbone", self.backbone, BACKBONES)
+        if not self.prior_weight > 0:
+            raise ConfigError(f"prior_weight must be > 0, got {self.prior_weight}")
         if self.head not in HEADS:
             raise UnknownNameError("head", self.head, HEADS)
         if self.num_classes < 2:
@@ -276,7 +284,7 @@ def build_recognizer(*, backbone: str = "resnet18", head: str = "evidential",
                      num_classes: int = 27, evidence_clamp: float = 10.0,
                      frozen_stages: int = 0, backbone_weights: str | Path | None = None,
                      input: str = "full", crop_size: int = 128, crop_context: float = 2.0,
-                     crop_min: float = 48.0) -> QueryBoxRecognizer:
+                     crop_min: float = 48.0, prior_weight: float = 1.0) -> QueryBoxRecognizer:
     """Build a recognizer from scratch or from a local ImageNet state dict.
 
     ``backbone_weights`` is a torchvision ResNet ``state_dict`` file (``.pth`` or
@@ -290,7 +298,7 @@ def build_recognizer(*, backbone: str = "resnet18", head: str = "evidential",
     if backbone_weights is not None and frozen_stages == 0:
         frozen_stages = 3
     config = RecognizerConfig(backbone, head, num_classes, evidence_clamp, frozen_stages, input,
-                              crop_size, crop_context, crop_min)
+                              crop_size, crop_context, crop_min, prior_weight)
     resnet = getattr(torchvision.models, backbone)(weights=None)
     if backbone_weights is not None:
         load_backbone_weights(resnet, backbone_weights)

@@ -103,11 +103,13 @@ def batch_indices(seed: int, iteration: int, size: int, batch: int) -> np.ndarra
 
 def loss_fn(model: QueryBoxRecognizer, logits: torch.Tensor, labels: torch.Tensor,
             iteration: int, config: TrainConfig) -> torch.Tensor:
-    """EDL with annealed KL for the evidential head, cross-entropy for softmax."""
+    """The config's EDL loss for the evidential head, cross-entropy for softmax."""
     if model.config.head == "softmax":
         return F.cross_entropy(logits, labels)
     return edl_loss(logits, labels, iteration, annealing_steps=config.kl_annealing_steps,
-                    clamp=config.evidence_clamp)
+                    clamp=config.evidence_clamp, fit=config.edl_fit,
+                    kl_weight=config.kl_weight, prior_weight=config.prior_weight,
+                    zero_evidence_correction=config.zero_evidence_correction)
 
 
 def build_training(config: TrainConfig) -> tuple[QueryBoxRecognizer, torch.optim.SGD, Any]:
@@ -116,7 +118,7 @@ def build_training(config: TrainConfig) -> tuple[QueryBoxRecognizer, torch.optim
                              evidence_clamp=config.evidence_clamp,
                              backbone_weights=config.backbone_weights, input=config.input,
                              crop_size=config.crop_size, crop_context=config.crop_context,
-                             crop_min=config.crop_min)
+                             crop_min=config.crop_min, prior_weight=config.prior_weight)
     if config.channels_last:
         model = model.to(memory_format=torch.channels_last)
     params = [p for p in model.parameters() if p.requires_grad]

@@ -1,0 +1,24 @@
+# default.yaml without the KL term (kl_weight 0): the log-form EDL fit alone. One of the
+# "prudent uncertainty" loss variants, compared with default.yaml at equal iterations.
+# evar recognizer train --config configs/recognizer/edl-no-kl.yaml --out runs/recognizer-edl-no-kl
+data: runs/frames-256x320
+val_episodes: data/episodes/val.json.gz
+backbone: resnet18
+head: evidential
+input: full
+iterations: 100000
+time_budget_min: 110    # about 2 hours of the 2-core machine, resumes included
+batch_size: 30          # the paper's
+lr: 0.005               # the paper's SGD
+momentum: 0.9
+weight_decay: 0.0005
+lr_step: 5000           # StepLR 5000 / 0.9 as the paper
+lr_gamma: 0.9
+kl_annealing_steps: 20000 # λ_kl <= 0.17 in the budget: from scratch, a larger weight degraded
+                          # val top-1 (docs/RESULTS.md); the shipped checkpoint used 4000
+eval_every: 500
+checkpoint_every: 250
+channels_last: true
+bf16: true
+seed: 0
+kl_weight: 0.0            # no KL term

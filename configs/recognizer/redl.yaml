@@ -1,0 +1,28 @@
+# default.yaml with R-EDL's loss (Chen et al., ICLR 2024): prior weight lambda instead of 1 in
+# alpha = e + lambda, the squared error of the projected probability (e + lambda) / (sum e +
+# lambda K) without the variance term, KL to Dir(lambda) annealed as in default.yaml. The
+# checkpoint records lambda, so inference gives u = lambda K / S. Compared with default.yaml at
+# equal iterations.
+# evar recognizer train --config configs/recognizer/redl.yaml --out runs/recognizer-redl
+data: runs/frames-256x320
+val_episodes: data/episodes/val.json.gz
+backbone: resnet18
+head: evidential
+input: full
+iterations: 100000
+time_budget_min: 110    # about 2 hours of the 2-core machine, resumes included
+batch_size: 30          # the paper's
+lr: 0.005               # the paper's SGD
+momentum: 0.9
+weight_decay: 0.0005
+lr_step: 5000           # StepLR 5000 / 0.9 as the paper
+lr_gamma: 0.9
+kl_annealing_steps: 20000 # λ_kl <= 0.17 in the budget: from scratch, a larger weight degraded
+                          # val top-1 (docs/RESULTS.md); the shipped checkpoint used 4000
+eval_every: 500
+checkpoint_every: 250
+channels_last: true
+bf16: true
+seed: 0
+edl_fit: redl
+prior_weight: 0.1         # lambda: R-EDL's choice for classification
