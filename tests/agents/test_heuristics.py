@@ -83,3 +83,38 @@ def test_fixation_settles_instead_of_oscillating():
 def test_bad_agent_config_is_one_error(config):
     with pytest.raises(ConfigError):
         make_agent("fixation", config=config)
+
+
+def test_centring_tolerance_is_over_half_a_turn_of_the_view():
+    from evar.agents.heuristics import centring_tolerance
+    from evar.world import AgentConfig
+    # tan(10 deg) / (2 tan(20.9 deg)) of the width is one turn's shift; 0.56 of it
+    assert centring_tolerance(AgentConfig(hfov_deg=41.8), 4, 5) == pytest.approx(
+        (0.1293, 0.1616), abs=1e-4)
+    wide = centring_tolerance(AgentConfig(hfov_deg=90.0), 4, 5)
+    assert wide == pytest.approx((0.56 * 0.17633 / 2, 0.56 * 0.17633 / 1.6), abs=1e-4)
+
+
+def test_fixation_stops_walking_into_what_blocks_it():
+    agent = FixationAgent()
+    centred = (90, 40, 110, 60)
+    state = agent.initial_state(2)
+    frames = np.zeros((2, 100, 200, 3), np.uint8)
+    first, state = agent.act({**_obs(centred, centred), "rgb": frames}, state,
+                             np.ones(2, bool))
+    assert first.tolist() == [MOVE_FORWARD, MOVE_FORWARD]
+    # env 0's view is unchanged after the move (blocked), env 1's changed (it moved)
+    moved = frames.copy()
+    moved[1] = 60
+    second, state = agent.act({**_obs(centred, centred), "rgb": moved}, state,
+                              np.zeros(2, bool))
+    assert second.tolist() == [TURN_LEFT, MOVE_FORWARD]
+    moved_on = moved.copy()
+    moved_on[1] = 120
+    third, state = agent.act({**_obs(centred, centred), "rgb": moved_on}, state,
+                             np.zeros(2, bool))
+    assert third.tolist() == [TURN_RIGHT, MOVE_FORWARD]  # looks around, left then right
+    # a new episode in env 0 starts unblocked again
+    fourth, _ = agent.act({**_obs(centred, centred), "rgb": moved_on}, state,
+                          np.array([True, False]))
+    assert fourth.tolist() == [MOVE_FORWARD, TURN_LEFT]  # env 1 did not move this time

@@ -18,7 +18,7 @@ def test_bench_world_json(tmp_path, capsys):
         assert isinstance(result[key], float) and result[key] > 0, key
     assert isinstance(result["train_pool"], bool) and "cores)" in result["cpu"]
     assert result["motion_episodes"] == 4
-    for key in ("blocked_forward_rate", "identical_frame_rate"):
+    for key in ("blocked_forward_rate", "collided_forward_rate", "identical_frame_rate"):
         assert 0.0 <= result[key] <= 1.0
     assert "training resets:" in capsys.readouterr().out
 

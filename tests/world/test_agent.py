@@ -3,6 +3,8 @@ import math
 import numpy as np
 import pytest
 
+from evar.world.scene.layout import FloorPlan, Room
+from evar.world.scene.occupancy import OccupancyGrid
 from evar.world.sim.kinematics import (
     ACTIONS,
     AgentConfig,
@@ -67,14 +69,49 @@ def test_tilt_is_bounded(apartment):
     assert up.tilt == pytest.approx(math.radians(10))
 
 
-def test_walls_stop_motion(apartment):
-    room = apartment.plan.rooms[0]
-    # stand 0.3 m from the room's left wall, facing it: one step would put the body in it
-    pose = AgentPose(room.x0 + 0.3, room.center[1], math.pi)
-    if not apartment.grid.is_navigable(pose.x, pose.y, 0.18):
-        pytest.skip("furniture at the probe point")
-    moved, collided = step_pose(pose, "move_forward", apartment.grid)
-    assert collided and moved == pose
+@pytest.fixture
+def walled_grid():
+    """A 4 x 4 m room whose left wall is the line x = 0.5 (cells x < 0.5 blocked)."""
+    plan = FloorPlan(width=4.0, depth=4.0, ceiling_height=2.5,
+                     rooms=(Room(0, "living_room", 0.0, 0.0, 4.0, 4.0),), doorways=(), walls=())
+    grid = OccupancyGrid(plan)
+    grid.mark_rect(grid.walls, 0.0, 0.0, 0.5, 4.0)
+    return grid
+
+
+def test_walls_stop_motion(walled_grid):
+    pose = AgentPose(0.8, 2.0, math.pi)  # 0.3 m from the wall, facing it
+    moved, collided = step_pose(pose, "move_forward", walled_grid)
+    assert collided
+    assert moved.y == pose.y and pose.x - 0.25 < moved.x < pose.x
+    assert walled_grid.is_navigable(moved.x, moved.y, 0.18)
+    again, collided = step_pose(moved, "move_forward", walled_grid)
+    assert collided and again == moved  # touching the wall head-on: nothing left to slide
+
+
+def test_oblique_move_slides_along_the_wall(walled_grid):
+    yaw = math.radians(135)  # 45 deg into the wall, towards +y
+    pose = AgentPose(0.8, 1.0, yaw)
+    moved = pose
+    for _ in range(3):
+        moved, collided = step_pose(moved, "move_forward", walled_grid)
+    assert collided
+    # the wall takes the x component; the y component (0.25 sin 45 per step) is kept
+    assert moved.y - pose.y == pytest.approx(3 * 0.25 * math.sin(yaw), abs=1e-9)
+    assert walled_grid.is_navigable(moved.x, moved.y, 0.18) and moved.x < pose.x
+    without, collided = step_pose(moved, "move_forward", walled_grid,
+                                  AgentConfig(sliding=False))
+    assert collided and without == moved  # Habitat without allow_sliding: the move is void
+
+
+def test_grazing_an_obstacle_keeps_most_of_the_move(walled_grid):
+    walled_grid.mark_rect(walled_grid.furniture, 1.0, 2.25, 2.5, 2.5)  # a sideboard to the left
+    pose = AgentPose(1.2, 2.02, math.radians(10))  # walking along it, nearly parallel
+    assert walled_grid.is_navigable(pose.x, pose.y, 0.18)
+    moved, collided = step_pose(pose, "move_forward", walled_grid)
+    assert collided
+    assert math.hypot(moved.x - pose.x, moved.y - pose.y) > 0.2
+    assert walled_grid.is_navigable(moved.x, moved.y, 0.18)
 
 
 def test_furniture_stops_motion(apartment):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from evar.agents.base import Agent, AgentState, Observations, register_agent
@@ -14,6 +16,7 @@ from evar.task import (
     TURN_LEFT,
     TURN_RIGHT,
 )
+from evar.world.sim.kinematics import AgentConfig
 
 
 @register_agent(default=True)
@@ -50,26 +53,51 @@ class RandomAgent(Agent):
         return np.array(actions, np.int64), state
 
 
+CENTRING_MARGIN = 0.56
+"""The fixation tolerance as a share of one turn's (tilt's) image shift: over half, so that
+one action never carries a box from outside the tolerance to outside it on the other side."""
+
+
+def centring_tolerance(body: AgentConfig, height: int, width: int) -> tuple[float, float]:
+    """(horizontal, vertical) :class:`FixationAgent` tolerances for a camera: the image-centre
+    shift of one turn and of one tilt, as fractions of the image, times
+    :data:`CENTRING_MARGIN`. For the 41.8 deg camera (34 deg vertical) they are
+    (0.129, 0.161)."""
+    half_h = math.tan(math.radians(body.hfov_deg) / 2)
+    half_v = half_h * height / width
+    return (CENTRING_MARGIN * math.tan(math.radians(body.turn_deg)) / (2 * half_h),
+            CENTRING_MARGIN * math.tan(math.radians(body.tilt_deg)) / (2 * half_v))
+
+
+STUCK_DIFFERENCE = 3.0
+"""Mean absolute change of the frame (0-255 scale) below which a ``move_forward`` made no
+progress: measured on the 41.8 deg camera, a quarter metre changes the frame by far more,
+a move stopped within a few centimetres by far less."""
+
+
 @register_agent(default=True)
 class FixationAgent(Agent):
     """Turn and tilt to bring the query box to the image centre; move forward when centred.
 
-    With ``random_forward`` > 0, that share of steps is a ``move_forward`` regardless (the
-    paper collects recognizer data with 20 %). The box is centred when its centre is within
-    ``tolerance`` = (horizontal, vertical) fractions of the image from the middle. The
-    defaults are a little over half of what one 10 deg turn or tilt shifts the image at the
-    default field of view (41.8 x 34 deg), so the agent settles instead of oscillating.
-    Off-centre in both directions, it corrects the larger offset first.
+    The box is centred when its centre is within ``tolerance`` = (horizontal, vertical)
+    fractions of the image from the middle; the default is :func:`centring_tolerance` of the
+    default camera at 4:5 (H:W), so the agent settles instead of oscillating. Off-centre in
+    both directions, it corrects the larger offset first. When a ``move_forward`` left the
+    view almost unchanged (:data:`STUCK_DIFFERENCE`) something is in the way: for the rest
+    of the episode the centred agent looks around the target instead (turning left and right
+    in turn) rather than walking into it again. With ``random_forward`` > 0, that share of
+    steps is a ``move_forward`` regardless (the paper collects recognizer data with 20 %).
     """
 
     name = "fixation"
     title = "Fixation"
 
     def __init__(self, rng: np.random.Generator | None = None, *, random_forward: float = 0.0,
-                 tolerance: tuple[float, float] = (0.13, 0.16)) -> None:
+                 tolerance: tuple[float, float] | None = None) -> None:
         super().__init__(rng)
         if not 0 <= random_forward <= 1:
             raise ConfigError(f"random_forward must be in [0, 1], got {random_forward}")
+        tolerance = tolerance or centring_tolerance(AgentConfig(), 4, 5)
         if len(tolerance) != 2 or not all(0 < t < 0.5 for t in tolerance):
             raise ConfigError(f"tolerance must be two fractions in (0, 0.5), got {tolerance}")
         self.random_forward = random_forward
@@ -80,9 +108,22 @@ class FixationAgent(Agent):
         """Only with random forward moves; plain fixation is a function of the views."""
         return self.random_forward > 0
 
+    def _stuck(self, frames: np.ndarray, state: AgentState, done: np.ndarray) -> np.ndarray:
+        """Per environment: has a forward move of this episode made no progress?"""
+        memory = state.memory
+        frames = frames[:, ::4, ::4].astype(np.int16)  # a coarse grid is enough to compare
+        if "frame" not in memory:
+            memory.update(frame=frames, action=np.full(len(frames), -1), stuck=np.zeros(
+                len(frames), bool), left=np.ones(len(frames), bool))
+        change = np.abs(frames - memory["frame"]).mean(axis=(1, 2, 3))
+        memory["stuck"] = ~done & (memory["stuck"] | ((memory["action"] == MOVE_FORWARD)
+                                                      & (change < STUCK_DIFFERENCE)))
+        memory["frame"] = frames
+        return memory["stuck"]
+
     def act(self, observations: Observations, state: AgentState, done: np.ndarray
             ) -> tuple[np.ndarray, AgentState]:
-        """Centre each box, then approach."""
+        """Centre each box, then approach (or look around the target when stuck)."""
         height, width = observations["rgb"].shape[1:3]
         boxes = np.asarray(observations["query_box"], np.float64)
         dx = ((boxes[:, 0] + boxes[:, 2]) / 2 - width / 2) / width
@@ -91,7 +132,13 @@ class FixationAgent(Agent):
         turn = off_x & ((np.abs(dx) >= np.abs(dy)) | ~off_y)
         actions = np.where(turn, np.where(dx > 0, TURN_RIGHT, TURN_LEFT),
                            np.where(off_y, np.where(dy > 0, LOOK_DOWN, LOOK_UP), MOVE_FORWARD))
+        memory = state.memory
+        blocked = (actions == MOVE_FORWARD) & self._stuck(observations["rgb"], state, done)
+        memory["left"] = np.where(done, True, memory["left"])
+        actions = np.where(blocked, np.where(memory["left"], TURN_LEFT, TURN_RIGHT), actions)
+        memory["left"] = np.where(blocked, ~memory["left"], memory["left"])
         if self.random_forward:
             forced = np.array([rng.random() < self.random_forward for rng in state.rngs])
             actions = np.where(forced, MOVE_FORWARD, actions)
+        memory["action"] = actions
         return actions.astype(np.int64), state

@@ -28,6 +28,7 @@ from evar.errors import ConfigError
 from evar.task import EPISODE_STEPS
 from evar.world.env import ActiveRecognitionEnv, make_env
 from evar.world.episodes.records import Episode
+from evar.world.sim.kinematics import AgentConfig
 
 VectorEnvs = gym.vector.SyncVectorEnv | gym.vector.AsyncVectorEnv
 """The vector envs the loop accepts."""
@@ -199,7 +200,7 @@ def run_episodes(episodes: Sequence[Episode], agent: Agent, *, height: int, widt
                  seed: int = 0, rngs: Sequence[np.random.Generator] | None = None,
                  batch: int = 1, record_images: bool = True, record_masks: bool = False,
                  envs: Sequence[ActiveRecognitionEnv] | VectorEnvs | None = None,
-                 progress: bool = False) -> Rollout:
+                 body: AgentConfig | None = None, progress: bool = False) -> Rollout:
     """Roll ``agent`` over ``episodes`` for T steps each (one step for a passive agent).
 
     Args:
@@ -214,6 +215,7 @@ def run_episodes(episodes: Sequence[Episode], agent: Agent, *, height: int, widt
         envs: environments to use instead of new ones, holding the episodes (not closed):
             a list of B :class:`ActiveRecognitionEnv` or a ``gymnasium`` vector env of them
             (B is then its ``num_envs``).
+        body: the agent's body and camera for new environments (default ``AgentConfig()``).
         progress: show a progress bar over episodes.
 
     Returns:
@@ -233,7 +235,8 @@ def run_episodes(episodes: Sequence[Episode], agent: Agent, *, height: int, widt
     slices = [order[k * count // batch:(k + 1) * count // batch] for k in range(batch)]
     owned: list[ActiveRecognitionEnv] = []
     if envs is None:
-        owned = [make_env(list(episodes), height=height, width=width, cache_apartments=1)
+        owned = [make_env(list(episodes), height=height, width=width, cache_apartments=1,
+                          agent=body)
                  for _ in range(batch)]
         envs = owned
     elif not isinstance(envs, VectorEnvs) and len(envs) < batch:

@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from evar.bench.machine import cpu_model
 from evar.recognition.precision import native_bf16
-from evar.world import AgentPose, Renderer, build_apartment
+from evar.world import AgentConfig, AgentPose, Renderer, build_apartment
+from evar.world.episodes.records import Episode
 
 PROTOTYPE_FPS = {(256, 320): 48.0, (128, 160): 62.0}
 """A prototype apartment measured when the world was designed (6 rooms, 60 furniture bodies,
@@ -175,30 +177,40 @@ def _train_resets(count: int, height: int, width: int) -> dict[str, Any]:
     return {"train_resets_per_s": count / elapsed, "train_pool": pool}
 
 
-def fixation_motion(count: int, height: int, width: int) -> dict[str, Any]:
-    """How often the fixation agent's moves change nothing, over the first ``count`` shipped
-    test episodes: ``blocked_forward_rate``, the share of its ``move_forward`` actions that a
-    collision cancelled, and ``identical_frame_rate``, the share of its steps whose frame is
-    byte-identical to the previous one (fractions in [0, 1])."""
-    from evar.agents.heuristics import FixationAgent
+def fixation_motion(count: int, height: int, width: int, *,
+                    episodes: Sequence[Episode] | None = None,
+                    body: AgentConfig | None = None) -> dict[str, Any]:
+    """How often the fixation agent's moves change little or nothing, over the first
+    ``count`` shipped test episodes (or of ``episodes``), as fractions in [0, 1]:
+    ``blocked_forward_rate``, the share of its ``move_forward`` actions that got less than
+    half of the step (the rest slid along what they touched); ``collided_forward_rate``,
+    the share that touched anything; ``identical_frame_rate``, the share of its steps whose
+    frame is byte-identical to the previous one."""
+    from evar.agents.heuristics import FixationAgent, centring_tolerance
     from evar.agents.loop import run_episodes
     from evar.data import split_file
     from evar.task import MOVE_FORWARD
     from evar.world.episodes.records import load_episodes
 
-    episodes = load_episodes(split_file("test"))[:count]
-    forward = blocked = identical = steps = 0
-    for start in range(0, len(episodes), 50):
-        rollout = run_episodes(episodes[start:start + 50], FixationAgent(), height=height,
-                               width=width)
+    body = body or AgentConfig()
+    chosen = list(episodes if episodes is not None else load_episodes(split_file("test")))
+    chosen = chosen[:count]
+    agent = FixationAgent(tolerance=centring_tolerance(body, height, width))
+    forward = blocked = collided = identical = steps = 0
+    for start in range(0, len(chosen), 50):
+        rollout = run_episodes(chosen[start:start + 50], agent, height=height, width=width,
+                               body=body)
         moved = rollout.actions == MOVE_FORWARD
+        travel = np.hypot(*np.moveaxis(np.diff(rollout.poses[..., :2], axis=1), -1, 0))
         forward += int(moved.sum())
-        blocked += int((moved & rollout.collided[:, 1:]).sum())
+        blocked += int((moved & (travel < body.forward_m / 2)).sum())
+        collided += int((moved & rollout.collided[:, 1:]).sum())
         same = (rollout.images[:, 1:] == rollout.images[:, :-1]).all(axis=(2, 3, 4))
         identical += int(same.sum())
         steps += same.size
-    return {"motion_episodes": len(episodes),
+    return {"motion_episodes": len(chosen),
             "blocked_forward_rate": blocked / forward if forward else 0.0,
+            "collided_forward_rate": collided / forward if forward else 0.0,
             "identical_frame_rate": identical / steps if steps else 0.0}
 
 
@@ -224,7 +236,8 @@ def format_world(result: dict[str, Any]) -> str:
                  f"{result['env_steps_per_s_vec2']:.1f} /s with AsyncVectorEnv(2)")
     lines.append(f"  episode sampling at 640x800: {result['episodes_per_s']:.1f} /s")
     lines.append(f"  fixation over {result['motion_episodes']} test episodes: "
-                 f"{100 * result['blocked_forward_rate']:.0f} % of forward moves blocked, "
+                 f"{100 * result['blocked_forward_rate']:.0f} % of forward moves blocked "
+                 f"({100 * result['collided_forward_rate']:.0f} % touched something), "
                  f"{100 * result['identical_frame_rate']:.0f} % of frames identical to the "
                  "previous one")
     lines.append(f"  training resets: {result['train_resets_per_s']:.1f} /s ("

@@ -21,12 +21,14 @@ from evar.agents.loop import run_episodes
 from evar.errors import ConfigError
 from evar.task import CATEGORIES
 from evar.world.episodes.records import Episode
+from evar.world.sim.kinematics import AgentConfig
 
 CHUNK = 300  # episodes rendered at a time (bounds memory)
 
 
 def first_view_features(episodes: Sequence[Episode], height: int, width: int, *,
-                        progress: bool = False) -> dict[str, np.ndarray]:
+                        body: AgentConfig | None = None, progress: bool = False
+                        ) -> dict[str, np.ndarray]:
     """Per episode: ``box`` float64[N, 4] (cx, cy, w, h as image fractions), ``colour``
     float64[N, 6] (mean and standard deviation of R, G, B over the target's visible pixels,
     in [0, 1]) and ``labels`` int64[N]."""
@@ -34,7 +36,7 @@ def first_view_features(episodes: Sequence[Episode], height: int, width: int, *,
     bar = tqdm(total=len(episodes), desc="first views", unit="ep", disable=not progress)
     for start in range(0, len(episodes), CHUNK):
         rollout = run_episodes(episodes[start:start + CHUNK], SingleViewAgent(), height=height,
-                               width=width, record_masks=True)
+                               width=width, record_masks=True, body=body)
         bar.update(len(rollout.episode_ids))
         assert rollout.masks is not None
         x0, y0, x1, y1 = rollout.boxes[:, 0].astype(np.float64).T
@@ -86,16 +88,19 @@ def _top1(predictions: np.ndarray, labels: np.ndarray) -> dict[str, Any]:
 
 
 def shortcut_audit(fit: Sequence[Episode], score: Sequence[Episode], *, height: int = 256,
-                   width: int = 320, k: int = 15, progress: bool = False) -> dict[str, Any]:
+                   width: int = 320, k: int = 15, body: AgentConfig | None = None,
+                   progress: bool = False) -> dict[str, Any]:
     """Fit k-NN on ``fit``'s first views and score on ``score``'s; percent top-1.
+
+    ``body`` is the camera the views are rendered with (default ``AgentConfig()``).
 
     Returns ``box_top1``, ``box_colour_top1``, ``majority_top1`` (always the most common
     class of ``fit``), their per-category top-1, and the sizes.
     """
     if not fit or not score:
         raise ConfigError("the audit needs episodes to fit on and to score on")
-    a = first_view_features(fit, height, width, progress=progress)
-    b = first_view_features(score, height, width, progress=progress)
+    a = first_view_features(fit, height, width, body=body, progress=progress)
+    b = first_view_features(score, height, width, body=body, progress=progress)
     box = _top1(knn_predict(a["box"], a["labels"], b["box"], k), b["labels"])
     both = _top1(knn_predict(np.hstack([a["box"], a["colour"]]), a["labels"],
                              np.hstack([b["box"], b["colour"]]), k), b["labels"])

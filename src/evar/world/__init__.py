@@ -13,10 +13,9 @@ choose_gl_backend()
 from evar.world.env import make_env, register_envs  # noqa: E402
 from evar.world.scene.apartment import Apartment, ApartmentConfig, build_apartment  # noqa: E402
 from evar.world.sim.kinematics import AgentConfig, AgentPose, step_pose  # noqa: E402
-from evar.world.sim.render import DEFAULT_VFOV_DEG, RESOLUTIONS, Frame, Renderer  # noqa: E402
+from evar.world.sim.render import RESOLUTIONS, Frame, Renderer  # noqa: E402
 
 __all__ = [
-    "DEFAULT_VFOV_DEG",
     "RESOLUTIONS",
     "AgentConfig",
     "AgentPose",

@@ -133,11 +133,11 @@ def episode_rng(split: str, seed: int, apartment_seed: int) -> np.random.Generat
         [zlib.crc32(b"episodes"), zlib.crc32(split.encode()), seed, apartment_seed]))
 
 
-def sample_apartment_episodes(split: str, apartment_seed: int, count: int,
-                              seed: int) -> list[Episode]:
+def sample_apartment_episodes(split: str, apartment_seed: int, count: int, seed: int,
+                              agent: AgentConfig | None = None) -> list[Episode]:
     """``count`` episodes in apartment ``apartment_seed`` of ``split`` (deterministic)."""
     rng = episode_rng(split, seed, apartment_seed)
-    sampler = EpisodeSampler(build_apartment(apartment_seed, split))
+    sampler = EpisodeSampler(build_apartment(apartment_seed, split), agent=agent)
     episodes = []
     try:
         for k in range(count):
@@ -149,18 +149,20 @@ def sample_apartment_episodes(split: str, apartment_seed: int, count: int,
     return episodes
 
 
-def _work(job: tuple[str, int, int, int]) -> tuple[int, list[Episode]]:
-    split, apartment_seed, count, seed = job
-    return apartment_seed, sample_apartment_episodes(split, apartment_seed, count, seed)
+def _work(job: tuple[str, int, int, int, AgentConfig | None]) -> tuple[int, list[Episode]]:
+    split, apartment_seed, count, seed, agent = job
+    return apartment_seed, sample_apartment_episodes(split, apartment_seed, count, seed, agent)
 
 
 def make_episodes(split: str, *, count: int | None = None, apartments: int | None = None,
-                  seed: int = 0, workers: int = 1, progress: bool = True) -> list[Episode]:
+                  seed: int = 0, workers: int = 1, agent: AgentConfig | None = None,
+                  progress: bool = True) -> list[Episode]:
     """Sample a split's episodes: ``count`` spread evenly over ``apartments`` apartments.
 
     Defaults come from :data:`SPLIT_DEFAULTS` (test: 90 x 30, val: 50 x 20). Apartments are
     seeds ``0 .. apartments - 1`` of the split's own stream; the result is ordered by
-    apartment and does not depend on ``workers``.
+    apartment and does not depend on ``workers``. ``agent`` is the body and camera the
+    start poses are checked with (default ``AgentConfig()``).
     """
     if split not in SPLIT_DEFAULTS:
         raise ConfigError(f"unknown split {split!r}; valid: {', '.join(SPLIT_DEFAULTS)}")
@@ -172,7 +174,7 @@ def make_episodes(split: str, *, count: int | None = None, apartments: int | Non
         raise ConfigError("count, apartments and workers must be >= 1")
     shares = [count // apartments + (1 if i < count % apartments else 0)
               for i in range(apartments)]
-    jobs = [(split, i, n, seed) for i, n in enumerate(shares) if n > 0]
+    jobs = [(split, i, n, seed, agent) for i, n in enumerate(shares) if n > 0]
     results: dict[int, list[Episode]] = {}
     bar = tqdm(total=count, desc=f"episodes ({split})", unit="ep", disable=not progress)
     if workers == 1:

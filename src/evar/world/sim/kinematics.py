@@ -1,4 +1,4 @@
-"""The embodied agent: pose, the paper's five actions, and collision-checked kinematics.
+"""The embodied agent: pose, the paper's five actions, and kinematics that slide along obstacles.
 
 Conventions: world frame z-up; ``yaw`` in radians counter-clockwise from +x; ``tilt`` in
 radians, positive looking up, bounded by ``AgentConfig.max_tilt_deg``.
@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+
+import numpy as np
 
 from evar.errors import ConfigError, EvarError, require_fields
 from evar.task import ACTIONS
@@ -27,8 +29,13 @@ class AgentConfig:
         turn_deg: ``turn_left`` / ``turn_right`` angle (10 deg).
         tilt_deg: ``look_up`` / ``look_down`` angle (10 deg).
         max_tilt_deg: bound on |tilt| (30 deg: three looks either way).
-        radius: body radius for collisions (m).
-        camera_height: camera above the floor (1.0 m).
+        radius: body radius for collisions (0.18 m, Habitat's ObjectNav agent on Matterport3D;
+            habitat-sim's bare default is 0.1 m).
+        camera_height: camera above the floor (1.0 m, the paper's).
+        hfov_deg: the camera's horizontal field of view (deg; the vertical one follows from
+            the image's aspect). Chosen by measurement: docs/WORLD.md.
+        sliding: ``move_forward`` slides along what it touches, as Habitat's
+            ``allow_sliding`` (True); False cancels any move whose path touches anything.
     """
 
     forward_m: float = 0.25
@@ -37,9 +44,13 @@ class AgentConfig:
     max_tilt_deg: float = 30.0
     radius: float = 0.18
     camera_height: float = 1.0
+    hfov_deg: float = 41.8
+    sliding: bool = True
 
     def __post_init__(self) -> None:
         require_fields(self, ("forward_m", "turn_deg", "tilt_deg", "radius", "camera_height"))
+        if not 20 <= self.hfov_deg <= 120:
+            raise ConfigError(f"AgentConfig.hfov_deg must be in [20, 120], got {self.hfov_deg}")
         if not 0 <= self.max_tilt_deg < 90:
             raise ConfigError(f"AgentConfig.max_tilt_deg must be in [0, 90), got "
                               f"{self.max_tilt_deg}")
@@ -79,27 +90,83 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
+def _obstacle_normal(grid: OccupancyGrid, x: float, y: float, radius: float
+                     ) -> tuple[float, float] | None:
+    """Unit normal of what a body at ``(x, y)`` would touch: from the centroid of the
+    non-navigable cells within 15 cm towards the point's cell centre (so that a straight
+    wall gives its exact normal); None if there are none."""
+    free = grid.navigable(radius)
+    row, col = grid.cell(x, y)
+    reach = 3
+    rows = slice(max(row - reach, 0), min(row + reach + 1, grid.shape[0]))
+    cols = slice(max(col - reach, 0), min(col + reach + 1, grid.shape[1]))
+    blocked_r, blocked_c = np.nonzero(~free[rows, cols])
+    if len(blocked_r) == 0:
+        return None
+    cy = (blocked_r.mean() + rows.start + 0.5) * grid.resolution
+    cx = (blocked_c.mean() + cols.start + 0.5) * grid.resolution
+    nx = (col + 0.5) * grid.resolution - cx
+    ny = (row + 0.5) * grid.resolution - cy
+    norm = math.hypot(nx, ny)
+    return (nx / norm, ny / norm) if norm > 1e-9 else None
+
+
+def _slides(grid: OccupancyGrid, x: float, y: float, step: tuple[float, float],
+            radius: float) -> list[tuple[float, float]]:
+    """Candidate deflections of a blocked sub-step, best first: the step less its component
+    into the obstacle (Habitat's sliding), then its two axis components, larger first."""
+    candidates = []
+    normal = _obstacle_normal(grid, x + step[0], y + step[1], radius)
+    if normal is not None:
+        into = step[0] * normal[0] + step[1] * normal[1]
+        if into < 0:
+            candidates.append((step[0] - into * normal[0], step[1] - into * normal[1]))
+    candidates += sorted([(step[0], 0.0), (0.0, step[1])], key=lambda d: -abs(d[0] + d[1]))
+    return [d for d in candidates if math.hypot(*d) > 1e-3 * math.hypot(*step)]
+
+
+def _move_forward(pose: AgentPose, grid: OccupancyGrid, config: AgentConfig
+                  ) -> tuple[AgentPose, bool]:
+    """The path in 5 cm sub-steps. With ``config.sliding`` a blocked sub-step keeps its
+    component along the obstacle (:func:`_slides`); without sliding, or with nothing free,
+    the motion ends there (without sliding the whole move is void, as in Habitat)."""
+    fx, fy = pose.forward()
+    samples = max(1, math.ceil(config.forward_m / 0.05))
+    step = (fx * config.forward_m / samples, fy * config.forward_m / samples)
+    x, y, collided = pose.x, pose.y, False
+    for _ in range(samples):
+        if grid.is_navigable(x + step[0], y + step[1], config.radius):
+            x, y = x + step[0], y + step[1]
+            continue
+        collided = True
+        if not config.sliding:
+            return pose, True
+        free = [d for d in _slides(grid, x, y, step, config.radius)
+                if grid.is_navigable(x + d[0], y + d[1], config.radius)]
+        if not free:
+            break
+        x, y = x + free[0][0], y + free[0][1]
+    if not collided:
+        x, y = pose.x + fx * config.forward_m, pose.y + fy * config.forward_m
+    return replace(pose, x=x, y=y), collided
+
+
 def step_pose(pose: AgentPose, action: int | str, grid: OccupancyGrid,
               config: AgentConfig = AgentConfig()) -> tuple[AgentPose, bool]:
     """Apply one action.
 
-    ``move_forward`` checks the path every 5 cm; if any point collides the agent does not
-    move. Turns wrap yaw into ``[-pi, pi)``; tilts are clipped to the bound.
+    ``move_forward`` goes 0.25 m along the heading, checked every 5 cm; where the body would
+    touch something it slides along it (see :class:`AgentConfig` ``sliding``). Turns wrap yaw
+    into ``[-pi, pi)``; tilts are clipped to the bound.
 
     Returns:
-        ``(new_pose, collided)``.
+        ``(new_pose, collided)``: ``collided`` is True when anything shortened or deflected the
+        move, as Habitat's ``collisions.is_collision``.
     """
     index = action_index(action)
     name = ACTIONS[index]
     if name == "move_forward":
-        fx, fy = pose.forward()
-        samples = max(1, math.ceil(config.forward_m / 0.05))
-        for k in range(1, samples + 1):
-            d = config.forward_m * k / samples
-            if not grid.is_navigable(pose.x + fx * d, pose.y + fy * d, config.radius):
-                return pose, True
-        return replace(pose, x=pose.x + fx * config.forward_m,
-                       y=pose.y + fy * config.forward_m), False
+        return _move_forward(pose, grid, config)
     if name in ("turn_left", "turn_right"):
         sign = 1.0 if name == "turn_left" else -1.0
         return replace(pose, yaw=_wrap(pose.yaw + sign * math.radians(config.turn_deg))), False

@@ -23,11 +23,6 @@ from evar.errors import ConfigError, EvarError
 from evar.world.scene.apartment import MAX_OFFSCREEN, Apartment
 from evar.world.sim.kinematics import AgentConfig, AgentPose
 
-DEFAULT_VFOV_DEG = 34.0
-"""Vertical field of view (deg); 41.8 deg horizontal at the 4:5 (H:W) aspect. The paper does
-not state its FOV; with this one the test split's easy / moderate / hard mix matches the
-paper's 25 / 46 / 29 % (docs/WORLD.md), which Habitat's default 90 deg horizontal does not."""
-
 TARGET_GROUP = 3
 RESOLUTIONS: dict[str, tuple[int, int]] = {"fast": (128, 160), "default": (256, 320),
                                            "paper": (640, 800)}
@@ -69,6 +64,11 @@ class RenderError(EvarError):
 _current: list[object | None] = [None]  # the renderer whose GL context is current
 
 
+def vertical_fov(hfov_deg: float, height: int, width: int) -> float:
+    """Vertical field of view (deg) of an ``height x width`` image with ``hfov_deg``."""
+    return math.degrees(2 * math.atan(math.tan(math.radians(hfov_deg) / 2) * height / width))
+
+
 def enlarged_fovy(fovy_deg: float, factor: float = 2.0) -> float:
     """Vertical FOV of a window ``factor`` times larger at the same focal length."""
     return math.degrees(2 * math.atan(factor * math.tan(math.radians(fovy_deg) / 2)))
@@ -90,19 +90,15 @@ class Renderer:
     Args:
         apartment: the compiled apartment (or any :class:`Scene` when ``cull`` is False).
         height, width: image size; at most 640x800 (the enlarged window doubles it).
-        vfov_deg: vertical field of view.
-        agent: camera height and tilt conventions.
+        agent: the camera's height, field of view (``hfov_deg``) and tilt conventions.
         cull: skip rooms and objects the camera cannot see (never changes the image).
     """
 
     def __init__(self, apartment: Scene, height: int, width: int, *,
-                 vfov_deg: float = DEFAULT_VFOV_DEG, agent: AgentConfig | None = None,
-                 cull: bool = True) -> None:
+                 agent: AgentConfig | None = None, cull: bool = True) -> None:
         if not (8 <= height <= MAX_OFFSCREEN[0] // 2 and 8 <= width <= MAX_OFFSCREEN[1] // 2):
             raise ConfigError(f"resolution must be between 8x8 and {MAX_OFFSCREEN[0] // 2}x"
                               f"{MAX_OFFSCREEN[1] // 2}, got {height}x{width}")
-        if not 10 <= vfov_deg <= 150:
-            raise ConfigError(f"vfov_deg must be in [10, 150], got {vfov_deg}")
         self.apartment = apartment
         # our own copy: choosing a target, culling and the field of view write into the
         # model, which the scene's other users (a sampler, another renderer) must not see
@@ -110,8 +106,8 @@ class Renderer:
         self.data = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, self.data)
         self.height, self.width = height, width
-        self.vfov_deg = vfov_deg
         self.agent = agent or AgentConfig()
+        self.vfov_deg = vertical_fov(self.agent.hfov_deg, height, width)
         self.cull = cull
         _load_torchvision_first()
         try:
