@@ -179,3 +179,22 @@ def test_shipped_splits_are_reproducible_from_their_seeds():
         again = sample_apartment_episodes(split, 1, per_apartment, seed=0)
         first = [e for e in shipped if e.apartment_seed == 1]
         assert [e.to_record() for e in again] == [e.to_record() for e in first]
+
+
+def test_category_floor_tops_up_short_categories_only():
+    from collections import Counter
+
+    natural = make_episodes("val", count=4, apartments=1, seed=3, progress=False)
+    floored = make_episodes("val", count=4, apartments=1, seed=3, category_floor=2,
+                            progress=False)
+    assert [e for e in floored if "-t" not in e.episode_id] == natural  # untouched
+    extra = [e for e in floored if "-t" in e.episode_id]
+    assert extra, "apartments 0-1 have categories short of 2 episodes"
+    before, after = Counter(e.target_category for e in natural), Counter(
+        e.target_category for e in floored)
+    for category, count in after.items():
+        assert count <= max(before[category], 2)  # never beyond the floor
+    for e in extra:  # sampled by the same rule
+        assert before[e.target_category] < 2
+        assert 3.0 <= e.euclidean_distance <= 6.0 and e.obs_pixels_unocc >= 300
+    assert len({e.episode_id for e in floored}) == len(floored)

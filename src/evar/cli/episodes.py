@@ -19,7 +19,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Sample episodes: a random start pose (level camera) in a split apartment, a target "
             "of the 27 categories 3-6 m away with >= 300 visible pixels, measured at 640x800. "
-            "Defaults: test = 90 apartments x 30 episodes, val = 50 x 20, train = 500 x 10. "
+            "Defaults: test = 90 apartments x 30 episodes, val = 50 x 20, train = 500 x 10; "
+            "the test split then tops every category up to 40 episodes with the same "
+            "sampling restricted to it (--category-floor). "
             "The output is written atomically; an existing file is replaced only on success."),
     )
     make.add_argument("--split", required=True, choices=("train", "val", "test"))
@@ -27,6 +29,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     make.add_argument("--apartments", type=positive_int,
                       help="apartments to spread them over (default: the split's default)")
     make.add_argument("--seed", type=nonnegative_int, default=0, help="sampling seed (default 0)")
+    make.add_argument("--category-floor", type=nonnegative_int,
+                      help="top up each category to this many episodes (default: test 40, "
+                           "val and train 0)")
     make.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     make.add_argument("--out", required=True, type=Path, help="output PATH.json.gz")
     make.set_defaults(func=run_make)
@@ -50,13 +55,16 @@ def run_make(args: argparse.Namespace) -> int:
     check_output_file(args.out)  # before sampling
     start = time.perf_counter()
     episodes = make_episodes(args.split, count=args.count, apartments=args.apartments,
-                             seed=args.seed, workers=args.workers)
+                             seed=args.seed, workers=args.workers,
+                             category_floor=args.category_floor)
     meta = {"split": args.split, "seed": args.seed, "count": len(episodes),
             "apartments": len({e.apartment_seed for e in episodes}),
             "generator": GENERATOR_VERSION, "reference_resolution": list(REFERENCE_RESOLUTION),
             "command": f"evar episodes make --split {args.split}"
                        + (f" --count {args.count}" if args.count else "")
                        + (f" --apartments {args.apartments}" if args.apartments else "")
+                       + (f" --category-floor {args.category_floor}"
+                          if args.category_floor is not None else "")
                        + f" --seed {args.seed}"}
     path = save_episodes(args.out, episodes, meta)
     elapsed = time.perf_counter() - start

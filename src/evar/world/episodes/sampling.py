@@ -2,7 +2,9 @@
 
 A start pose (random navigable position, random heading, level camera) is kept when at least
 one object of the 27 categories is 3-6 m away and has >= 300 visible pixels at 640x800; one of
-those is chosen uniformly. No re-balancing: category frequencies follow the apartments.
+those is chosen uniformly, so category frequencies follow the apartments. A split may ask for a
+floor of episodes per category (the test split: 40): categories short of it are topped up by
+the same sampling restricted to them, in the same apartments, until each has the floor.
 """
 
 from __future__ import annotations
@@ -10,13 +12,15 @@ from __future__ import annotations
 import math
 import multiprocessing
 import zlib
-from collections.abc import Sequence
+from collections import Counter
+from collections.abc import Collection, Sequence
 
 import numpy as np
 from tqdm import tqdm
 
 from evar.errors import ConfigError
 from evar.task import (
+    CATEGORIES,
     DISTANCE_RANGE,
     GENERATOR_VERSION,
     MIN_VISIBLE_PIXELS,
@@ -32,6 +36,12 @@ from evar.world.sim.render import Renderer
 SPLIT_DEFAULTS: dict[str, tuple[int, int]] = {"test": (90, 30), "val": (50, 20),
                                                "train": (500, 10)}
 """Default (apartments, episodes per apartment) of each split."""
+
+CATEGORY_FLOORS: dict[str, int] = {"test": 40, "val": 0, "train": 0}
+"""Default minimum of episodes per category of each split (see the module docstring)."""
+
+TOP_UP_PER_APARTMENT = 3
+"""At most this many top-up episodes of one category are drawn in one apartment."""
 
 
 def target_distance(x: float, y: float, center: Sequence[float] | np.ndarray) -> float:
@@ -57,26 +67,49 @@ class EpisodeSampler:
         """Free the renderer."""
         self.renderer.close()
 
-    def _candidates(self, x: float, y: float, yaw: float) -> list[int]:
-        """Targets at 3-6 m whose centre direction is near the horizontal field of view."""
+    def _candidates(self, x: float, y: float, yaw: float, allowed: np.ndarray) -> list[int]:
+        """Allowed targets at 3-6 m whose centre direction is near the horizontal view."""
         dx, dy = self.centers[:, 0] - x, self.centers[:, 1] - y
         dist = np.sqrt(dx**2 + dy**2 + self.centers[:, 2] ** 2)
         bearing = np.abs((np.arctan2(dy, dx) - yaw + math.pi) % (2 * math.pi) - math.pi)
         near = (dist >= DISTANCE_RANGE[0]) & (dist <= DISTANCE_RANGE[1])
-        return [int(i) for i in np.flatnonzero(near & (bearing <= self.half_hfov + 0.6))]
+        return [int(i) for i in np.flatnonzero(near & allowed
+                                               & (bearing <= self.half_hfov + 0.6))]
 
-    def sample(self, rng: np.random.Generator, episode_id: str,
-               max_attempts: int = 500) -> Episode | None:
-        """One episode, or None after ``max_attempts`` rejected start poses."""
+    def _start_cells(self, allowed: np.ndarray) -> np.ndarray:
+        """Navigable cells within reach (6 m on the floor) of an allowed target; all of them
+        when every target is allowed. A farther start could never qualify, so restricting
+        the draw to these leaves the accepted poses' distribution unchanged."""
+        if allowed.all():
+            return self.free
         res = self.apartment.grid.resolution
+        xy = (self.free[:, ::-1] + 0.5) * res
+        reach = np.zeros(len(self.free), bool)
+        for cx, cy, _ in self.centers[allowed]:
+            reach |= np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) <= DISTANCE_RANGE[1] + res
+        return self.free[reach]
+
+    def sample(self, rng: np.random.Generator, episode_id: str, max_attempts: int = 500,
+               categories: Collection[str] | None = None) -> Episode | None:
+        """One episode, or None after ``max_attempts`` rejected start poses.
+
+        ``categories``: choose the target among these only (a top-up); the acceptance rule
+        is the same.
+        """
+        res = self.apartment.grid.resolution
+        allowed = np.array([categories is None or o.category in categories
+                            for o in self.targets], bool)
+        cells = self._start_cells(allowed)
+        if len(cells) == 0:
+            return None
         for _ in range(max_attempts):
-            row, col = self.free[rng.integers(len(self.free))]
+            row, col = cells[rng.integers(len(cells))]
             x = float((col + rng.random()) * res)
             y = float((row + rng.random()) * res)
             if not self.apartment.grid.is_navigable(x, y, self.agent.radius):
                 continue
             yaw = float(rng.uniform(-math.pi, math.pi))
-            candidates = self._candidates(x, y, yaw)
+            candidates = self._candidates(x, y, yaw, allowed)
             if not candidates:
                 continue
             pose = AgentPose(x, y, yaw, 0.0)
@@ -149,34 +182,47 @@ def sample_apartment_episodes(split: str, apartment_seed: int, count: int, seed:
     return episodes
 
 
-def _work(job: tuple[str, int, int, int, AgentConfig | None]) -> tuple[int, list[Episode]]:
+def sample_top_ups(split: str, apartment_seed: int, needs: dict[str, int], seed: int,
+                   agent: AgentConfig | None = None) -> list[Episode]:
+    """Up to ``min(need, TOP_UP_PER_APARTMENT)`` episodes of each category of ``needs``
+    present in apartment ``apartment_seed`` (ids ``{split}-{apartment}-t{k}``)."""
+    rng = np.random.default_rng(np.random.SeedSequence(
+        [zlib.crc32(b"top-up"), zlib.crc32(split.encode()), seed, apartment_seed]))
+    apartment = build_apartment(apartment_seed, split)
+    present = {o.category for o in apartment.targets}
+    wanted = [c for c in needs if c in present]
+    episodes: list[Episode] = []
+    if not wanted:
+        return episodes
+    sampler = EpisodeSampler(apartment, agent=agent)
+    try:
+        for category in wanted:
+            for _ in range(min(needs[category], TOP_UP_PER_APARTMENT)):
+                episode = sampler.sample(rng, f"{split}-{apartment_seed:05d}-t{len(episodes):02d}",
+                                         categories=(category,))
+                if episode is None:
+                    break
+                episodes.append(episode)
+    finally:
+        sampler.close()
+    return episodes
+
+
+Job = tuple[str, int, int | dict[str, int], int, AgentConfig | None]
+
+
+def _work(job: Job) -> tuple[int, list[Episode]]:
     split, apartment_seed, count, seed, agent = job
+    if isinstance(count, dict):
+        return apartment_seed, sample_top_ups(split, apartment_seed, count, seed, agent)
     return apartment_seed, sample_apartment_episodes(split, apartment_seed, count, seed, agent)
 
 
-def make_episodes(split: str, *, count: int | None = None, apartments: int | None = None,
-                  seed: int = 0, workers: int = 1, agent: AgentConfig | None = None,
-                  progress: bool = True) -> list[Episode]:
-    """Sample a split's episodes: ``count`` spread evenly over ``apartments`` apartments.
-
-    Defaults come from :data:`SPLIT_DEFAULTS` (test: 90 x 30, val: 50 x 20). Apartments are
-    seeds ``0 .. apartments - 1`` of the split's own stream; the result is ordered by
-    apartment and does not depend on ``workers``. ``agent`` is the body and camera the
-    start poses are checked with (default ``AgentConfig()``).
-    """
-    if split not in SPLIT_DEFAULTS:
-        raise ConfigError(f"unknown split {split!r}; valid: {', '.join(SPLIT_DEFAULTS)}")
-    default_apartments, per = SPLIT_DEFAULTS[split]
-    apartments = apartments or (default_apartments if count is None else
-                                max(1, min(default_apartments, math.ceil(count / per))))
-    count = default_apartments * per if count is None else count
-    if count < 1 or apartments < 1 or workers < 1:
-        raise ConfigError("count, apartments and workers must be >= 1")
-    shares = [count // apartments + (1 if i < count % apartments else 0)
-              for i in range(apartments)]
-    jobs = [(split, i, n, seed, agent) for i, n in enumerate(shares) if n > 0]
+def _run_jobs(jobs: list[Job], workers: int, desc: str, total: int, progress: bool
+              ) -> dict[int, list[Episode]]:
+    """Run sampling jobs (in ``workers`` processes), results keyed by apartment."""
     results: dict[int, list[Episode]] = {}
-    bar = tqdm(total=count, desc=f"episodes ({split})", unit="ep", disable=not progress)
+    bar = tqdm(total=total, desc=desc, unit="ep", disable=not progress)
     if workers == 1:
         for job in jobs:
             index, episodes = _work(job)
@@ -188,4 +234,63 @@ def make_episodes(split: str, *, count: int | None = None, apartments: int | Non
                 results[index] = episodes
                 bar.update(len(episodes))
     bar.close()
-    return [e for index in sorted(results) for e in results[index]]
+    return results
+
+
+def top_up(split: str, episodes: list[Episode], floor: int, *, apartments: int, seed: int,
+           workers: int, agent: AgentConfig | None, progress: bool) -> list[Episode]:
+    """Episodes that bring each category of ``episodes`` to ``floor``, drawn in apartments
+    ``0 .. 2 * apartments - 1`` in order, at most :data:`TOP_UP_PER_APARTMENT` per category
+    and apartment; the first ones found (in apartment order) are kept."""
+    counts = Counter(e.target_category for e in episodes)
+    needs = {c: floor - counts[c] for c in CATEGORIES if counts[c] < floor}
+    extra: list[Episode] = []
+    for first in (0, apartments):  # the split's apartments, then as many new ones
+        if not needs:
+            break
+        jobs: list[Job] = [(split, i, needs, seed, agent)
+                           for i in range(first, first + apartments)]
+        found = _run_jobs(jobs, workers, f"top-up ({split})", 0, progress)
+        for index in sorted(found):
+            for episode in found[index]:
+                category = episode.target_category
+                if needs.get(category, 0) > 0:
+                    extra.append(episode)
+                    needs[category] -= 1
+        needs = {c: n for c, n in needs.items() if n > 0}
+    return extra
+
+
+def make_episodes(split: str, *, count: int | None = None, apartments: int | None = None,
+                  seed: int = 0, workers: int = 1, agent: AgentConfig | None = None,
+                  category_floor: int | None = None, progress: bool = True) -> list[Episode]:
+    """Sample a split's episodes: ``count`` spread evenly over ``apartments`` apartments,
+    then top-ups to ``category_floor`` episodes per category (:func:`top_up`).
+
+    Defaults come from :data:`SPLIT_DEFAULTS` (test: 90 x 30, val: 50 x 20) and
+    :data:`CATEGORY_FLOORS` (test: 40). Apartments are seeds ``0 .. apartments - 1`` of the
+    split's own stream; the result is ordered by apartment and does not depend on
+    ``workers``. ``agent`` is the body and camera the start poses are checked with (default
+    ``AgentConfig()``).
+    """
+    if split not in SPLIT_DEFAULTS:
+        raise ConfigError(f"unknown split {split!r}; valid: {', '.join(SPLIT_DEFAULTS)}")
+    default_apartments, per = SPLIT_DEFAULTS[split]
+    apartments = apartments or (default_apartments if count is None else
+                                max(1, min(default_apartments, math.ceil(count / per))))
+    count = default_apartments * per if count is None else count
+    if count < 1 or apartments < 1 or workers < 1:
+        raise ConfigError("count, apartments and workers must be >= 1")
+    shares = [count // apartments + (1 if i < count % apartments else 0)
+              for i in range(apartments)]
+    floor = CATEGORY_FLOORS[split] if category_floor is None else category_floor
+    if floor < 0:
+        raise ConfigError(f"category_floor must be >= 0, got {floor}")
+    jobs: list[Job] = [(split, i, n, seed, agent) for i, n in enumerate(shares) if n > 0]
+    results = _run_jobs(jobs, workers, f"episodes ({split})", count, progress)
+    episodes = [e for index in sorted(results) for e in results[index]]
+    if floor:
+        episodes += top_up(split, episodes, floor, apartments=apartments, seed=seed,
+                           workers=workers, agent=agent, progress=progress)
+        episodes.sort(key=lambda e: (e.apartment_seed, e.episode_id))
+    return episodes
