@@ -16,7 +16,6 @@ import numpy as np
 from evar.errors import ConfigError
 from evar.task import SPLITS
 from evar.world.scene.layout import (
-    DOOR_HEIGHT,
     WALL_THICKNESS,
     FloorPlan,
     Room,
@@ -34,6 +33,7 @@ from evar.world.scene.objects import (
 from evar.world.scene.occupancy import OccupancyGrid
 from evar.world.scene.placement import Placer, Pose
 from evar.world.scene.priors import (
+    CLUTTER_MIX,
     CLUTTER_PER_ROOM,
     COMPANIONS,
     DOOR_PROBABILITY,
@@ -41,6 +41,7 @@ from evar.world.scene.priors import (
     SURFACE_HOSTS,
 )
 
+CLUTTER_SHARES = np.array([CLUTTER_MIX[k] for k in CLUTTER_KINDS]) / sum(CLUTTER_MIX.values())
 MAX_OFFSCREEN = (1280, 1600)  # H, W: room for the enlarged (amodal) window at 640x800
 
 
@@ -179,9 +180,9 @@ class _Builder:
             wall = self.materials.pick("wall", self.rng)
             for e, edge in enumerate(self.placer.edges[r]):
                 cursor, pieces = edge.lo, []
-                for g0, g1 in sorted(edge.gaps):
+                for (g0, g1), top in sorted(zip(edge.gaps, edge.gap_heights, strict=True)):
                     pieces.append((cursor, g0, 0.0, height))
-                    pieces.append((g0, g1, DOOR_HEIGHT, height))
+                    pieces.append((g0, g1, top, height))
                     cursor = g1
                 pieces.append((cursor, edge.hi, 0.0, height))
                 # faces reach t/2 past the room's corners, hidden inside the neighbouring
@@ -213,12 +214,13 @@ class _Builder:
 
     # -- objects ----------------------------------------------------------------------------
 
-    def _new_object(self, category: str | None, kind: str, room: Room) -> tuple[
+    def _new_object(self, category: str | None, kind: str, room: Room,
+                    opening: tuple[float, float] | None = None) -> tuple[
             mujoco.MjsBody, Parts, PlacedObject]:
         index = len(self.objects)
         name = f"obj{index:03d}_{kind}"
         body = self.spec.worldbody.add_body(name=name)
-        parts = Parts(body, self.materials, self.rng)
+        parts = Parts(body, self.materials, self.rng, opening)
         if category is not None:
             shape = category_builder(category)(parts)
         else:
@@ -254,8 +256,10 @@ class _Builder:
         """Doors, then large furniture, wall items, companions and surface items, then clutter."""
         for index in range(len(self.plan.doorways)):
             if self.rng.random() < DOOR_PROBABILITY:
-                host = self.plan.rooms[self.plan.doorways[index].rooms[0]]
-                body, _, placed = self._new_object("door", "door", host)
+                doorway = self.plan.doorways[index]
+                body, _, placed = self._new_object("door", "door",
+                                                   self.plan.rooms[doorway.rooms[0]],
+                                                   (doorway.width, doorway.height))
                 pose, swing_room = self.placer.door_in_doorway(placed.shape, index)
                 placed.room = swing_room
                 self._commit(body, placed, pose, self.plan.rooms[swing_room])
@@ -278,12 +282,12 @@ class _Builder:
                     if placed_obj is not None and category in COMPANIONS:
                         self._companions(placed_obj, room)
             for _ in range(int(self.rng.poisson(self.config.clutter_per_room))):
-                kind = CLUTTER_KINDS[int(self.rng.integers(len(CLUTTER_KINDS)))]
+                kind = CLUTTER_KINDS[int(self.rng.choice(len(CLUTTER_KINDS), p=CLUTTER_SHARES))]
                 self.add(None, kind, room)
 
     def _companions(self, host: PlacedObject, room: Room) -> None:
         category, chance = COMPANIONS[host.category or ""]
-        if host.shape.variant == "coffee":
+        if host.shape.variant in ("coffee", "side"):
             return
         for side in range(4):
             if self.rng.random() >= chance:

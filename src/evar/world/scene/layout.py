@@ -16,7 +16,7 @@ ROOM_KINDS: tuple[str, ...] = (
     "living_room", "kitchen", "bedroom", "bathroom", "office", "gym", "hallway",
 )
 WALL_THICKNESS = 0.1
-DOOR_HEIGHT = 2.1
+DOOR_HEIGHTS = (2.0, 2.3)  # range of doorway opening heights (m)
 MIN_ROOM_SIDE = 2.2
 MIN_SHARED_WALL = 1.3
 
@@ -53,7 +53,8 @@ class Doorway:
     """An opening between two rooms in a wall line.
 
     ``vertical`` walls run along y at ``x = line``; horizontal ones along x at ``y = line``.
-    The opening spans ``[center - width / 2, center + width / 2]`` along the wall.
+    The opening spans ``[center - width / 2, center + width / 2]`` along the wall and
+    ``height`` metres up from the floor.
     """
 
     rooms: tuple[int, int]
@@ -61,6 +62,7 @@ class Doorway:
     line: float
     center: float
     width: float
+    height: float
 
     @property
     def position(self) -> tuple[float, float]:
@@ -220,11 +222,12 @@ def _connect(rooms: list[Room], rng: np.random.Generator) -> list[Doorway]:
             chosen.append(s)
     doorways = []
     for a, b, vertical, line, lo, hi in chosen:
-        width = float(np.round(rng.uniform(0.85, 1.0), 2))
+        width = float(np.round(rng.uniform(0.8, 1.1), 2))
+        height = float(np.round(rng.uniform(*DOOR_HEIGHTS), 2))
         margin = 0.35 + width / 2
         center = float(rng.uniform(lo + margin, hi - margin)) if hi - lo > 2 * margin else (
             lo + hi) / 2
-        doorways.append(Doorway((a, b), vertical, line, round(center, 3), width))
+        doorways.append(Doorway((a, b), vertical, line, round(center, 3), width, height))
     return doorways
 
 

@@ -1,7 +1,10 @@
 """Styles (palettes) per split and the material library of one apartment.
 
-The test split uses a held-out style (other palettes, tile patterns and wood tones), a style
-shift like the paper's HM3D-train / MP3D-test.
+Materials are pooled across categories so that colour does not name an object: one wood pool
+(tables, chests, stools, doors, cabinets, frames), one paint pool (white and grey cabinets,
+appliances, doors, window frames, chairs) and one fabric pool (curtains, towels, clothes, sofas,
+cushions, beds). The test split uses a held-out style (other palettes, tile patterns and wood
+tones), a style shift like the paper's HM3D-train / MP3D-test.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ class Style:
 
     name: str
     woods: tuple[Color, ...]
+    paints: tuple[Color, ...]
     fabrics: tuple[Color, ...]
     walls: tuple[Color, ...]
     floor_tiles: tuple[tuple[Color, Color], ...]
@@ -35,8 +39,10 @@ class Style:
 TRAIN_STYLE = Style(
     name="train",
     woods=((0.55, 0.35, 0.2), (0.7, 0.5, 0.3), (0.4, 0.25, 0.15), (0.8, 0.65, 0.45)),
+    paints=((0.93, 0.93, 0.92), (0.78, 0.79, 0.8), (0.88, 0.85, 0.78), (0.3, 0.31, 0.33),
+            (0.55, 0.6, 0.55)),
     fabrics=((0.2, 0.45, 0.3), (0.6, 0.2, 0.2), (0.3, 0.35, 0.6), (0.75, 0.7, 0.6),
-             (0.5, 0.5, 0.5), (0.85, 0.6, 0.3)),
+             (0.5, 0.5, 0.5), (0.85, 0.6, 0.3), (0.9, 0.9, 0.88), (0.25, 0.25, 0.28)),
     walls=((0.85, 0.82, 0.75), (0.6, 0.72, 0.6), (0.55, 0.65, 0.8), (0.9, 0.88, 0.85),
            (0.8, 0.7, 0.6)),
     floor_tiles=(((0.9, 0.9, 0.88), (0.15, 0.15, 0.17)), ((0.85, 0.9, 0.95), (0.6, 0.75, 0.85))),
@@ -48,8 +54,9 @@ TRAIN_STYLE = Style(
 TEST_STYLE = Style(
     name="test",
     woods=((0.62, 0.42, 0.32), (0.3, 0.2, 0.12), (0.9, 0.8, 0.62)),
+    paints=((0.96, 0.94, 0.9), (0.68, 0.7, 0.72), (0.2, 0.22, 0.25), (0.7, 0.62, 0.55)),
     fabrics=((0.55, 0.3, 0.5), (0.2, 0.55, 0.6), (0.8, 0.75, 0.3), (0.35, 0.3, 0.25),
-             (0.9, 0.85, 0.8)),
+             (0.9, 0.85, 0.8), (0.6, 0.62, 0.65), (0.15, 0.2, 0.3)),
     walls=((0.95, 0.9, 0.8), (0.75, 0.6, 0.65), (0.65, 0.7, 0.55), (0.7, 0.78, 0.82)),
     floor_tiles=(((0.8, 0.7, 0.55), (0.5, 0.35, 0.25)), ((0.95, 0.95, 0.95), (0.7, 0.7, 0.72))),
     stones=((0.75, 0.7, 0.65), (0.25, 0.27, 0.3)),
@@ -75,10 +82,10 @@ def style_for_split(split: str) -> Style:
 class MaterialLibrary:
     """Adds one apartment's textures and materials to a spec and hands out their names by role.
 
-    Roles: ``wood``, ``fabric``, ``leather``, ``metal``, ``dark_metal``, ``ceramic``, ``glass``,
-    ``screen``, ``mirror``, ``sky``, ``art``, ``leaf``, ``soil``, ``stone``, ``carpet``,
-    ``rubber``, ``plastic``, ``wall``, ``floor_wood``, ``floor_tile``, ``floor_carpet``,
-    ``ceiling``.
+    Roles: ``wood``, ``paint``, ``fabric``, ``towel``, ``leather``, ``metal``, ``dark_metal``,
+    ``ceramic``, ``glass``, ``screen``, ``mirror``, ``sky``, ``blind``, ``art``, ``flame``,
+    ``leaf``, ``soil``, ``stone``, ``carpet``, ``rubber``, ``plastic``, ``wall``,
+    ``floor_wood``, ``floor_tile``, ``floor_carpet``, ``ceiling``.
     """
 
     def __init__(self, spec: mujoco.MjSpec, style: Style, rng: np.random.Generator) -> None:
@@ -87,8 +94,12 @@ class MaterialLibrary:
         s = style
         self._textured_set("wood", [partial(textures.wood, color=c) for c in s.woods], rng,
                            specular=0.25, repeat=1.5)
-        self._textured_set("fabric", [partial(textures.fabric, color=c) for c in s.fabrics],
+        self._plain("paint", list(s.paints), specular=0.35)
+        self._textured_set("fabric", [partial(textures.fabric, color=c) for c in s.fabrics]
+                           + [partial(textures.stripes, color=c) for c in s.fabrics[::3]],
                            rng, specular=0.05, repeat=4.0)
+        self._textured_set("towel", [partial(textures.terry, color=c) for c in s.fabrics], rng,
+                           specular=0.0, repeat=1.0, uniform=False)
         self._textured_set("leather", [partial(textures.plaster, color=_scaled(c, 0.6))
                                        for c in s.fabrics[:2]], rng, specular=0.4, repeat=2.0)
         self._textured_set("metal", [partial(textures.metal, color=(0.75, 0.76, 0.78))], rng,
@@ -99,12 +110,18 @@ class MaterialLibrary:
                            rng, specular=0.4, repeat=1.0)
         self._textured_set("screen", [textures.screen], rng, specular=0.8, repeat=1.0,
                            uniform=False)
-        self._textured_set("mirror", [textures.mirror], rng, specular=0.9, repeat=1.0,
-                           uniform=False)
-        self._textured_set("sky", [textures.sky], rng, specular=0.2, repeat=1.0, uniform=False,
-                           emission=0.4)
-        self._textured_set("art", [textures.artwork] * 6, rng, specular=0.1, repeat=1.0,
-                           uniform=False)
+        self._textured_set("mirror", [partial(textures.mirror, wall=w, floor=f)
+                                      for w, f in zip(s.walls[:3], s.woods[-3:], strict=True)],
+                           rng, specular=0.9, repeat=1.0, uniform=False)
+        self._textured_set("sky", [partial(textures.sky, kind=k) for k in textures.SKY_KINDS],
+                           rng, specular=0.2, repeat=1.0, uniform=False, emission=0.4)
+        self._textured_set("blind", [partial(textures.slats, color=c) for c in s.paints[:3]],
+                           rng, specular=0.2, repeat=1.0, uniform=False)
+        self._textured_set("art", [partial(textures.artwork, kind=k)
+                                   for k in textures.ART_KINDS * 2], rng, specular=0.1,
+                           repeat=1.0, uniform=False)
+        self._textured_set("flame", [textures.flames], rng, specular=0.0, repeat=1.0,
+                           uniform=False, emission=0.8)
         self._textured_set("leaf", [partial(textures.leaf, color=c) for c in s.leaves], rng,
                            specular=0.2, repeat=3.0)
         self._textured_set("carpet", [partial(textures.carpet, color=c) for c in s.fabrics],
@@ -137,7 +154,9 @@ class MaterialLibrary:
             name = f"{role}_{index}"
             tex = self._spec.add_texture(name=name, type=mujoco.mjtTexture.mjTEXTURE_2D,
                                          width=image.shape[1], height=image.shape[0], nchannel=3)
-            tex.data = np.ascontiguousarray(image[::-1]).tobytes()
+            # MuJoCo maps a texture's last row to the top of a box face (the picture textures'
+            # row 0 is their top); tiling textures have no up
+            tex.data = np.ascontiguousarray(image).tobytes()
             mat = self._spec.add_material(name=name)
             mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
             mat.texuniform = uniform

@@ -48,6 +48,7 @@ class Edge:
     normal: tuple[float, float]
     outer: bool
     gaps: list[tuple[float, float]] = field(default_factory=list)
+    gap_heights: list[float] = field(default_factory=list)
     floor_used: list[tuple[float, float]] = field(default_factory=list)
     wall_used: list[tuple[float, float]] = field(default_factory=list)
     windows: list[tuple[float, float]] = field(default_factory=list)
@@ -86,6 +87,7 @@ class Placer:
         self.grid = grid
         self.rng = rng
         self.reserved = np.zeros(grid.shape, dtype=bool)
+        self.aisles = np.zeros(grid.shape, dtype=bool)  # kept free round islands, dividers
         self.edges: dict[int, list[Edge]] = {room.index: self._room_edges(room)
                                              for room in plan.rooms}
         self.surfaces: list[HostSurface] = []
@@ -109,11 +111,13 @@ class Placer:
                 if room.index in d.rooms and d.vertical == edge.vertical and abs(
                         d.line - edge.line) < 1e-6:
                     edge.gaps.append((d.center - d.width / 2, d.center + d.width / 2))
+                    edge.gap_heights.append(d.height)
         return edges
 
     # -- footprints -------------------------------------------------------------------------
 
-    def _footprint_free(self, pose: Pose, half: tuple[float, float], room: Room) -> bool:
+    def _footprint_free(self, pose: Pose, half: tuple[float, float], room: Room,
+                        aisles: bool = True) -> bool:
         corners = [pose.apply(sx * half[0], sy * half[1]) for sx in (-1, 1) for sy in (-1, 1)]
         inset = WALL_THICKNESS / 2
         if not all(room.x0 + inset - 1e-3 <= x <= room.x1 - inset + 1e-3
@@ -122,11 +126,19 @@ class Placer:
             return False
         mask, rows, cols = self.grid.footprint_mask((pose.x, pose.y), half, pose.yaw)
         taken = (self.grid.furniture | self.reserved)[rows, cols]
+        if aisles:
+            taken |= self.aisles[rows, cols]
         return not bool((taken & mask).any())
 
     def occupy(self, pose: Pose, shape: Shape) -> None:
-        """Mark a floor object's footprint on the grid (low wall items are ignored)."""
+        """Mark a floor object's footprint on the grid (low wall items are ignored), and the
+        aisle kept round it when it has a ``clearance``."""
         self.grid.mark_footprint((pose.x, pose.y), shape.half, pose.yaw)
+        if shape.clearance:
+            hx, hy = shape.half if abs(math.sin(pose.yaw)) < 0.5 else shape.half[::-1]
+            reach_x, reach_y = hx + shape.clearance, hy + shape.clearance
+            self.grid.mark_rect(self.aisles, pose.x - reach_x, pose.y - reach_y,
+                                pose.x + reach_x, pose.y + reach_y)
 
     # -- mounts -----------------------------------------------------------------------------
 
@@ -200,7 +212,7 @@ class Placer:
         return None
 
     def _free(self, shape: Shape, room: Room, check: bool = True) -> Pose | None:
-        hx, hy = shape.half
+        hx, hy = shape.half[0] + shape.clearance, shape.half[1] + shape.clearance
         margin = max(hx, hy) + WALL_THICKNESS
         for _ in range(30):
             if room.x1 - room.x0 <= 2 * margin or room.y1 - room.y0 <= 2 * margin:
@@ -208,6 +220,8 @@ class Placer:
             x = float(self.rng.uniform(room.x0 + margin, room.x1 - margin))
             y = float(self.rng.uniform(room.y0 + margin, room.y1 - margin))
             yaw = float(self.rng.uniform(-math.pi, math.pi))
+            if shape.clearance:  # islands and dividers stand square to the walls
+                yaw = float(self.rng.integers(4)) * math.pi / 2
             pose = Pose(x, y, 0.0, yaw)
             if not check or self._footprint_free(pose, (hx, hy), room):
                 return pose
@@ -215,14 +229,15 @@ class Placer:
 
     def around(self, host: Pose, host_shape: Shape, shape: Shape, room: Room,
                side: int) -> Pose | None:
-        """A companion (chair at a table) on side ``side`` (0-3) of ``host``, facing it."""
+        """A companion (chair at a table, stool at an island) on side ``side`` (0-3) of
+        ``host``, facing it; it may stand in the host's own aisle."""
         hx, hy = host_shape.half
         local = [(0.0, hy + shape.half[1] + 0.05), (0.0, -hy - shape.half[1] - 0.05),
                  (hx + shape.half[1] + 0.05, 0.0), (-hx - shape.half[1] - 0.05, 0.0)][side]
         x, y = host.apply(*local)
         yaw = math.atan2(host.y - y, host.x - x) + math.pi / 2  # local +y faces the host
         pose = Pose(x, y, 0.0, yaw + float(self.rng.uniform(-0.15, 0.15)))
-        return pose if self._footprint_free(pose, shape.half, room) else None
+        return pose if self._footprint_free(pose, shape.half, room, aisles=False) else None
 
     def door_in_doorway(self, shape: Shape, index: int) -> tuple[Pose, int]:
         """Pose of a door leaf hinged at one side of doorway ``index``, swung open into a room."""

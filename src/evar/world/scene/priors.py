@@ -8,43 +8,56 @@ from __future__ import annotations
 
 ROOM_PRIORS: dict[str, dict[str, float]] = {
     "living_room": {
-        "sofa": 1.0, "seating": 0.7, "table": 1.2, "chair": 0.8, "cushion": 2.0,
-        "picture": 2.0, "plant": 1.4, "tv_monitor": 0.5, "fireplace": 0.35, "cabinet": 0.8,
-        "furniture": 0.35, "window": 1.6, "curtain": 0.9, "mirror": 0.2, "stool": 0.2,
+        "sofa": 1.3, "seating": 0.6, "table": 1.3, "chair": 1.2, "cushion": 2.6,
+        "picture": 1.5, "plant": 1.6, "tv_monitor": 0.4, "fireplace": 0.6, "cabinet": 0.9,
+        "furniture": 0.15, "window": 1.0, "curtain": 0.6, "mirror": 0.1, "stool": 0.2,
+        "counter": 0.15, "chest_of_drawers": 0.2, "gym_equipment": 0.05,
     },
     "kitchen": {
-        "counter": 1.4, "appliances": 1.1, "cabinet": 1.0, "table": 0.8, "chair": 1.0,
-        "stool": 0.6, "plant": 0.4, "window": 1.2, "picture": 0.5, "curtain": 0.3,
+        "counter": 1.3, "appliances": 1.0, "cabinet": 1.2, "table": 1.0, "chair": 1.0,
+        "stool": 0.7, "plant": 0.5, "window": 0.8, "picture": 0.4, "curtain": 0.2,
+        "sink": 0.25, "tv_monitor": 0.05,
     },
     "bedroom": {
-        "bed": 1.0, "cushion": 1.0, "chest_of_drawers": 0.8, "cabinet": 0.6, "furniture": 0.4,
-        "chair": 0.6, "mirror": 0.4, "picture": 1.2, "window": 1.3, "curtain": 0.9,
-        "plant": 0.4, "clothes": 0.35, "tv_monitor": 0.15, "seating": 0.3, "table": 0.3,
+        "bed": 1.2, "cushion": 1.5, "chest_of_drawers": 0.9, "cabinet": 0.6, "furniture": 0.2,
+        "chair": 0.8, "mirror": 0.3, "picture": 0.9, "window": 0.9, "curtain": 0.6,
+        "plant": 0.5, "clothes": 0.3, "tv_monitor": 0.15, "seating": 0.3, "table": 0.5,
+        "sofa": 0.15, "fireplace": 0.1, "gym_equipment": 0.1, "stool": 0.1,
     },
     "bathroom": {
-        "toilet": 0.7, "sink": 0.9, "bathtub": 0.5, "shower": 0.5, "mirror": 0.7, "towel": 0.8,
-        "cabinet": 0.3, "window": 0.5, "plant": 0.2,
+        "toilet": 0.4, "sink": 0.5, "bathtub": 0.35, "shower": 0.3, "mirror": 0.6,
+        "towel": 0.5, "cabinet": 0.4, "window": 0.3, "plant": 0.3, "appliances": 0.15,
+        "stool": 0.1, "picture": 0.15, "chair": 0.1,
     },
     "office": {
-        "table": 1.0, "chair": 1.6, "cabinet": 0.9, "furniture": 0.4, "tv_monitor": 0.5,
-        "plant": 0.6, "picture": 1.0, "window": 1.2, "chest_of_drawers": 0.3, "curtain": 0.4,
-        "seating": 0.2,
+        "table": 1.2, "chair": 2.0, "cabinet": 0.9, "furniture": 0.15, "tv_monitor": 0.3,
+        "plant": 0.7, "picture": 0.8, "window": 0.8, "chest_of_drawers": 0.3, "curtain": 0.3,
+        "seating": 0.2, "sofa": 0.2, "bed": 0.1, "gym_equipment": 0.1, "cushion": 0.2,
     },
     "gym": {
-        "gym_equipment": 1.3, "mirror": 0.5, "seating": 0.4, "window": 1.0, "plant": 0.3,
-        "stool": 0.3, "towel": 0.2, "picture": 0.4,
+        "gym_equipment": 1.4, "mirror": 0.3, "seating": 0.4, "window": 0.7, "plant": 0.3,
+        "stool": 0.3, "towel": 0.1, "picture": 0.3, "chair": 0.3, "tv_monitor": 0.2,
     },
     "hallway": {
-        "picture": 1.6, "plant": 0.5, "cabinet": 0.5, "seating": 0.3, "mirror": 0.4,
-        "clothes": 0.25, "furniture": 0.2, "chest_of_drawers": 0.2, "window": 0.4,
+        "picture": 1.2, "plant": 0.5, "cabinet": 0.5, "seating": 0.3, "mirror": 0.3,
+        "clothes": 0.15, "furniture": 0.1, "chest_of_drawers": 0.3, "window": 0.2,
+        "table": 0.2, "chair": 0.3, "stool": 0.1,
     },
 }
 """Poisson mean count of each category in a room of each kind."""
 
-CLUTTER_PER_ROOM = 2.5
+CLUTTER_PER_ROOM = 4.0
 """Poisson mean count of unlabelled clutter items per room."""
 
-DOOR_PROBABILITY = 0.75
+CLUTTER_MIX: dict[str, float] = {
+    "box": 0.08, "vase": 0.1, "floor_lamp": 0.06, "table_lamp": 0.1, "books": 0.12,
+    "bin": 0.05, "rug": 0.05, "bowl": 0.12, "bottles": 0.1, "laptop": 0.06,
+    "low_shelf": 0.1, "divider": 0.02,
+}
+"""Share of each clutter kind: mostly small things set on tables and counters (occluders at
+mid height), some low shelves and dividers standing free in the room."""
+
+DOOR_PROBABILITY = 0.85
 """Chance that an interior doorway holds an (open) door leaf."""
 
 SURFACE_HOSTS: dict[str, tuple[str, ...]] = {
@@ -55,5 +68,5 @@ SURFACE_HOSTS: dict[str, tuple[str, ...]] = {
 }
 """Categories set on other objects' surfaces, and which hosts they accept (clutter: any)."""
 
-COMPANIONS: dict[str, tuple[str, float]] = {"table": ("chair", 0.6), "counter": ("stool", 0.35)}
+COMPANIONS: dict[str, tuple[str, float]] = {"table": ("chair", 0.85), "counter": ("stool", 0.5)}
 """Objects placed around a host: the companion category and the chance per host side."""

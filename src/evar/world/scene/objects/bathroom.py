@@ -23,12 +23,23 @@ def _tap(p: Parts, x: float, y: float, z: float) -> None:
 
 
 def build_sink(p: Parts) -> Shape:
-    """Sink: a basin on a vanity cabinet, a pedestal basin, or a wall-hung basin."""
-    variant = p.choice(("vanity", "pedestal", "wall_hung"))
+    """Sink: a basin on a vanity cabinet, a pedestal basin, a wall-hung basin, or a steel
+    kitchen sink set in a base unit with a draining board."""
+    variant = p.choice(("vanity", "pedestal", "wall_hung", "kitchen"))
     ceramic = p.mat("ceramic")
     hx, hy, rim = p.uniform(0.25, 0.4), p.uniform(0.2, 0.25), p.uniform(0.82, 0.88)
+    if variant == "kitchen":
+        hx, hy, rim = p.uniform(0.45, 0.6), 0.3, p.uniform(0.88, 0.92)
+        body, steel = p.finish(0.45), p.mat("metal")
+        p.box((0, 0, (rim - 0.04) / 2), (hx, hy, (rim - 0.04) / 2), body)
+        p.box((0, hy + 0.008, rim / 2), (hx - 0.015, 0.008, rim / 2 - 0.08), body)
+        p.box((0, 0, rim - 0.02), (hx, hy, 0.02), p.mat("stone"))
+        _basin(p, -hx * 0.4, 0.03, rim + 0.005, hx * 0.4, hy * 0.7, 0.16, steel)
+        p.box((hx * 0.45, 0.03, rim + 0.003), (hx * 0.45, hy * 0.7, 0.003), steel)
+        _tap(p, -hx * 0.4, -hy + 0.05, rim)
+        return Shape((hx, hy + 0.02), rim + 0.2, variant=variant, mount="floor_wall")
     if variant == "vanity":
-        wood = p.mat("wood")
+        wood = p.finish(0.6)
         p.box((0, 0, (rim - 0.05) / 2), (hx, hy, (rim - 0.05) / 2), wood)
         p.box((0, hy + 0.008, (rim - 0.05) / 2 + 0.03), (hx - 0.015, 0.008, (rim - 0.05) / 2
               - 0.05), wood)

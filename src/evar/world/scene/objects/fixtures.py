@@ -17,18 +17,34 @@ def _frame(p: Parts, cx: float, cz: float, hw: float, hh: float, depth: float, b
 
 
 def build_door(p: Parts) -> Shape:
-    """Door leaf: plain slab, four raised panels, or a glazed upper half; lever or knob."""
-    variant = p.choice(("slab", "panelled", "glazed"))
-    material = p.mat("wood") if p.rng.random() < 0.7 else p.mat("ceramic")
-    w, h, t = p.uniform(0.8, 0.95), 2.05, 0.04
+    """Door leaf sized to its doorway: plain slab, two to six raised panels, a glazed upper
+    half, a full-height glass panel in a frame, or vertical planks; lever or knob."""
+    variant = p.choice(("slab", "panelled", "glazed", "glass", "planks"))
+    material = p.finish()
+    if p.opening is not None:
+        w, h = p.opening[0] - 0.04, p.opening[1] - 0.03
+    else:
+        w, h = p.uniform(0.8, 1.05), p.uniform(1.97, 2.3)
+    t = 0.04
     p.box((0, 0, h / 2), (w / 2, t / 2, h / 2), material)
     if variant == "panelled":
+        rows = int(p.rng.integers(1, 3))
+        panel_h = (h - 0.2 - 0.1 * rows) / rows
+        groove = p.mat("dark_metal")
         for x in (-w / 4 + 0.02, w / 4 - 0.02):
-            for z, hz in ((0.55, 0.35), (1.45, 0.45)):
-                for side in (-1, 1):
-                    p.box((x, side * (t / 2 + 0.006), z), (w / 4 - 0.08, 0.006, hz), material)
+            for r in range(rows):
+                z = 0.15 + panel_h / 2 + r * (panel_h + 0.1)
+                p.box((x, 0, z), (w / 4 - 0.07, t / 2 + 0.003, panel_h / 2 + 0.01), groove)
+                p.box((x, 0, z), (w / 4 - 0.08, t / 2 + 0.006, panel_h / 2), material)
     elif variant == "glazed":
-        p.box((0, 0, 1.45), (w / 2 - 0.1, t / 2 + 0.004, 0.4), p.mat("glass"))
+        p.box((0, 0, h * 0.7), (w / 2 - 0.1, t / 2 + 0.004, h * 0.2), p.mat("glass"))
+    elif variant == "glass":
+        p.box((0, 0, h / 2), (w / 2 - 0.08, t / 2 + 0.004, h / 2 - 0.1), p.mat("glass"),
+              rgba=(0.75, 0.85, 0.9, 0.55))
+    elif variant == "planks":
+        for k in range(1, 5):
+            p.box((-w / 2 + k * w / 5, 0, h / 2), (0.006, t / 2 + 0.004, h / 2 - 0.01),
+                  p.mat("dark_metal"))
     knob = p.rng.random() < 0.5
     metal = p.mat("metal")
     for side in (-1, 1):
@@ -40,58 +56,103 @@ def build_door(p: Parts) -> Shape:
                  mount="doorway")
 
 
+def _blind(p: Parts, w: float, cz: float, h: float) -> None:
+    """A roller or venetian blind let down over the top of a window opening."""
+    drop = h * p.uniform(0.2, 0.75)
+    material = p.mat("blind") if p.rng.random() < 0.5 else p.mat("fabric")
+    p.box((0, 0.075, cz + h / 2 - drop / 2), (w / 2 - 0.03, 0.005, drop / 2), material)
+    p.cylinder((0, 0.08, cz + h / 2 - 0.02), 0.025, w / 2 - 0.02, p.mat("paint"), axis="x")
+
+
 def build_window(p: Parts) -> Shape:
-    """Window: single pane, a cross of mullions, or a tall two-leaf casement; with a sill."""
-    variant = p.choice(("single", "cross", "casement"))
-    frame = p.mat("ceramic") if p.rng.random() < 0.6 else p.mat("wood")
-    if variant == "casement":
-        w, h, bottom = p.uniform(0.8, 1.2), p.uniform(1.5, 1.9), p.uniform(0.4, 0.6)
+    """Window: single pane, a cross of mullions, a tall two-leaf casement, a sash of two stacked
+    panes, or a French window to the floor; at many sizes and sill heights, sometimes with a
+    blind. What it shows is one of several outdoor views."""
+    variant = p.choice(("single", "cross", "casement", "sash", "french"))
+    frame = p.mat("paint") if p.rng.random() < 0.6 else p.mat("wood")
+    if variant == "french":
+        w, bottom = p.uniform(0.9, 1.6), p.uniform(0.02, 0.1)
+        h = p.uniform(1.9, 2.25) - bottom
+    elif variant in ("casement", "sash"):
+        w, h, bottom = p.uniform(0.5, 1.2), p.uniform(1.1, 1.9), p.uniform(0.3, 0.9)
     else:
-        w, h, bottom = p.uniform(0.8, 1.8), p.uniform(1.0, 1.4), p.uniform(0.8, 1.0)
+        w, h, bottom = p.uniform(0.5, 2.2), p.uniform(0.6, 1.5), p.uniform(0.5, 1.3)
+    h = min(h, 2.35 - bottom)
     cz = bottom + h / 2
     p.box((0, 0.006, cz), (w / 2, 0.006, h / 2), p.mat("sky"))
     _frame(p, 0, cz, w / 2, h / 2, 0.06, 0.04, frame)
     if variant == "cross":
         p.box((0, 0.03, cz), (0.02, 0.03, h / 2), frame)
         p.box((0, 0.03, cz), (w / 2, 0.03, 0.02), frame)
-    elif variant == "casement":
+    elif variant in ("casement", "french"):
         p.box((0, 0.03, cz), (0.025, 0.03, h / 2), frame)
-    p.box((0, 0.09, bottom - 0.02), (w / 2 + 0.05, 0.09, 0.02), frame)
-    return Shape((w / 2 + 0.05, 0.18), bottom + h, variant=variant, mount="outer_wall")
+    elif variant == "sash":
+        p.box((0, 0.035, cz), (w / 2, 0.035, 0.03), frame)
+    if variant != "french" and p.rng.random() < 0.7:
+        p.box((0, 0.09, bottom - 0.02), (w / 2 + 0.05, 0.09, 0.02), frame)
+    blind = variant != "french" and p.rng.random() < 0.35
+    if blind:
+        _blind(p, w, cz, h)
+    return Shape((w / 2 + 0.05, 0.18), bottom + h,
+                 variant=f"{variant}{'/blind' if blind else ''}", mount="outer_wall")
 
 
 def build_picture(p: Parts) -> Shape:
-    """Picture: a painting in a thick frame, a thin frame, or a frameless canvas."""
-    variant = p.choice(("thick_frame", "thin_frame", "canvas"))
-    if p.rng.random() < 0.5:
-        w, h = p.uniform(0.4, 1.1), p.uniform(0.3, 0.8)
-    else:
-        w, h = p.uniform(0.3, 0.6), p.uniform(0.45, 0.9)
-    cz = p.uniform(1.3, 1.65)
+    """Picture: a painting, sketch or photograph in a thick frame, a thin frame, behind a pale
+    mount, or as a frameless canvas; from postcard to large, hung low or high."""
+    variant = p.choice(("thick_frame", "thin_frame", "mounted", "canvas"))
+    scale = p.uniform(0.2, 1.2)
+    aspect = p.uniform(0.6, 1.6)
+    w, h = scale * aspect ** 0.5, min(1.1, scale / aspect ** 0.5)
+    cz = p.uniform(max(0.95, 0.85 + h / 2), max(1.0, min(1.9, 2.3 - h / 2)))
     depth = 0.04 if variant == "canvas" else 0.025
-    p.box((0, depth / 2, cz), (w / 2, depth / 2, h / 2), p.mat("art"))
+    if variant == "mounted":
+        border = p.uniform(0.04, 0.12)
+        p.box((0, depth / 2, cz), (w / 2 + border, depth / 2, h / 2 + border), p.mat("ceramic"))
+        p.box((0, depth + 0.001, cz), (w / 2, 0.002, h / 2), p.mat("art"))
+        w, h = w + 2 * border, h + 2 * border
+    else:
+        p.box((0, depth / 2, cz), (w / 2, depth / 2, h / 2), p.mat("art"))
+    bar = 0.0
     if variant != "canvas":
-        bar = 0.06 if variant == "thick_frame" else 0.02
-        _frame(p, 0, cz, w / 2 + bar, h / 2 + bar, depth + 0.01, bar, p.mat("wood"))
-    return Shape((w / 2 + 0.06, 0.04), cz + h / 2, variant=variant, mount="wall")
+        bar = p.uniform(0.04, 0.08) if variant == "thick_frame" else p.uniform(0.01, 0.025)
+        frame = p.mat(p.choice(("wood", "wood", "paint", "dark_metal", "metal")))
+        _frame(p, 0, cz, w / 2 + bar, h / 2 + bar, depth + 0.01, bar, frame)
+    return Shape((w / 2 + bar, 0.04), cz + h / 2 + bar, variant=variant, mount="wall")
 
 
 def build_mirror(p: Parts) -> Shape:
-    """Mirror: round, tall rectangular with a frame, or a frameless bathroom mirror."""
-    variant = p.choice(("round", "framed", "frameless"))
+    """Mirror: round, rectangular with a frame, a frameless bathroom mirror, or a full-length
+    mirror leaning on the floor; the glass shows a dim, blurred room."""
+    variant = p.choice(("round", "framed", "frameless", "leaning"))
     glass = p.mat("mirror")
     if variant == "round":
-        r, cz = p.uniform(0.25, 0.45), p.uniform(1.4, 1.6)
-        p.cylinder((0, 0.012, cz), r, 0.01, glass, axis="y")
-        p.cylinder((0, 0.008, cz), r + 0.03, 0.008, p.mat("metal"), axis="y")
-        return Shape((r + 0.03, 0.03), cz + r, variant=variant, mount="wall")
-    w = p.uniform(0.4, 0.7) if variant == "framed" else p.uniform(0.5, 1.0)
-    h = p.uniform(0.9, 1.5) if variant == "framed" else p.uniform(0.5, 0.8)
-    cz = p.uniform(1.15, 1.3) if variant == "framed" else p.uniform(1.45, 1.6)
+        r, cz = p.uniform(0.2, 0.5), p.uniform(1.2, 1.7)
+        disc = p.cylinder((0, 0.012, cz), r, 0.01, glass, axis="y")
+        disc.quat = quat_axis_angle("x", -90)  # the cap facing +y shows the picture upright
+        rim = p.uniform(0.01, 0.06)
+        p.cylinder((0, 0.008, cz), r + rim, 0.008, p.mat(p.choice(("metal", "wood", "paint"))),
+                   axis="y")
+        return Shape((r + rim, 0.03), cz + r + rim, variant=variant, mount="wall")
+    if variant == "leaning":
+        w, h = p.uniform(0.4, 0.8), p.uniform(1.4, 1.9)
+        hy, tilt = 0.13, quat_axis_angle("x", 6)  # top against the wall at local y = -hy
+        y = -hy + 0.03 + 0.0525 * h
+        p.box((0, y, h / 2 + 0.02), (w / 2, 0.012, h / 2), glass, quat=tilt)
+        frame = p.mat(p.choice(("wood", "paint", "dark_metal")))
+        for x in (-w / 2 - 0.03, w / 2 + 0.03):
+            p.box((x, y - 0.005, h / 2 + 0.02), (0.03, 0.02, h / 2 + 0.02), frame, quat=tilt)
+        return Shape((w / 2 + 0.06, hy), h + 0.04, variant=variant, mount="floor_wall")
+    w = p.uniform(0.35, 0.9) if variant == "framed" else p.uniform(0.4, 1.2)
+    h = p.uniform(0.6, 1.2) if variant == "framed" else p.uniform(0.5, 0.9)
+    cz = p.uniform(max(1.1, 0.95 + h / 2), max(1.15, min(1.75, 2.3 - h / 2)))
     p.box((0, 0.01, cz), (w / 2, 0.01, h / 2), glass)
+    bar = 0.0
     if variant == "framed":
-        _frame(p, 0, cz, w / 2 + 0.05, h / 2 + 0.05, 0.03, 0.05, p.mat("wood"))
-    return Shape((w / 2 + 0.05, 0.03), cz + h / 2, variant=variant, mount="wall")
+        bar = p.uniform(0.02, 0.07)
+        _frame(p, 0, cz, w / 2 + bar, h / 2 + bar, 0.03, bar,
+               p.mat(p.choice(("wood", "paint", "metal"))))
+    return Shape((w / 2 + bar, 0.03), cz + h / 2 + bar, variant=variant, mount="wall")
 
 
 def build_tv_monitor(p: Parts) -> Shape:
@@ -99,12 +160,12 @@ def build_tv_monitor(p: Parts) -> Shape:
     variant = p.choice(("wall_tv", "stand_tv", "monitor"))
     screen, bezel = p.mat("screen"), p.mat("dark_metal")
     if variant == "wall_tv":
-        w, cz = p.uniform(0.9, 1.5), p.uniform(1.2, 1.5)
+        w, cz = p.uniform(0.6, 1.6), p.uniform(0.9, 1.6)
         h = w * 9 / 16
         p.box((0, 0.025, cz), (w / 2, 0.025, h / 2), bezel)
         p.box((0, 0.052, cz), (w / 2 - 0.02, 0.003, h / 2 - 0.02), screen)
         return Shape((w / 2, 0.06), cz + h / 2, variant=variant, mount="wall")
-    w = p.uniform(0.8, 1.2) if variant == "stand_tv" else p.uniform(0.45, 0.65)
+    w = p.uniform(0.6, 1.3) if variant == "stand_tv" else p.uniform(0.4, 0.7)
     h = w * 9 / 16
     foot = 0.08 if variant == "stand_tv" else 0.12
     p.box((0, 0, 0.01), (w / 5, 0.1, 0.01), bezel)
@@ -135,60 +196,98 @@ def build_curtain(p: Parts) -> Shape:
     return Shape((width / 2 + 0.1, 0.13), top, variant=variant, mount="window")
 
 
-def build_fireplace(p: Parts) -> Shape:
-    """Fireplace: stone surround with a mantel, a brick-red hearth, or a modern black box."""
-    variant = p.choice(("stone", "hearth", "modern"))
-    hx, hy = p.uniform(0.6, 0.85), p.uniform(0.2, 0.3)
-    dark = p.mat("rubber")
-    if variant == "modern":
-        h = p.uniform(0.6, 0.9)
-        p.box((0, 0, 0.2 + h / 2), (hx, hy, h / 2), p.mat("dark_metal"))
-        p.box((0, hy + 0.004, 0.2 + h / 2), (hx - 0.08, 0.004, h / 2 - 0.08), p.mat("glass"))
-        p.box((0, 0.05, 0.1), (hx + 0.1, hy + 0.05, 0.1), p.mat("stone"))
-        for k in range(3):
-            p.capsule((-0.15 + 0.15 * k, hy * 0.4, 0.32), 0.04, 0.15, p.mat("wood"),
-                      quat=quat_axis_angle("z", 80 + 10 * k))
-        return Shape((hx + 0.1, hy + 0.1), 0.2 + h, variant=variant, mount="floor_wall")
-    stone = p.mat("stone") if variant == "stone" else p.mat("wood")
-    h = p.uniform(1.0, 1.25)
-    opening_w, opening_h = hx * 0.55, h * 0.55
-    p.box((-(hx + opening_w) / 2, 0, h / 2), ((hx - opening_w) / 2, hy, h / 2), stone)
-    p.box(((hx + opening_w) / 2, 0, h / 2), ((hx - opening_w) / 2, hy, h / 2), stone)
-    p.box((0, 0, (h + opening_h) / 2), (opening_w, hy, (h - opening_h) / 2), stone)
-    p.box((0, -hy + 0.05, opening_h / 2), (opening_w, 0.05, opening_h / 2), dark)
-    p.box((0, 0.04, h + 0.03), (hx + 0.08, hy + 0.04, 0.03), p.mat("wood"))
-    if variant == "hearth":
-        p.box((0, hy + 0.15, 0.02), (hx, 0.17, 0.02), p.mat("stone"))
-    for k in range(3):
-        p.capsule((-0.1 + 0.1 * k, 0, 0.08), 0.035, 0.13, p.mat("wood"),
+def _logs(p: Parts, z: float, y: float, count: int) -> None:
+    for k in range(count):
+        p.capsule((-0.1 * (count - 1) / 2 + 0.1 * k, y, z), 0.035, 0.13, p.mat("wood"),
                   quat=quat_axis_angle("y", 90))
-    return Shape((hx + 0.08, hy + 0.3), h + 0.06, variant=variant, mount="floor_wall")
+
+
+def build_fireplace(p: Parts) -> Shape:
+    """Fireplace: an open fire in a stone surround with a mantel, a plastered chimney breast to
+    the ceiling with a hearth, or a black wood-burning stove on legs with its flue pipe; a
+    fire burns behind every opening."""
+    variant = p.choice(("surround", "chimney", "stove"))
+    fire = p.mat("flame")
+    if variant == "stove":
+        hx, hy, h = p.uniform(0.25, 0.35), p.uniform(0.2, 0.26), p.uniform(0.55, 0.75)
+        iron = p.mat("dark_metal")
+        p.box((0, 0, 0.15 + h / 2), (hx, hy, h / 2), iron)
+        p.legs(hx, hy, 0.15, iron, radius=0.02, round_legs=False)
+        p.box((0, hy + 0.003, 0.15 + h * 0.45), (hx - 0.07, 0.004, h * 0.3), fire)
+        p.box((0, hy + 0.006, 0.15 + h * 0.45), (hx - 0.05, 0.003, h * 0.33 + 0.02), iron,
+              rgba=(0.15, 0.15, 0.16, 0.25))
+        top = p.uniform(2.1, 2.4)
+        p.cylinder((0, -0.02, (0.15 + h + top) / 2), 0.065, (top - 0.15 - h) / 2, iron)
+        p.box((0, 0.05, 0.01), (hx + 0.2, hy + 0.2, 0.01), p.mat("stone"))
+        return Shape((hx + 0.2, hy + 0.25), top, variant=variant, mount="floor_wall")
+    hx, hy = p.uniform(0.55, 0.85), p.uniform(0.2, 0.3)
+    shell = p.mat("stone") if variant == "surround" else p.mat("wall")
+    h = p.uniform(1.0, 1.25) if variant == "surround" else p.uniform(2.3, 2.55)
+    opening_w, opening_h = hx * p.uniform(0.5, 0.65), p.uniform(0.5, 0.7)
+    side = (hx - opening_w) / 2
+    for x in (-(hx + opening_w) / 2, (hx + opening_w) / 2):
+        p.box((x, 0, h / 2), (side, hy, h / 2), shell)
+    p.box((0, 0, (h + opening_h) / 2), (opening_w, hy, (h - opening_h) / 2), shell)
+    p.box((0, -hy + 0.03, opening_h / 2), (opening_w, 0.03, opening_h / 2), p.mat("rubber"))
+    p.box((0, -hy + 0.065, opening_h * 0.4), (opening_w * 0.8, 0.004, opening_h * 0.35), fire)
+    mantel_z = min(h, 1.25) if variant == "surround" else p.uniform(1.05, 1.3)
+    p.box((0, 0.04, mantel_z + 0.03), (hx + 0.08, hy + 0.04, 0.03), p.finish())
+    p.box((0, hy + 0.15, 0.02), (hx, 0.17, 0.02), p.mat("stone"))
+    _logs(p, 0.08, -hy + 0.2, 3)
+    return Shape((hx + 0.08, hy + 0.32), max(h, mantel_z + 0.06), variant=variant,
+                 mount="floor_wall")
+
+
+def _hanging_towel(p: Parts, x: float, y: float, z: float, w: float, cloth: str) -> None:
+    """A towel folded over a bar at height ``z``: a rounded fold and two hanging layers."""
+    front, back = p.uniform(0.3, 0.55), p.uniform(0.25, 0.5)
+    p.cylinder((x, y, z), 0.022, w, cloth, axis="x")
+    p.box((x, y + 0.016, z - front / 2), (w, 0.007, front / 2), cloth)
+    p.box((x, y - 0.016, z - back / 2), (w, 0.007, back / 2), cloth)
 
 
 def build_towel(p: Parts) -> Shape:
-    """Towel: draped over a wall bar, hung from a hook, or folded in a stack on a surface."""
-    variant = p.choice(("bar", "hook", "folded"))
-    cloth = p.mat("fabric")
+    """Towel: folded over a wall bar, hanging from a ring, draped on a leaning ladder rack, or
+    folded in a stack on a surface; soft towelling with woven bands."""
+    variant = p.choice(("bar", "ring", "ladder", "folded"))
+    cloth = p.mat("towel")
     if variant == "folded":
-        w, d = p.uniform(0.2, 0.28), p.uniform(0.14, 0.18)
-        for k in range(int(p.rng.integers(2, 4))):
-            p.box((0, 0, 0.025 + 0.05 * k), (w, d, 0.024), p.mat("fabric") if k else cloth)
-        return Shape((w, d), 0.15, variant=variant, mount="surface")
+        w, d = p.uniform(0.16, 0.26), p.uniform(0.12, 0.18)
+        for k in range(int(p.rng.integers(2, 5))):
+            material = cloth if p.rng.random() < 0.6 else p.mat("towel")
+            p.box((0, 0, 0.03 + 0.055 * k), (w, d, 0.022), material)
+            p.cylinder((0, d, 0.03 + 0.055 * k), 0.027, w, material, axis="x")
+        return Shape((w, d + 0.03), 0.25, variant=variant, mount="surface")
     metal = p.mat("metal")
     if variant == "bar":
-        w, z = p.uniform(0.3, 0.45), p.uniform(1.0, 1.3)
-        p.cylinder((0, 0.07, z), 0.012, w + 0.05, metal, axis="x")
-        for x in (-w - 0.04, w + 0.04):
+        w, z = p.uniform(0.2, 0.45), p.uniform(0.9, 1.5)
+        p.cylinder((0, 0.07, z), 0.01, w + 0.06, metal, axis="x")
+        for x in (-w - 0.05, w + 0.05):
             p.box((x, 0.035, z), (0.01, 0.035, 0.01), metal)
-        length = p.uniform(0.3, 0.5)
-        for y in (0.055, 0.085):
-            p.box((0, y, z - length / 2), (w, 0.008, length / 2), cloth)
-        return Shape((w + 0.06, 0.1), z + 0.02, variant=variant, mount="wall")
-    z = p.uniform(1.4, 1.6)
-    p.cylinder((0, 0.03, z), 0.012, 0.03, metal, axis="y")
-    w, length = p.uniform(0.18, 0.25), p.uniform(0.5, 0.8)
-    p.ellipsoid((0, 0.06, z - length / 2), (w, 0.03, length / 2), cloth)
-    return Shape((w, 0.09), z, variant=variant, mount="wall")
+        _hanging_towel(p, 0, 0.07, z, w, cloth)
+        return Shape((w + 0.07, 0.1), z + 0.03, variant=variant, mount="wall")
+    if variant == "ring":
+        z, w = p.uniform(1.1, 1.6), p.uniform(0.12, 0.2)
+        p.cylinder((0, 0.02, z + 0.08), 0.025, 0.02, metal, axis="y")
+        p.cylinder((0, 0.06, z), 0.08, 0.006, metal, axis="y")
+        length = p.uniform(0.4, 0.7)
+        p.box((0, 0.06, z - length / 2), (w, 0.012, length / 2), cloth)
+        p.cylinder((0, 0.06, z), 0.03, w, cloth, axis="x")
+        return Shape((w + 0.02, 0.09), z + 0.11, variant=variant, mount="wall")
+    w, h = p.uniform(0.2, 0.3), p.uniform(1.4, 1.7)
+    tilt = quat_axis_angle("x", 8)
+    wood = p.mat("wood")
+    for x in (-w - 0.02, w + 0.02):
+        p.box((x, 0.0, h / 2), (0.018, 0.018, h / 2), wood, quat=tilt)
+    def lean(z: float) -> float:  # the rails' y at height z (tan 8 degrees)
+        return (h / 2 - z) * 0.1405
+
+    rungs = (0.45, 0.8, 1.15)
+    for z in rungs:
+        p.cylinder((0, lean(z), z), 0.012, w + 0.02, wood, axis="x")
+    for z in rungs[: int(p.rng.integers(1, 4))]:
+        _hanging_towel(p, 0, lean(z), z + 0.02, w - 0.02, p.mat("towel"))
+    return Shape((w + 0.04, 0.12), h, variant=variant, mount="floor_wall")
 
 
 def build_clothes(p: Parts) -> Shape:

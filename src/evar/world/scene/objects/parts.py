@@ -11,6 +11,9 @@ from evar.world.scene.materials import MaterialLibrary
 
 Vec3 = tuple[float, float, float]
 
+AISLE = 0.5
+"""Free floor (m) kept round free-standing islands and dividers: wider than the agent (0.36 m)."""
+
 
 def quat_axis_angle(axis: str, degrees: float) -> list[float]:
     """Quaternion ``[w, x, y, z]`` of a rotation by ``degrees`` about the named axis."""
@@ -40,7 +43,8 @@ class Shape:
     the origin. ``mount`` says where placement puts it: ``floor`` (free-standing),
     ``floor_wall`` (back against a wall), ``wall`` (hung on a wall), ``outer_wall`` (a window),
     ``window`` (next to a window, e.g. curtains), ``doorway`` or ``surface`` (set on another
-    object's surface).
+    object's surface). ``clearance`` is free floor kept all round a free-standing object (a
+    kitchen island, a room divider) so that the agent can walk round it.
     """
 
     half: tuple[float, float]
@@ -48,21 +52,30 @@ class Shape:
     surfaces: list[Surface] = field(default_factory=list)
     variant: str = ""
     mount: str = "floor"
+    clearance: float = 0.0
 
 
 class Parts:
-    """Adds geoms to one object's body; every random choice comes from ``rng``."""
+    """Adds geoms to one object's body; every random choice comes from ``rng``.
+
+    ``opening`` is the ``(width, height)`` of the doorway a door leaf must fit, when known.
+    """
 
     def __init__(self, body: mujoco.MjsBody, materials: MaterialLibrary,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, opening: tuple[float, float] | None = None) -> None:
         self.body = body
         self.materials = materials
         self.rng = rng
+        self.opening = opening
         self.count = 0
 
     def mat(self, role: str) -> str:
         """Pick a material name of ``role``."""
         return self.materials.pick(role, self.rng)
+
+    def finish(self, wood: float = 0.55) -> str:
+        """A case material shared by many categories: wood (chance ``wood``) or a paint."""
+        return self.mat("wood") if self.rng.random() < wood else self.mat("paint")
 
     def uniform(self, low: float, high: float) -> float:
         """A float drawn uniformly from ``[low, high)``."""

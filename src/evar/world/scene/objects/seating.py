@@ -2,44 +2,109 @@
 
 from __future__ import annotations
 
+import math
+
 from evar.world.scene.objects.parts import Parts, Shape, Surface, quat_axis_angle
 
 
-def build_chair(p: Parts) -> Shape:
-    """Dining/office chair: four-legged, three-legged or pedestal; slat, solid or padded back."""
-    variant = p.choice(("four_leg", "three_leg", "pedestal"))
-    back = p.choice(("slats", "solid", "padded"))
-    arms = p.rng.random() < 0.35
-    frame = p.mat("wood") if p.rng.random() < 0.7 else p.mat("dark_metal")
-    pad = p.mat("fabric")
-    hx, hy = p.uniform(0.2, 0.26), p.uniform(0.2, 0.25)
-    seat_h = p.uniform(0.42, 0.48)
+def _star_base(p: Parts, radius: float, material: str) -> None:
+    """An office chair's five-spoke base on casters."""
+    for angle in (0, 72, 144, 216, 288):
+        c, s = math.cos(math.radians(angle)), math.sin(math.radians(angle))
+        p.box((c * radius / 2, s * radius / 2, 0.06), (radius / 2, 0.022, 0.018), material,
+              quat=quat_axis_angle("z", angle))
+        p.sphere((c * radius * 0.95, s * radius * 0.95, 0.025), 0.025, p.mat("rubber"))
+
+
+def _dining_chair(p: Parts, frame: str, pad: str) -> tuple[float, float, float, str]:
+    hx, hy, seat_h = p.uniform(0.19, 0.25), p.uniform(0.19, 0.24), p.uniform(0.42, 0.48)
+    back = p.choice(("slats", "solid", "padded", "ladder"))
     p.box((0, 0, seat_h), (hx, hy, 0.025), pad if back == "padded" or p.rng.random() < 0.5
           else frame)
-    if variant == "pedestal":
-        p.cylinder((0, 0, seat_h / 2), 0.03, seat_h / 2, p.mat("dark_metal"))
-        for angle in (0, 72, 144, 216, 288):
-            p.box((0, 0, 0.03), (0.25, 0.02, 0.015), p.mat("dark_metal"),
-                  quat=quat_axis_angle("z", angle))
-    else:
-        p.legs(hx, hy, seat_h - 0.025, frame, round_legs=p.rng.random() < 0.5,
-               count=4 if variant == "four_leg" else 3)
-    back_h = p.uniform(0.35, 0.5)
-    top = seat_h + back_h
-    if back == "slats":
+    p.legs(hx, hy, seat_h - 0.025, frame, round_legs=p.rng.random() < 0.5, radius=0.018)
+    back_h = p.uniform(0.35, 0.55)
+    if back in ("slats", "ladder"):
         for x in (-hx + 0.02, hx - 0.02):
             p.box((x, -hy + 0.02, seat_h + back_h / 2), (0.015, 0.015, back_h / 2), frame)
+        horizontal = back == "ladder"
         for k in range(int(p.rng.integers(2, 5))):
-            z = seat_h + back_h * (0.35 + 0.6 * k / 4)
-            p.box((0, -hy + 0.02, z), (hx - 0.02, 0.012, 0.025), frame)
+            if horizontal:
+                p.box((0, -hy + 0.02, seat_h + back_h * (0.35 + 0.18 * k)),
+                      (hx - 0.02, 0.012, 0.025), frame)
+            else:
+                p.box((-hx * 0.5 + k * hx / 3, -hy + 0.02, seat_h + back_h * 0.55),
+                      (0.012, 0.01, back_h * 0.4), frame)
     else:
-        material = pad if back == "padded" else frame
-        p.box((0, -hy + 0.025, seat_h + back_h / 2), (hx, 0.025, back_h / 2), material)
+        p.box((0, -hy + 0.025, seat_h + back_h / 2), (hx, 0.025, back_h / 2),
+              pad if back == "padded" else frame)
+    return hx, hy, seat_h + back_h, back
+
+
+def _office_chair(p: Parts, pad: str) -> tuple[float, float, float, str]:
+    hx, hy = p.uniform(0.22, 0.27), p.uniform(0.21, 0.25)
+    seat_h, base = p.uniform(0.44, 0.52), p.mat("dark_metal")
+    _star_base(p, p.uniform(0.26, 0.32), base)
+    p.cylinder((0, 0, (seat_h + 0.06) / 2), 0.025, (seat_h - 0.06) / 2, base)
+    p.box((0, 0.01, seat_h), (hx, hy, 0.04), pad)
+    back_h = p.uniform(0.4, 0.75)
+    p.box((0, -hy - 0.03, seat_h + 0.1), (0.03, 0.02, 0.1), base)
+    p.box((0, -hy - 0.02, seat_h + 0.1 + back_h / 2), (hx * 0.9, 0.035, back_h / 2), pad,
+          quat=quat_axis_angle("x", -6))
+    arms = p.rng.random() < 0.6
     if arms:
-        for x in (-hx, hx):
-            p.box((x, 0, seat_h + 0.2), (0.02, hy * 0.9, 0.02), frame)
-            p.box((x, hy * 0.7, seat_h + 0.1), (0.015, 0.015, 0.1), frame)
-    return Shape((hx + 0.02, hy + 0.02), top, variant=f"{variant}/{back}{'/arms' if arms else ''}")
+        for x in (-hx - 0.02, hx + 0.02):
+            p.box((x, 0, seat_h + 0.12), (0.02, 0.02, 0.1), base)
+            p.box((x, 0.02, seat_h + 0.22), (0.03, hy * 0.6, 0.015), p.mat("rubber"))
+    return hx + 0.05, hy + 0.05, seat_h + 0.1 + back_h, "arms" if arms else "armless"
+
+
+def _shell_chair(p: Parts) -> tuple[float, float, float, str]:
+    hx, hy, seat_h = p.uniform(0.2, 0.24), p.uniform(0.2, 0.24), p.uniform(0.43, 0.47)
+    shell = p.mat(p.choice(("paint", "plastic", "wood")))
+    p.box((0, 0.01, seat_h), (hx, hy, 0.02), shell)
+    back_h = p.uniform(0.3, 0.42)
+    p.box((0, -hy - 0.01, seat_h + back_h / 2), (hx, 0.02, back_h / 2), shell,
+          quat=quat_axis_angle("x", -12))
+    legs = p.choice(("legs", "sled"))
+    metal = p.mat(p.choice(("metal", "dark_metal")))
+    if legs == "legs":
+        p.legs(hx - 0.02, hy - 0.02, seat_h - 0.02, metal, radius=0.012)
+    else:
+        for x in (-hx + 0.02, hx - 0.02):
+            p.box((x, 0, 0.01), (0.012, hy, 0.01), metal)
+            p.box((x, hy - 0.02, seat_h / 2), (0.012, 0.012, seat_h / 2), metal)
+            p.box((x, -hy + 0.02, seat_h / 2), (0.012, 0.012, seat_h / 2), metal)
+    return hx, hy + 0.02, seat_h + back_h, legs
+
+
+def _lounge_chair(p: Parts, frame: str, pad: str) -> tuple[float, float, float, str]:
+    hx, hy, seat_h = p.uniform(0.3, 0.38), p.uniform(0.3, 0.36), p.uniform(0.38, 0.44)
+    p.legs(hx, hy, seat_h - 0.08, frame, radius=0.018, round_legs=True)
+    p.box((0, 0.02, seat_h - 0.03), (hx - 0.05, hy - 0.02, 0.06), pad)
+    back_h = p.uniform(0.4, 0.55)
+    p.box((0, -hy + 0.05, seat_h + back_h / 2), (hx - 0.03, 0.05, back_h / 2), pad,
+          quat=quat_axis_angle("x", -10))
+    for x in (-hx + 0.025, hx - 0.025):
+        p.box((x, 0.0, seat_h + 0.12), (0.025, hy * 0.85, 0.02), frame)
+    return hx, hy, seat_h + back_h, "lounge"
+
+
+def build_chair(p: Parts) -> Shape:
+    """Chair: a dining chair (slat, spindle, solid or padded back, four legs), an office chair
+    (star base on casters, gas column, padded seat and back, with or without arms), a moulded
+    shell chair on legs or a sled, or an upholstered lounge chair with wooden arms."""
+    variant = p.choice(("dining", "dining", "office", "shell", "lounge"))
+    frame = p.mat("wood") if p.rng.random() < 0.7 else p.mat(p.choice(("dark_metal", "paint")))
+    pad = p.mat("fabric") if p.rng.random() < 0.8 else p.mat("leather")
+    if variant == "dining":
+        hx, hy, top, detail = _dining_chair(p, frame, pad)
+    elif variant == "office":
+        hx, hy, top, detail = _office_chair(p, pad)
+    elif variant == "shell":
+        hx, hy, top, detail = _shell_chair(p)
+    else:
+        hx, hy, top, detail = _lounge_chair(p, frame, pad)
+    return Shape((hx + 0.02, hy + 0.02), top, variant=f"{variant}/{detail}")
 
 
 def build_stool(p: Parts) -> Shape:
@@ -125,8 +190,8 @@ def build_bed(p: Parts) -> Shape:
     size = p.choice(("single", "double", "double"))
     base = p.choice(("box", "legs"))
     footboard = p.rng.random() < 0.4
-    wood, linen = p.mat("wood"), p.mat("fabric")
-    hx = p.uniform(0.45, 0.5) if size == "single" else p.uniform(0.75, 0.9)
+    wood, linen = p.finish(0.65), p.mat("fabric")
+    hx = p.uniform(0.45, 0.55) if size == "single" else p.uniform(0.7, 0.95)
     hy = p.uniform(0.98, 1.05)
     frame_top = 0.3 if base == "box" else 0.32
     if base == "box":
@@ -135,7 +200,7 @@ def build_bed(p: Parts) -> Shape:
         p.box((0, 0, frame_top - 0.05), (hx, hy, 0.05), wood)
         p.legs(hx, hy, frame_top - 0.1, wood, radius=0.03, round_legs=False)
     mattress_top = frame_top + 0.22
-    p.box((0, 0.02, frame_top + 0.11), (hx - 0.02, hy - 0.04, 0.11), p.mat("ceramic"))
+    p.box((0, 0.02, frame_top + 0.11), (hx - 0.02, hy - 0.04, 0.11), p.mat("fabric"))
     p.box((0, 0.25, mattress_top + 0.015), (hx, hy * 0.72, 0.02), linen)  # duvet
     head_h = p.uniform(0.9, 1.2)
     p.box((0, -hy - 0.03, head_h / 2), (hx + 0.03, 0.03, head_h / 2),
@@ -145,24 +210,33 @@ def build_bed(p: Parts) -> Shape:
     for k in range(1 if size == "single" else 2):
         x = 0.0 if size == "single" else (-1 + 2 * k) * hx / 2
         p.ellipsoid((x, -hy + 0.22, mattress_top + 0.06), (hx / 2.4 if size != "single" else 0.3,
-                    0.14, 0.06), p.mat("ceramic"))
+                    0.14, 0.06), p.mat("fabric"))
     surface = Surface(-hx + 0.1, -0.2, hx - 0.1, 0.6, mattress_top + 0.035)
     return Shape((hx + 0.03, hy + 0.06), head_h, [surface],
                  variant=f"{size}/{base}{'/footboard' if footboard else ''}")
 
 
 def build_cushion(p: Parts) -> Shape:
-    """Cushion: square, round, or a bolster; soft and squashed."""
-    variant = p.choice(("square", "round", "bolster"))
+    """Cushion: a plump square pillow, a long lumbar pillow, a bolster, or a flat boxed seat
+    pad with piping; leaning back a little."""
+    variant = p.choice(("square", "lumbar", "bolster", "boxed"))
     fabric = p.mat("fabric")
-    if variant == "square":
-        s = p.uniform(0.18, 0.24)
-        p.ellipsoid((0, 0, s * 0.95), (s, 0.07, s), fabric, quat=quat_axis_angle("x", -12))
-        return Shape((s, 0.1), 2 * s, variant=variant)
-    if variant == "round":
-        r = p.uniform(0.17, 0.22)
-        p.cylinder((0, 0, r), r, 0.06, fabric, axis="y")
-        return Shape((r, 0.07), 2 * r, variant=variant)
+    lean = quat_axis_angle("x", -12)
+    if variant in ("square", "lumbar"):
+        hx = p.uniform(0.17, 0.25) if variant == "square" else p.uniform(0.22, 0.3)
+        hz = hx * p.uniform(0.9, 1.0) if variant == "square" else p.uniform(0.12, 0.16)
+        # a square outline with rounded corners and a puffed-up middle
+        p.box((0, 0, hz), (hx, 0.05, hz * 0.8), fabric, quat=lean)
+        p.box((0, 0, hz), (hx * 0.88, 0.05, hz), fabric, quat=lean)
+        p.ellipsoid((0, 0, hz), (hx * 0.9, 0.07, hz * 0.9), fabric, quat=lean)
+        return Shape((hx, 0.1), 2 * hz, variant=variant)
+    if variant == "boxed":
+        hx, hy = p.uniform(0.18, 0.25), p.uniform(0.18, 0.25)
+        p.box((0, 0, 0.05), (hx, hy, 0.045), fabric)
+        p.box((0, 0, 0.05), (hx + 0.006, hy + 0.006, 0.006), p.mat("fabric"))
+        return Shape((hx + 0.01, hy + 0.01), 0.1, variant=variant)
     r, half = p.uniform(0.08, 0.11), p.uniform(0.2, 0.3)
     p.capsule((0, 0, r), r, half, fabric, quat=quat_axis_angle("y", 90))
+    for x in (-half - r * 0.6, half + r * 0.6):
+        p.cylinder((x, 0, r), r * 0.5, 0.01, p.mat("fabric"), axis="x")
     return Shape((half + r, r), 2 * r, variant=variant)

@@ -3,7 +3,7 @@ furniture (shelving, wardrobes, sideboards) and appliances."""
 
 from __future__ import annotations
 
-from evar.world.scene.objects.parts import Parts, Shape, Surface
+from evar.world.scene.objects.parts import AISLE, Parts, Shape, Surface
 
 
 def _handle(p: Parts, x: float, y: float, z: float, material: str, vertical: bool) -> None:
@@ -11,94 +11,154 @@ def _handle(p: Parts, x: float, y: float, z: float, material: str, vertical: boo
     p.box((x, y, z), half, material)
 
 
+def _top(hx: float, hy: float, h: float, inset: float = 0.05) -> list[Surface]:
+    return [Surface(-hx + inset, -hy + inset, hx - inset, hy - inset, h)]
+
+
 def build_table(p: Parts) -> Shape:
-    """Table: rectangular four-legged, round pedestal, or low coffee table."""
-    variant = p.choice(("dining", "round", "coffee"))
-    wood = p.mat("wood")
+    """Table: a rectangular dining table, a round pedestal table, a low coffee table, an office
+    desk with a drawer pedestal, or a small side table; dining and office sets in many
+    sizes."""
+    variant = p.choice(("dining", "dining", "round", "coffee", "desk", "side"))
+    wood = p.finish(0.7)
     if variant == "round":
-        r, h = p.uniform(0.4, 0.6), p.uniform(0.72, 0.77)
+        r, h = p.uniform(0.35, 0.65), p.uniform(0.7, 0.77)
         p.cylinder((0, 0, h - 0.02), r, 0.02, wood)
         p.cylinder((0, 0, h / 2), 0.05, h / 2, wood)
         p.cylinder((0, 0, 0.02), r * 0.55, 0.02, wood)
-        return Shape((r, r), h, [Surface(-r * 0.6, -r * 0.6, r * 0.6, r * 0.6, h)],
-                     variant=variant)
+        return Shape((r, r), h, _top(r * 0.65, r * 0.65, h, 0.0), variant=variant)
     if variant == "coffee":
-        hx, hy, h = p.uniform(0.45, 0.65), p.uniform(0.25, 0.35), p.uniform(0.38, 0.46)
+        hx, hy, h = p.uniform(0.4, 0.7), p.uniform(0.25, 0.4), p.uniform(0.35, 0.48)
         p.box((0, 0, h - 0.025), (hx, hy, 0.025), wood if p.rng.random() < 0.6 else p.mat("glass"))
         p.legs(hx, hy, h - 0.05, wood, round_legs=False, radius=0.025)
         p.box((0, 0, 0.12), (hx - 0.05, hy - 0.05, 0.012), wood)
-        return Shape((hx, hy), h, [Surface(-hx + 0.05, -hy + 0.05, hx - 0.05, hy - 0.05, h)],
-                     variant=variant)
-    hx, hy, h = p.uniform(0.6, 0.9), p.uniform(0.4, 0.5), p.uniform(0.72, 0.77)
+        return Shape((hx, hy), h, _top(hx, hy, h), variant=variant)
+    if variant == "side":
+        s, h = p.uniform(0.2, 0.3), p.uniform(0.5, 0.68)
+        p.box((0, 0, h - 0.02), (s, s, 0.02), wood)
+        p.legs(s, s, h - 0.04, wood, radius=0.015, inset=0.03)
+        return Shape((s, s), h, _top(s, s, h, 0.02), variant=variant)
+    if variant == "desk":
+        hx, hy, h = p.uniform(0.5, 0.85), p.uniform(0.3, 0.4), p.uniform(0.72, 0.76)
+        p.box((0, 0, h - 0.02), (hx, hy, 0.02), wood)
+        drawers = p.finish()
+        side = 1 if p.rng.random() < 0.5 else -1
+        p.box((side * (hx - 0.22), 0, (h - 0.04) / 2), (0.2, hy - 0.03, (h - 0.04) / 2), drawers)
+        for k in range(3):
+            z = 0.12 + k * (h - 0.2) / 3
+            _handle(p, side * (hx - 0.22), hy - 0.02, z + 0.1, p.mat("metal"), False)
+        legs = p.mat(p.choice(("dark_metal", "metal"))) if p.rng.random() < 0.5 else wood
+        p.box((-side * (hx - 0.03), 0, (h - 0.04) / 2), (0.025, hy - 0.03, (h - 0.04) / 2), legs)
+        p.box((0, -hy + 0.04, h * 0.6), (hx - 0.05, 0.01, h * 0.2), wood)
+        return Shape((hx, hy), h, _top(hx, hy, h), variant=variant)
+    hx, hy, h = p.uniform(0.5, 1.1), p.uniform(0.35, 0.55), p.uniform(0.72, 0.78)
     p.box((0, 0, h - 0.02), (hx, hy, 0.02), wood)
-    p.legs(hx, hy, h - 0.04, wood, round_legs=p.rng.random() < 0.5, radius=0.03, inset=0.06)
-    p.box((0, hy - 0.07, h - 0.08), (hx - 0.07, 0.01, 0.04), wood)
-    p.box((0, -hy + 0.07, h - 0.08), (hx - 0.07, 0.01, 0.04), wood)
-    return Shape((hx, hy), h, [Surface(-hx + 0.1, -hy + 0.1, hx - 0.1, hy - 0.1, h)],
-                 variant=variant)
+    legs = wood if p.rng.random() < 0.7 else p.mat("dark_metal")
+    p.legs(hx, hy, h - 0.04, legs, round_legs=p.rng.random() < 0.5, radius=0.03, inset=0.06)
+    p.box((0, hy - 0.07, h - 0.08), (hx - 0.07, 0.01, 0.04), legs)
+    p.box((0, -hy + 0.07, h - 0.08), (hx - 0.07, 0.01, 0.04), legs)
+    return Shape((hx, hy), h, _top(hx, hy, h, 0.1), variant=variant)
 
 
-def build_counter(p: Parts) -> Shape:
-    """Kitchen counter: doors below a stone top, drawers below, or an open-legged bar."""
-    variant = p.choice(("doors", "drawers", "bar"))
-    top, body = p.mat("stone"), p.mat("wood") if p.rng.random() < 0.6 else p.mat("plastic")
-    hx, hy, h = p.uniform(0.7, 1.3), p.uniform(0.29, 0.32), p.uniform(0.88, 0.92)
-    p.box((0, 0.01, h - 0.02), (hx, hy + 0.01, 0.02), top)
+def _base_units(p: Parts, hx: float, hy: float, h: float, body: str, drawers: bool) -> None:
+    """A run of kitchen base units on a recessed plinth: doors or drawer fronts."""
     metal = p.mat("metal")
-    if variant == "bar":
-        p.box((0, 0, 0.05), (hx, hy - 0.02, 0.05), body)
-        p.legs(hx, hy, h - 0.04, metal, radius=0.025, inset=0.05)
-        return Shape((hx, hy + 0.02), h, [Surface(-hx + 0.05, -hy + 0.05, hx - 0.05, hy, h)],
-                     variant=variant)
     p.box((0, -0.02, (h - 0.04) / 2 + 0.05), (hx, hy - 0.02, (h - 0.04) / 2 - 0.05), body)
     p.box((0, -0.04, 0.05), (hx, hy - 0.05, 0.05), p.mat("rubber"))
     units = max(2, round(hx / 0.3))
     for k in range(units):
         x = -hx + (k + 0.5) * 2 * hx / units
-        if variant == "doors":
+        if not drawers:
             p.box((x, hy - 0.03, h / 2 + 0.03), (hx / units - 0.01, 0.01, h / 2 - 0.1), body)
             _handle(p, x + hx / units * 0.6, hy - 0.01, h - 0.15, metal, True)
-        else:
-            for row in range(3):
-                z = 0.2 + row * (h - 0.3) / 3
-                p.box((x, hy - 0.03, z + 0.1), (hx / units - 0.01, 0.01, (h - 0.3) / 6 - 0.01),
-                      body)
-                _handle(p, x, hy - 0.01, z + 0.15, metal, False)
+            continue
+        for row in range(3):
+            z = 0.2 + row * (h - 0.3) / 3
+            p.box((x, hy - 0.03, z + 0.1), (hx / units - 0.01, 0.01, (h - 0.3) / 6 - 0.01),
+                  body)
+            _handle(p, x, hy - 0.01, z + 0.15, metal, False)
+
+
+def build_counter(p: Parts) -> Shape:
+    """Kitchen counter: a run of base units with doors or drawers under a stone top, a
+    free-standing kitchen island with an overhanging top, or a breakfast bar with a panelled
+    front, a raised top and a foot rail."""
+    variant = p.choice(("doors", "drawers", "island", "bar"))
+    top, body = p.mat("stone") if p.rng.random() < 0.7 else p.mat("wood"), p.finish(0.45)
+    h = p.uniform(0.86, 0.94)
+    if variant == "island":
+        hx, hy = p.uniform(0.6, 1.0), p.uniform(0.3, 0.45)
+        _base_units(p, hx - 0.05, hy - 0.12, h - 0.04, body, p.rng.random() < 0.5)
+        p.box((0, 0.0, h - 0.02), (hx, hy, 0.02), top)
+        return Shape((hx, hy), h, _top(hx, hy, h), variant=variant, clearance=AISLE)
+    if variant == "bar":
+        hx, hy = p.uniform(0.6, 1.1), p.uniform(0.2, 0.28)
+        h = p.uniform(1.0, 1.1)
+        p.box((0, -0.03, (h - 0.05) / 2), (hx, hy - 0.05, (h - 0.05) / 2), body)
+        n = max(2, round(hx / 0.35))
+        for k in range(n):  # panels on the front
+            x = -hx + (k + 0.5) * 2 * hx / n
+            p.box((x, hy - 0.075, h / 2), (hx / n - 0.04, 0.008, h / 2 - 0.12), top)
+        p.box((0, 0.02, h - 0.025), (hx + 0.03, hy, 0.025), top)
+        p.cylinder((0, hy + 0.05, 0.2), 0.015, hx - 0.05, p.mat("metal"), axis="x")
+        return Shape((hx + 0.03, hy + 0.07), h, _top(hx, hy, h), variant=variant)
+    hx, hy = p.uniform(0.6, 1.4), p.uniform(0.29, 0.32)
+    _base_units(p, hx, hy, h, body, variant == "drawers")
+    p.box((0, 0.01, h - 0.02), (hx, hy + 0.01, 0.02), top)
     return Shape((hx, hy + 0.02), h, [Surface(-hx + 0.05, -hy + 0.05, hx - 0.05, hy, h)],
                  variant=variant)
 
 
 def build_cabinet(p: Parts) -> Shape:
-    """Cabinet: one, two or three hinged doors on a plinth or legs; handles vertical."""
+    """Cabinet: one to three hinged doors on a plinth or legs, a glass-fronted display
+    cabinet, or a wall-hung cupboard; wood or white/grey paint, low to tall."""
+    variant = p.choice(("doors", "doors", "display", "wall_hung"))
+    hung, glass = variant == "wall_hung", variant == "display"
     doors = int(p.rng.integers(1, 4))
-    on_legs = p.rng.random() < 0.4
-    wood, metal = p.mat("wood"), p.mat("metal")
-    hx = p.uniform(0.22, 0.32) * doors + 0.05
-    hy, h = p.uniform(0.2, 0.3), p.uniform(0.7, 1.6)
-    lift = 0.12 if on_legs else 0.05
-    p.box((0, 0, lift + (h - lift) / 2), (hx, hy, (h - lift) / 2), wood)
+    on_legs = not hung and p.rng.random() < 0.4
+    wood, metal = p.finish(0.5), p.mat("metal")
+    hx = p.uniform(0.2, 0.32) * doors + 0.05
+    hy = p.uniform(0.15, 0.2) if hung else p.uniform(0.2, 0.3)
+    h = p.uniform(0.4, 0.8) if hung else p.uniform(0.6, 1.9)
+    lift = p.uniform(1.3, 1.5) if hung else 0.12 if on_legs else 0.05
+    y0 = hy if hung else 0.0  # wall items hang on y = 0; floor items are centred on it
+    if glass:  # an open carcass behind the glass doors
+        for x in (-hx + 0.01, hx - 0.01):
+            p.box((x, 0, lift + h / 2), (0.01, hy, h / 2), wood)
+        p.box((0, -hy + 0.01, lift + h / 2), (hx, 0.01, h / 2), wood)
+        p.box((0, 0, lift + h - 0.01), (hx, hy, 0.01), wood)
+    else:
+        p.box((0, y0, lift + h / 2), (hx, hy, h / 2), wood)
     if on_legs:
         p.legs(hx, hy, lift, wood, radius=0.02)
-    else:
+    elif not hung:
         p.box((0, -0.02, lift / 2), (hx - 0.02, hy - 0.02, lift / 2), p.mat("rubber"))
     for k in range(doors):
         x = -hx + (k + 0.5) * 2 * hx / doors
-        p.box((x, hy + 0.008, lift + (h - lift) / 2), (hx / doors - 0.012, 0.008,
-              (h - lift) / 2 - 0.02), wood)
+        p.box((x, y0 + hy + 0.008, lift + h / 2), (hx / doors - 0.012, 0.008, h / 2 - 0.02),
+              p.mat("glass") if glass else wood, rgba=(0.7, 0.8, 0.85, 0.3) if glass else None)
         side = 1 if k % 2 == 0 else -1
-        _handle(p, x + side * (hx / doors - 0.05), hy + 0.02, lift + (h - lift) * 0.55, metal,
-                True)
-    return Shape((hx, hy + 0.02), h, [Surface(-hx + 0.03, -hy + 0.03, hx - 0.03, hy - 0.03, h)],
-                 variant=f"{doors}door{'/legs' if on_legs else ''}")
+        _handle(p, x + side * (hx / doors - 0.05), y0 + hy + 0.02, lift + h * 0.5, metal, True)
+    if glass:
+        for z in (0.01, h / 3, 2 * h / 3):
+            p.box((0, 0.0, lift + z), (hx - 0.02, hy - 0.02, 0.01), wood)
+            p.box((p.uniform(-0.5, 0.5) * hx, 0, lift + z + 0.08), (hx * 0.3, hy * 0.6, 0.07),
+                  p.mat("ceramic"))
+    top = lift + h
+    name = f"{variant}/{doors}door{'/legs' if on_legs else ''}"
+    if hung:
+        return Shape((hx, 2 * hy + 0.02), top, variant=name, mount="wall")
+    return Shape((hx, hy + 0.02), top, _top(hx, hy, top, 0.03), variant=name, mount="floor_wall")
 
 
 def build_chest_of_drawers(p: Parts) -> Shape:
     """Chest of drawers: low wide, tall narrow, or two columns; knobs or bar pulls."""
     variant = p.choice(("low", "tall", "double"))
-    wood, metal = p.mat("wood"), p.mat("metal")
+    wood, metal = p.finish(0.6), p.mat("metal")
     hx, rows, h = {"low": (0.5, 3, 0.8), "tall": (0.3, 5, 1.2), "double": (0.6, 4, 1.0)}[variant]
-    hx *= p.uniform(0.9, 1.15)
-    hy = p.uniform(0.22, 0.28)
+    hx *= p.uniform(0.8, 1.2)
+    h *= p.uniform(0.85, 1.15)
+    hy = p.uniform(0.2, 0.28)
     p.box((0, 0, 0.06 + (h - 0.06) / 2), (hx, hy, (h - 0.06) / 2), wood)
     p.legs(hx, hy, 0.06, wood, radius=0.02, round_legs=False)
     columns = 2 if variant == "double" else 1
@@ -113,14 +173,14 @@ def build_chest_of_drawers(p: Parts) -> Shape:
                 p.sphere((x, hy + 0.025, z), 0.015, metal)
             else:
                 _handle(p, x, hy + 0.025, z, metal, False)
-    return Shape((hx, hy + 0.03), h, [Surface(-hx + 0.03, -hy + 0.03, hx - 0.03, hy - 0.03, h)],
+    return Shape((hx, hy + 0.03), h, _top(hx, hy, h, 0.03),
                  variant=f"{variant}/{'knobs' if knobs else 'pulls'}")
 
 
 def build_furniture(p: Parts) -> Shape:
     """Miscellaneous furniture: open shelving, a tall wardrobe, or a low sideboard on legs."""
     variant = p.choice(("shelving", "wardrobe", "sideboard"))
-    wood = p.mat("wood")
+    wood = p.finish(0.6)
     if variant == "shelving":
         hx, hy, h = p.uniform(0.35, 0.6), p.uniform(0.15, 0.2), p.uniform(1.2, 2.0)
         for x in (-hx, hx):
@@ -150,17 +210,16 @@ def build_furniture(p: Parts) -> Shape:
     p.legs(hx, hy, 0.2, p.mat("dark_metal"), radius=0.015, inset=0.05)
     p.box((0, hy + 0.005, 0.2 + (h - 0.2) / 2), (hx - 0.03, 0.005, (h - 0.2) / 2 - 0.03),
           p.mat("fabric"))
-    return Shape((hx, hy + 0.01), h, [Surface(-hx + 0.03, -hy + 0.03, hx - 0.03, hy - 0.03, h)],
-                 variant=variant)
+    return Shape((hx, hy + 0.01), h, _top(hx, hy, h, 0.03), variant=variant)
 
 
 def build_appliances(p: Parts) -> Shape:
-    """Appliances: a fridge, a washing machine, or an oven with a hob."""
+    """Appliances: a fridge, a washing machine, or an oven with a hob; white, grey or steel."""
     variant = p.choice(("fridge", "washer", "oven"))
-    shell = p.mat("metal") if p.rng.random() < 0.6 else p.mat("ceramic")
+    shell = p.mat("paint") if p.rng.random() < 0.65 else p.mat("metal")
     dark = p.mat("dark_metal")
     if variant == "fridge":
-        hx, hy, h = p.uniform(0.3, 0.45), p.uniform(0.3, 0.34), p.uniform(1.7, 1.95)
+        hx, hy, h = p.uniform(0.28, 0.45), p.uniform(0.3, 0.34), p.uniform(1.4, 1.95)
         p.box((0, 0, h / 2), (hx, hy, h / 2), shell)
         split = h * p.uniform(0.55, 0.7)
         p.box((0, hy + 0.01, split / 2), (hx - 0.01, 0.01, split / 2 - 0.01), shell)
