@@ -17,7 +17,9 @@ def test_eval_writes_the_contract_and_resumes(tiny, capsys):
             "--recognizer-checkpoint", str(checkpoint), "--seeds", "0,1", "--json", str(out)]
     assert main(args) == 0
     rows = json.loads(out.read_text())
-    rules = ("ds", "max", "last", "average", "vote")
+    # ds_discount needs a calibration this checkpoint lacks: left out, with a note
+    assert "ds_discount left out" in capsys.readouterr().out
+    rules = ("ds", "max", "last", "average", "vote", "sl_average")
     assert [(r["agent"], r["fusion"]) for r in rows] == [("single-view", "ds")] + [
         (agent, f) for agent in ("random", "fixation") for f in rules]
     for row in rows:
@@ -44,7 +46,10 @@ def test_eval_writes_the_contract_and_resumes(tiny, capsys):
     assert sorted(fixation.episode_ids.tolist()) == sorted(rows[0]["episode_ids"])
     assert rows[-1]["records_files"] == [str(root / "results.json.parts" /
                                              "fixation-s0-c0000-r0.npz")]
-    assert [r["passive"] for r in rows] == [True] + [False] * 10
+    assert [r["passive"] for r in rows] == [True] + [False] * 12
+    for row in rows:  # calibration and selective prediction by step, in strict JSON
+        assert len(row["selective"]["aurc_by_step"]) == 10 and row["fusion_params"] == {}
+        assert row["selective"]["ece"] is None or 0 <= row["selective"]["ece"] <= 1
     stamp = [p.stat().st_mtime_ns for p in parts]
     assert main(args) == 0  # resumes: nothing is rolled out again
     assert [p.stat().st_mtime_ns for p in parts] == stamp
@@ -92,6 +97,8 @@ def test_report_tables(tiny, capsys):
     assert "| Ours + Single-View (ours, 4 episodes" in text
     assert "| Ours + Fixation (paper, MP3D) | 66.2 | 88.0" in text
     assert "| vote (Ours + Fixation, ours)" in text
+    assert "## Calibration and selective prediction" in text and "### `fixation`" in text
+    assert "| Ours + Fixation | sl_average |" in text
     for name in ("success_by_step", "uncertainty_by_difficulty", "uncertainty_by_step",
                  "success_by_category", "distance_and_actions"):
         assert (root / "report" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"

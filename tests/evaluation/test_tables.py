@@ -1,4 +1,4 @@
-from evar.evaluation.tables import primary_rows, table1
+from evar.evaluation.tables import primary_rows, report_markdown, selective_table, table1
 
 LEVELS = ("easy", "moderate", "hard", "all")
 
@@ -26,3 +26,17 @@ def test_primary_rows_prefer_the_evidential_recognizer():
     assert primary_rows(rows) == rows[:1]
     assert primary_rows(rows[1:]) == rows[1:]
     assert primary_rows([]) == []
+
+
+def test_selective_table_beside_accuracy_and_older_rows_left_out():
+    selective = {"ece": 0.0512, "ece_belief": 0.25, "auroc_u_error": float("nan"),
+                 "aurc": 0.1, "augrc": 0.0625}
+    rows = [_row("evidential", "fixation") | {"fusion": "ds_discount", "fusion_params": {"w": 0.6},
+                                              "selective": selective},
+            _row("softmax", "fixation") | {"fusion": "vote"}]  # an older row: no selective
+    text = selective_table(rows, "fixation")
+    assert ("| Ours + Fixation | ds_discount (w = 0.60) | 50.0 | 0.051 | 0.250 | - | 0.100 | "
+            "0.062 |") in text
+    assert "Softmax" not in text and selective_table(rows, "random").count("\n") == 1
+    assert "### `fixation`" in report_markdown(rows)
+    assert "Calibration" not in report_markdown(rows[1:])

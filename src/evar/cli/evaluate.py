@@ -46,9 +46,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                              "(default evidential); several recognise the same rollouts")
     parser.add_argument("--recognizer-checkpoint",
                         help="comma-separated checkpoint files instead of the shipped ones")
-    parser.add_argument("--fusions", default=",".join(DEFAULT_FUSIONS),
+    parser.add_argument("--fusions",
                         help=f"comma-separated fusion rules of {', '.join(FUSION_RULES)} "
-                             f"(default {','.join(DEFAULT_FUSIONS)})")
+                             f"(default {','.join(DEFAULT_FUSIONS)}; by default ds_discount "
+                             "is left out, with a note, for a recognizer without a fusion "
+                             "calibration; named here, it needs one)")
+    parser.add_argument("--fusion-calibration", default="", metavar="PATH[,PATH]",
+                        help="calibration files written by `evar fusion calibrate` (each "
+                             "names its recognizer); default: CHECKPOINT.fusion.json next to "
+                             "each recognizer checkpoint, where there is one")
     parser.add_argument("--seeds", type=seed_list, default=[0],
                         help="comma-separated seeds, e.g. 0,1,2,3,4 (default 0)")
     parser.add_argument("--limit", type=positive_int, help="first N episodes only")
@@ -80,6 +86,7 @@ def run_eval(args: argparse.Namespace) -> int:
     """Evaluate and print a summary table."""
     from evar.data import episodes_path
     from evar.evaluation.runner import evaluate
+    from evar.evidence import DEFAULT_FUSIONS
     from evar.fileio import atomic_write_json, check_output_file
 
     mode = compile_mode(args)
@@ -87,18 +94,26 @@ def run_eval(args: argparse.Namespace) -> int:
     checkpoints = recognizer_checkpoints(args.recognizer, args.recognizer_checkpoint)
     rows = evaluate(episodes_path(args.episodes), [a for a in args.agents.split(",") if a],
                     checkpoints, seeds=args.seeds,
-                    fusions=[f for f in args.fusions.split(",") if f],
+                    fusions=([f for f in args.fusions.split(",") if f]
+                             if args.fusions is not None else list(DEFAULT_FUSIONS)),
+                    calibration_files=[Path(p) for p in args.fusion_calibration.split(",")
+                                       if p],
+                    require_calibration=args.fusions is not None,
                     policy_checkpoints=args.policy_checkpoint,
                     limit=args.limit, workers=args.workers, compile=mode,
                     parts_dir=args.json.with_name(args.json.name + ".parts"),
                     discard_stale=args.discard_stale_parts)
     atomic_write_json(args.json, rows)
-    print(f"{'recognizer':<12}{'agent':<12}{'fusion':<9}{'easy':>7}{'moderate':>9}{'hard':>7}"
-          f"{'all':>7}{'change':>8}")
+    print(f"{'recognizer':<12}{'agent':<12}{'fusion':<12}{'easy':>7}{'moderate':>9}"
+          f"{'hard':>7}{'all':>7}{'change':>8}{'ECE':>7}{'AURC':>7}")
     for row in rows:
-        t = row["top1"]
-        print(f"{row['recognizer']:<12}{row['agent']:<12}{row['fusion']:<9}{t['easy']:>7.1f}"
+        t, sel = row["top1"], row["selective"]
+        print(f"{row['recognizer']:<12}{row['agent']:<12}{row['fusion']:<12}{t['easy']:>7.1f}"
               f"{t['moderate']:>9.1f}{t['hard']:>7.1f}{t['all']:>7.1f}"
-              f"{row['change']['all']:>+8.1f}")
+              f"{row['change']['all']:>+8.1f}{sel['ece']:>7.3f}{sel['aurc']:>7.3f}")
+    fusions = {row["fusion"] for row in rows}
+    if args.fusions is None and "ds_discount" not in fusions:
+        print("ds_discount left out: no fusion calibration for the recognizer (evar fusion "
+              "calibrate)")
     print(f"wrote {args.json}")
     return 0

@@ -8,11 +8,11 @@ from collections.abc import Sequence
 from types import FrameType
 
 from evar import __version__
-from evar.cli import bench, demo, episodes, evaluate, policy, recognizer, report, world
+from evar.cli import bench, demo, episodes, evaluate, fusion, policy, recognizer, report, world
 from evar.cli.parsing import Parser
 from evar.errors import EvarError
 
-COMMANDS = (demo, world, episodes, recognizer, policy, evaluate, report, bench)
+COMMANDS = (demo, world, episodes, recognizer, policy, evaluate, fusion, report, bench)
 
 
 def build_parser() -> Parser:

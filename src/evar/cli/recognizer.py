@@ -41,11 +41,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "train", help="train a recognizer from a YAML config",
         description=(
             "Train on frame shards with SGD (the paper's lr 0.005, momentum 0.9, wd 5e-4, "
-            "StepLR 5000 / 0.9, batch 30), EDL loss with annealed KL (or cross-entropy for the "
-            "softmax head). Logs to OUT/tensorboard, validates on first views every "
-            "eval_every iterations, writes OUT/last.safetensors atomically. --resume continues "
-            "a killed run exactly. Data-parallel with `torchrun --nproc_per_node N -m "
-            "evar.cli.main recognizer train ...` (gloo on CPU, nccl on GPU)."),
+            "StepLR 5000 / 0.9, batch 30) and the config's EDL loss (the paper's, annealed KL, "
+            "by default; see edl_fit, kl_weight, prior_weight, zero_evidence_correction), or "
+            "cross-entropy for the softmax head. Logs to OUT/tensorboard, validates on first "
+            "views every eval_every iterations, writes OUT/last.safetensors atomically. "
+            "--resume continues a killed run exactly. Data-parallel with `torchrun "
+            "--nproc_per_node N -m evar.cli.main recognizer train ...` (gloo on CPU, nccl on "
+            "GPU)."),
     )
     train.add_argument("--config", required=True, type=Path, help="YAML config file")
     train.add_argument("--out", required=True, type=Path, help="run directory")

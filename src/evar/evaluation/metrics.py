@@ -1,8 +1,10 @@
-"""Metrics of rollouts, computed from :class:`Records` only (the ``evar eval`` JSON rows)."""
+"""Metrics of rollouts, computed from :class:`Records` only (the ``evar eval`` JSON rows):
+accuracy by difficulty and step, and the calibration and selective prediction of the fused
+opinion (pure numpy functions on confidences, uncertainties and errors)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -10,29 +12,38 @@ import torch
 
 from evar.evaluation.rollout import Records
 from evar.evidence import RunningFusion
+from evar.recognition.metrics import auroc, calibration
 from evar.task import ACTIONS, CATEGORIES, LEVELS
 
 GROUPS = (*LEVELS, "all")
 
 MEASURES = ("top1", "top3", "top1_by_step", "top3_by_step", "change", "uncertainty_by_step",
             "stderr_top1_all", "uncertainty_by_level", "by_category", "distance_by_step",
-            "visible_by_step", "action_shares_by_step")
+            "visible_by_step", "action_shares_by_step", "selective")
 """The numeric fields of a results row (JSON ``null`` in them: not measured, e.g. a
 difficulty level without episodes)."""
+
+ADDED_ROW_KEYS = ("fusion_params", "selective")
+"""Fields :func:`summarize` writes that rows of older evar versions lack (the report shows
+them where present)."""
+
+ECE_BINS = 15
+SELECTIVE_KEYS = ("ece", "ece_belief", "auroc_u_error", "aurc", "augrc")
+"""The ``selective`` measures of a row, each at t = T and ``*_by_step``."""
 
 ROW_KEYS = ("recognizer", "agent", "passive", "fusion", "episodes", "seeds", *MEASURES,
             "action_names")
 """The fields every results row has (:func:`summarize`)."""
 
 
-def fused_by_step(records: Records, rule: str, *, observed: int | None = None
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def fused_by_step(records: Records, rule: str, *, observed: int | None = None,
+                  params: Mapping[str, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The opinion fused over steps 1..t for every t: beliefs [E, T, K], uncertainty [E, T].
 
     Only the first ``observed`` steps are fused (default all); the opinion is then held, so a
-    single view repeated over T steps is not fused with itself.
+    single view repeated over T steps is not fused with itself. ``params``: the rule's.
     """
-    fusion = RunningFusion(rule)
+    fusion = RunningFusion(rule, params)
     beliefs, uncertainties = [], []
     belief = torch.from_numpy(records.belief.astype(np.float64))
     unc = torch.from_numpy(records.uncertainty.astype(np.float64))
@@ -44,6 +55,101 @@ def fused_by_step(records: Records, rule: str, *, observed: int | None = None
     beliefs += beliefs[-1:] * (steps - len(beliefs))
     uncertainties += uncertainties[-1:] * (steps - len(uncertainties))
     return np.stack(beliefs, 1), np.stack(uncertainties, 1)
+
+
+def _finite(name: str, *arrays: np.ndarray) -> None:
+    if not all(np.isfinite(a).all() for a in arrays):
+        raise ValueError(f"{name}: inputs hold NaN or infinite values (NaN evidence?)")
+
+
+def expected_calibration_error(confidence: np.ndarray, correct: np.ndarray,
+                               bins: int = ECE_BINS) -> float:
+    """Standard ECE: ``sum_b n_b / N * |accuracy_b - mean confidence_b|`` over ``bins``
+    equal-width bins of [0, 1] (``[i/bins, (i+1)/bins)``, the last one closed). NaN for no
+    samples.
+
+    Raises:
+        ValueError: for NaN or infinite confidences.
+    """
+    _finite("ECE", confidence)
+    if len(confidence) == 0:
+        return float("nan")
+    return calibration(confidence, np.asarray(correct, bool), bins)[0]
+
+
+def auroc_uncertainty_error(uncertainty: np.ndarray, errors: np.ndarray) -> float:
+    """AUROC of ``uncertainty`` for detecting ``errors`` (ties count half): the chance that a
+    random error is more uncertain than a random correct answer. NaN without both."""
+    _finite("AUROC", uncertainty)
+    return auroc(uncertainty, np.asarray(errors, bool))
+
+
+def expected_errors_accepted(uncertainty: np.ndarray, errors: np.ndarray) -> np.ndarray:
+    """``f[k]``, k = 0..N: the errors among the k least uncertain samples, in expectation over
+    the order of tied samples (within a tie group, errors are accepted pro rata)."""
+    _finite("risk-coverage", uncertainty)
+    errors = np.asarray(errors, float)
+    values, group, counts = np.unique(uncertainty, return_inverse=True, return_counts=True)
+    group_errors = np.bincount(group.ravel(), weights=errors, minlength=len(values))
+    ends, errors_to = np.cumsum(counts), np.cumsum(group_errors)
+    k = np.arange(1, len(errors) + 1)
+    g = np.searchsorted(ends, k, side="left")
+    before = ends[g] - counts[g]
+    accepted = errors_to[g] - group_errors[g] + (k - before) * group_errors[g] / counts[g]
+    return np.concatenate([[0.0], accepted])
+
+
+def aurc(uncertainty: np.ndarray, errors: np.ndarray) -> float:
+    """Area under the risk-coverage curve, rejecting the most uncertain first:
+    ``1/N sum_k f[k] / k`` (the selective risk of the k least uncertain, k = 1..N; ties in
+    expectation, :func:`expected_errors_accepted`). NaN for no samples."""
+    if len(uncertainty) == 0:
+        return float("nan")
+    accepted = expected_errors_accepted(uncertainty, errors)
+    return float(np.mean(accepted[1:] / np.arange(1, len(accepted))))
+
+
+def augrc(uncertainty: np.ndarray, errors: np.ndarray) -> float:
+    """Area under the generalized risk-coverage curve (Traub et al., NeurIPS 2024): the
+    generalized risk ``f[k] / N`` (accepted and wrong, as a fraction of all samples)
+    integrated over coverage ``k / N``, linear between the points. Equals
+    ``(1 - AUROC) acc (1 - acc) + (1 - acc)^2 / 2``. NaN for no samples."""
+    count = len(uncertainty)
+    if count == 0:
+        return float("nan")
+    accepted = expected_errors_accepted(uncertainty, errors)
+    return float((accepted[1:] + accepted[:-1]).sum() / (2 * count * count))
+
+
+def selective_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.ndarray, *,
+                      has_uncertainty: bool = True) -> dict[str, Any]:
+    """Calibration and selective prediction of fused opinions, at the last step and by step.
+
+    The answer is the top belief; ``ece`` is the ECE of its projected probability
+    ``b + u / K``, ``ece_belief`` of its belief; ``auroc_u_error``, ``aurc`` and ``augrc``
+    rank by the fused u, or (``has_uncertainty=False``, softmax) by 1 - the top probability.
+
+    Args:
+        belief: [E, T, K], uncertainty: [E, T] fused opinions; labels: [E].
+
+    Raises:
+        ValueError: for NaN or infinite opinions.
+    """
+    _finite("selective metrics", belief, uncertainty)
+    probability = belief + uncertainty[..., None] / belief.shape[-1]
+    errors = belief.argmax(-1) != labels[:, None]  # the first of tied beliefs, as top-1
+    confidence = probability.max(-1)
+    score = uncertainty if has_uncertainty else 1 - confidence
+    by_step: dict[str, list[float]] = {key: [] for key in SELECTIVE_KEYS}
+    for t in range(belief.shape[1]):
+        by_step["ece"].append(expected_calibration_error(confidence[:, t], ~errors[:, t]))
+        by_step["ece_belief"].append(expected_calibration_error(belief[:, t].max(-1),
+                                                                ~errors[:, t]))
+        by_step["auroc_u_error"].append(auroc_uncertainty_error(score[:, t], errors[:, t]))
+        by_step["aurc"].append(aurc(score[:, t], errors[:, t]))
+        by_step["augrc"].append(augrc(score[:, t], errors[:, t]))
+    return ({key: values[-1] for key, values in by_step.items()}
+            | {f"{key}_by_step": values for key, values in by_step.items()})
 
 
 def _correct(belief: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
@@ -69,17 +175,22 @@ def standard_error(values: np.ndarray) -> float:
 
 
 def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: str,
-              passive: bool = False) -> dict[str, Any]:
+              passive: bool = False, fusion_params: Mapping[str, float] | None = None,
+              has_uncertainty: bool = True) -> dict[str, Any]:
     """One (recognizer, agent, fusion) row over several seeds' records of the same episodes.
 
     Accuracies are percent; means over seeds; ``stderr_top1_all`` is the standard error of
     top-1 (all) at t = T over seeds (0 with one seed). A ``passive`` agent's first view is
     its only observation: it is not fused with its repeats, and it has no action shares.
+    ``selective`` holds :func:`selective_metrics` (means over seeds); ``has_uncertainty`` is
+    False for a softmax recognizer. ``fusion_params`` are the rule's parameters.
     """
-    top1, top3, fused_u, final_hits, final_u = [], [], [], [], []
+    top1, top3, fused_u, final_hits, final_u, selective = [], [], [], [], [], []
     for records in runs:
-        belief, unc = fused_by_step(records, fusion,
-                                    observed=1 if passive else None)
+        belief, unc = fused_by_step(records, fusion, observed=1 if passive else None,
+                                    params=fusion_params)
+        selective.append(selective_metrics(belief, unc, records.labels,
+                                           has_uncertainty=has_uncertainty))
         final_u.append(_by_group(unc[:, -1], records.difficulty))
         hits = _correct(belief, records.labels, 1)
         final_hits.append(hits[:, -1])
@@ -105,6 +216,7 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
         "agent": agent,
         "passive": passive,
         "fusion": fusion,
+        "fusion_params": dict(fusion_params or {}),
         "episodes": len(first.labels),
         "seeds": len(runs),
         "top1": {g: float(mean[g][-1]) for g in GROUPS},
@@ -122,4 +234,6 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
         "visible_by_step": np.mean([r.visible.mean(0) for r in runs], 0).tolist(),
         "action_shares_by_step": shares,
         "action_names": list(ACTIONS),
+        "selective": {key: np.mean([s[key] for s in selective], 0).tolist()
+                      for key in selective[0]},
     }

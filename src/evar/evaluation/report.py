@@ -13,10 +13,13 @@ from evar.evaluation.filmstrip import replay, safe_name, write_filmstrip
 from evar.evaluation.html import write_report
 from evar.evaluation.rollout import Records
 from evar.evaluation.tables import (
+    SELECTIVE_NOTE,
     fusion_table_agent,
     method_name,
     primary_rows,
     report_markdown,
+    selective_agents,
+    selective_table,
     table1,
     table2,
 )
@@ -89,6 +92,8 @@ def build_report(rows: Sequence[dict[str, Any]], out: Path, *, filmstrips_per_le
          "the first view to the last.", table1(rows)),
         ("Table 2: fusion rules",
          f"The same rollouts of {fusion_agent} fused by each rule.", table2(rows, fusion_agent)),
+        *((f"Calibration and selective prediction: {agent}", SELECTIVE_NOTE,
+           selective_table(rows, agent)) for agent in selective_agents(rows)),
     ]
     written.append(write_report(out, tables=tables,
                                 figures=[(p.name, FIGURE_CAPTIONS.get(p.name, p.name))

@@ -58,13 +58,18 @@ class Records:
 
     @classmethod
     def load(cls, path: Path) -> Records:
-        """Read records written by :meth:`save`; a file that is not one is named."""
+        """Read records written by :meth:`save`; a file that is not one, or whose opinions
+        are not finite, is named."""
         try:
             with np.load(path) as data:
-                return cls(**{name: data[name] for name in RECORD_FIELDS})
+                records = cls(**{name: data[name] for name in RECORD_FIELDS})
         except (OSError, ValueError, KeyError, zipfile.BadZipFile) as error:
             raise DataFileError(f"{path}: not a records file of this version ({error})"
                                 ) from None
+        if not (np.isfinite(records.belief).all() and np.isfinite(records.uncertainty).all()):
+            raise DataFileError(f"{path}: holds NaN or infinite opinions (NaN evidence from "
+                                "the recognizer?)")
+        return records
 
     @classmethod
     def concatenate(cls, parts: Sequence[Records]) -> Records:

@@ -26,6 +26,7 @@ from tqdm import tqdm
 from evar.agents.base import Agent, make_agent
 from evar.agents.loop import run_episodes
 from evar.errors import ConfigError, DataFileError
+from evar.evaluation.calibration import find_calibrations
 from evar.evaluation.metrics import summarize
 from evar.evaluation.rollout import RECORDS_VERSION, Records, recognise
 from evar.evidence import DEFAULT_FUSIONS, fusion_rule
@@ -114,6 +115,32 @@ def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoints: Seq
     return episodes, heads, (height, width), built
 
 
+def fusion_params_for(checkpoints: Sequence[Path], heads: Sequence[str],
+                      fusions: Sequence[str], calibration_files: Sequence[Path] = (), *,
+                      require: bool = False) -> list[dict[str, dict[str, Any]]]:
+    """Per checkpoint, for each rule in ``fusions`` that takes parameters, its ``params`` and
+    the ``calibration`` file they come from
+    (:func:`~evar.evaluation.calibration.find_calibrations`). A rule left uncalibrated is
+    left out for that checkpoint (its rows are missing), or refused when ``require``."""
+    tuned = [rule for rule in fusions if fusion_rule(rule).defaults]
+    calibrations = find_calibrations(checkpoints, calibration_files) if tuned else []
+    params: list[dict[str, dict[str, Any]]] = []
+    for k, (checkpoint, head) in enumerate(zip(checkpoints, heads, strict=True)):
+        params.append({})
+        for rule in tuned:
+            calibration = calibrations[k]
+            if calibration is not None and calibration["rule"] == rule:
+                params[-1][rule] = {"params": dict(calibration["params"]),
+                                    "calibration": calibration["path"]}
+                continue
+            if require:
+                raise ConfigError(f"{rule} needs parameters chosen on val rollouts for "
+                                  f"{checkpoint} ({head}): run `evar fusion calibrate "
+                                  f"--recognizer-checkpoint {checkpoint}` or pass "
+                                  "--fusion-calibration")
+    return params
+
+
 def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
                      checkpoints: Sequence[Path], policies: Mapping[str, Path], *,
                      discard_stale: bool) -> None:
@@ -158,6 +185,7 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
              limit: int | None = None, workers: int = 1, parts_dir: Path,
              policy_checkpoints: Mapping[str, Path] | None = None,
              compile: str = "off", discard_stale: bool = False,
+             calibration_files: Sequence[Path] = (), require_calibration: bool = False,
              progress: bool = True) -> list[dict[str, Any]]:
     """Roll out, then summarise one row per (recognizer, agent, fusion).
 
@@ -165,7 +193,10 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     ``policy_checkpoints``: a learned agent's checkpoint instead of its shipped one.
     ``compile`` (``auto``/``on``/``off``) is :class:`Predictor`'s: compiled inference is
     ~3x faster and agrees with eager to bf16 rounding. ``parts_dir`` holding another
-    evaluation's parts is refused, or emptied first when ``discard_stale``.
+    evaluation's parts is refused, or emptied first when ``discard_stale``. A rule with
+    parameters (``ds_discount``) takes them from each checkpoint's calibration
+    (``calibration_files``, else the file next to the checkpoint); see
+    :func:`fusion_params_for`.
     """
     checkpoints = [checkpoints] if isinstance(checkpoints, (str, Path)) else list(checkpoints)
     if not seeds or len(set(seeds)) != len(seeds):
@@ -173,14 +204,16 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     policies = {name: Path(path) for name, path in (policy_checkpoints or {}).items()}
     episodes, heads, resolution, built = validate_inputs(episodes_path, agents, checkpoints,
                                                          fusions, policies)
+    params = fusion_params_for(checkpoints, heads, fusions, calibration_files,
+                               require=require_calibration)
     episodes = episodes[:limit] if limit else episodes
     parts_dir.mkdir(parents=True, exist_ok=True)
     with exclusive_lock(parts_dir / LOCK, what=f"{parts_dir} (another evar eval is writing it)"):
         _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints, policies,
                          discard_stale=discard_stale)
         return _evaluate_claimed(episodes, episodes_path, built, heads, resolution,
-                                 checkpoints, policies, seeds, fusions, workers, parts_dir,
-                                 compile, progress)
+                                 checkpoints, policies, seeds, fusions, params, workers,
+                                 parts_dir, compile, progress)
 
 
 def _finished(paths: Sequence[Path]) -> bool:
@@ -201,7 +234,8 @@ def _finished(paths: Sequence[Path]) -> bool:
 def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[str, Agent],
                       heads: list[str], resolution: tuple[int, int],
                       checkpoints: Sequence[Path], policies: Mapping[str, Path],
-                      seeds: Sequence[int], fusions: Sequence[str], workers: int,
+                      seeds: Sequence[int], fusions: Sequence[str],
+                      params: Sequence[Mapping[str, Mapping[str, Any]]], workers: int,
                       parts_dir: Path, compile: str, progress: bool) -> list[dict[str, Any]]:
     """The rollouts still missing from ``parts_dir``, then the rows."""
     agents = list(built)
@@ -239,12 +273,18 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
             runs = [Records.concatenate([Records.load(paths[(agent, seed, i)][k])
                                          for i in range(len(chunks))]) for seed in seeds]
             for rule in fusion_rules_for(built[agent], fusions):
+                if fusion_rule(rule).defaults and rule not in params[k]:
+                    continue  # uncalibrated for this checkpoint
                 row = summarize(runs, agent=agent, recognizer=head, fusion=rule,
-                                passive=built[agent].passive)
+                                passive=built[agent].passive,
+                                fusion_params=params[k].get(rule, {}).get("params"),
+                                has_uncertainty=head != "softmax")
                 rows.append(row | {"episodes_file": str(episodes_path),
                                    "checkpoint": str(checkpoint), "seed_values": list(seeds),
                                    "seeds_share_rollout": not stochastic[agent],
                                    "policy_checkpoint": policy[agent],
+                                   "fusion_calibration": params[k].get(rule, {}).get(
+                                       "calibration"),
                                    "records_files": [str(paths[(agent, seeds[0], i)][k])
                                                      for i in range(len(chunks))],
                                    "episode_ids": [e.episode_id for c in chunks for e in c]})

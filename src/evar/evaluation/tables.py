@@ -105,6 +105,45 @@ def table2(rows: Sequence[dict[str, Any]], agent: str) -> str:
     return "\n".join(lines)
 
 
+def _fusion_label(row: dict[str, Any]) -> str:
+    params = row.get("fusion_params") or {}
+    values = ", ".join(f"{k} = {v:.2f}" for k, v in params.items())
+    return f"{row['fusion']} ({values})" if values else row["fusion"]
+
+
+def _fmt3(value: float) -> str:
+    return "-" if value != value else f"{value:.3f}"
+
+
+def selective_table(rows: Sequence[dict[str, Any]], agent: str) -> str:
+    """Calibration and selective prediction of the fused opinion at t = T for one agent's
+    rollouts, one line per (recognizer, fusion), beside top-1. Rows without ``selective``
+    (written by an older evar) are left out."""
+    lines = ["| Method | Fusion | All top-1 | ECE | ECE (belief) | AUROC u→error | AURC | AUGRC |",
+             "|" + "---|" * 8]
+    for row in rows:
+        sel = row.get("selective")
+        if row["agent"] != agent or not sel:
+            continue
+        lines.append(f"| {method_name(row)} | {_fusion_label(row)} | {_fmt(row['top1']['all'])} | "
+                     + " | ".join(_fmt3(sel[k]) for k in ("ece", "ece_belief", "auroc_u_error",
+                                                          "aurc", "augrc")) + " |")
+    return "\n".join(lines)
+
+
+def selective_agents(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """The agents with calibration and selective measures in ``rows``, in row order."""
+    return list(dict.fromkeys(r["agent"] for r in rows if r.get("selective")))
+
+
+SELECTIVE_NOTE = (
+    "Calibration and selective prediction of the fused opinion at t = 10: ECE (15 equal-width "
+    "bins) of the top projected probability b + u/K and of the top belief; AUROC of the fused "
+    "u for the answer's errors; AURC and AUGRC (Traub et al. 2024) when rejecting the most "
+    "uncertain first (lower is better). For the softmax recognizer 1 - max probability stands "
+    "in for u.")
+
+
 def primary_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """The rows of the recognizer that per-agent figures and filmstrips show: the evidential
     one when present (its uncertainty is what they are about), else the last row's."""
@@ -130,4 +169,8 @@ def report_markdown(rows: Sequence[dict[str, Any]]) -> str:
         table1(rows),
         f"## Table 2: fusion rules (rollouts of `{fusion_agent}`)",
         table2(rows, fusion_agent),
+        *([f"## Calibration and selective prediction\n\n{SELECTIVE_NOTE}"]
+          if selective_agents(rows) else []),
+        *(part for agent in selective_agents(rows)
+          for part in (f"### `{agent}`", selective_table(rows, agent))),
     ]) + "\n"

@@ -1,0 +1,65 @@
+"""``evar fusion calibrate``: choose a fusion rule's parameters on validation rollouts."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from evar.cli.parsing import add_compile_argument, compile_mode, nonnegative_int, positive_int
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``evar fusion`` and its subcommand."""
+    fusion = subparsers.add_parser(
+        "fusion", help="choose fusion parameters (ds_discount's w) on validation rollouts",
+        description="Fusion rules that take parameters, and choosing them.")
+    actions = fusion.add_subparsers(dest="fusion_action", metavar="ACTION", required=True)
+    calibrate = actions.add_parser(
+        "calibrate", help="choose ds_discount's evidence factor w on val rollouts",
+        description=(
+            "Roll an agent over validation episodes (never test: test episodes are refused), "
+            "recognise every view, and choose the factor w (0.05, 0.10, ..., 1) by which "
+            "ds_discount scales each view's evidence before ds: the w whose fused top "
+            "projected probability b + u/K at t = 10 has the lowest ECE (15 bins). Writes a "
+            "small JSON tied to the recognizer checkpoint's sha256 (atomically), which "
+            "`evar eval` reads."),
+    )
+    calibrate.add_argument("--episodes", default="val",
+                           help="a shipped split (val) or an episodes file (default val)")
+    calibrate.add_argument("--agent", default="fixation",
+                           help="the agent whose rollouts are fused (default fixation)")
+    calibrate.add_argument("--recognizer", default="evidential",
+                           help="a shipped recognizer: evidential, softmax (default evidential)")
+    calibrate.add_argument("--recognizer-checkpoint", type=Path,
+                           help="a checkpoint file instead of the shipped one")
+    calibrate.add_argument("--limit", type=positive_int, help="first N episodes only")
+    calibrate.add_argument("--seed", type=nonnegative_int, default=0,
+                           help="rollout seed (default 0)")
+    calibrate.add_argument("--out", type=Path,
+                           help="output JSON (default CHECKPOINT.fusion.json next to the "
+                                "checkpoint, where `evar eval` finds it)")
+    add_compile_argument(calibrate)
+    calibrate.set_defaults(func=run_calibrate)
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    """Choose w and write the calibration file."""
+    from evar.agents.base import make_agent
+    from evar.cli.evaluate import recognizer_checkpoints
+    from evar.data import episodes_path
+    from evar.evaluation.calibration import calibrate, calibration_path
+    from evar.fileio import atomic_write_json, check_output_file
+
+    mode = compile_mode(args)
+    make_agent(args.agent)  # an unknown name, before any rollout
+    checkpoint = args.recognizer_checkpoint or recognizer_checkpoints(args.recognizer, None)[0]
+    out = args.out or calibration_path(checkpoint)
+    check_output_file(out)
+    result = calibrate(episodes_path(args.episodes), args.agent, checkpoint, limit=args.limit,
+                       seed=args.seed, compile=mode)
+    atomic_write_json(out, result)
+    print(f"w = {result['params']['w']:.2f}: ECE {min(result['ece_by_w']):.4f} "
+          f"(ds, w = 1: {result['ece_ds']:.4f}) on {result['episodes_evaluated']} "
+          f"{args.agent} rollouts")
+    print(f"wrote {out}")
+    return 0

@@ -1,0 +1,86 @@
+"""Choosing ds_discount's w on val rollouts (evar fusion calibrate) and using it in evar eval."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from evar.cli.main import main
+from evar.evaluation.calibration import W_GRID, choose_discount, fused_ece
+from evar.world.episodes.records import save_episodes
+from evar.world.episodes.sampling import make_episodes
+from tests.evaluation.test_metrics import T, _records
+
+
+def test_choose_discount_prefers_the_smaller_change_on_ties():
+    records = _records()
+    records.belief[:] = 0.0
+    records.uncertainty[:] = 1.0  # vacuous views: discounting changes nothing
+    w, eces = choose_discount(records)
+    assert w == 1.0 and len(eces) == len(W_GRID) and len(set(eces)) == 1
+
+
+def test_fused_ece_hand_computed():
+    # one episode, every step b = 0.5 on the true class 0 of K = 2, u = 0 (dogmatic):
+    # ds keeps it, w changes nothing; projected top probability 0.5, right: ECE 0.5
+    records = _records()
+    records.belief = np.zeros((1, T, 2), np.float32)
+    records.belief[0, :, 0] = records.belief[0, :, 1] = 0.5
+    records.uncertainty = np.zeros((1, T), np.float32)
+    records.labels = np.array([0])
+    assert fused_ece(records, 0.3) == pytest.approx(0.5)
+
+
+def test_calibrate_then_eval_uses_w(tiny, tmp_path, capsys):
+    _, checkpoint, episodes = tiny
+    own = shutil.copy(checkpoint, tmp_path / "rec.safetensors")
+    assert main(["fusion", "calibrate", "--episodes", str(episodes), "--agent", "fixation",
+                 "--recognizer-checkpoint", str(own)]) == 0
+    written = tmp_path / "rec.fusion.json"  # next to the checkpoint by default
+    calibration = json.loads(written.read_text())
+    w = calibration["params"]["w"]
+    assert w in W_GRID and calibration["ece_by_w"][W_GRID.index(w)] == min(
+        calibration["ece_by_w"])
+    assert calibration["episodes_evaluated"] == 4 and calibration["agent"] == "fixation"
+    assert f"wrote {written}" in capsys.readouterr().out
+    out = tmp_path / "results.json"
+    assert main(["eval", "--episodes", str(episodes), "--agents", "fixation",
+                 "--recognizer-checkpoint", str(own), "--fusions", "ds,ds_discount",
+                 "--json", str(out)]) == 0
+    rows = {r["fusion"]: r for r in json.loads(out.read_text())}
+    assert rows["ds_discount"]["fusion_params"] == {"w": w}
+    assert rows["ds_discount"]["fusion_calibration"] == str(written)
+    assert rows["ds"]["fusion_params"] == {} and rows["ds"]["fusion_calibration"] is None
+    if w == 1.0:
+        assert rows["ds_discount"]["top1"] == rows["ds"]["top1"]
+
+
+def test_calibration_refusals_are_one_line(tiny, tmp_path, capsys):
+    _, checkpoint, episodes = tiny
+    test_split = tmp_path / "test.json.gz"
+    save_episodes(test_split, make_episodes("test", count=1, apartments=1, seed=3,
+                                            progress=False))
+    other = shutil.copy(checkpoint, tmp_path / "other.safetensors")
+    stale = tmp_path / "stale.json"
+    stale.write_text(json.dumps({"format": "evar-fusion-calibration-1", "rule": "ds_discount",
+                                 "params": {"w": 0.5}, "checkpoint_sha256": "0" * 64}))
+    cases = [
+        (["fusion", "calibrate", "--episodes", str(test_split), "--recognizer-checkpoint",
+          str(other), "--out", str(tmp_path / "c.json")], "validation episodes only"),
+        (["fusion", "calibrate", "--episodes", str(episodes), "--agent", "nope",
+          "--recognizer-checkpoint", str(other), "--out", str(tmp_path / "c.json")],
+         "unknown agent 'nope'"),
+        (["eval", "--episodes", str(episodes), "--agents", "fixation",
+          "--recognizer-checkpoint", str(other), "--fusions", "ds_discount",
+          "--json", str(tmp_path / "r.json")], "ds_discount needs parameters chosen on val"),
+        (["eval", "--episodes", str(episodes), "--agents", "fixation",
+          "--recognizer-checkpoint", str(other), "--fusion-calibration", str(stale),
+          "--json", str(tmp_path / "r.json")], "calibrated for none of the recognizer"),
+    ]
+    for args, message in cases:
+        capsys.readouterr()
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "c.json").exists() and not (tmp_path / "r.json").exists()
