@@ -8,8 +8,11 @@ from evar.world.scene.objects.parts import AISLE, Parts, Shape, Surface, quat_ax
 
 
 def build_plant(p: Parts) -> Shape:
-    """Potted plant: a bush of leaf clusters, tall spiky leaves, or a small tree with a trunk."""
-    variant = p.choice(("bush", "spiky", "tree"))
+    """Potted plant: a bush of leaf clusters, tall spiky leaves, a small tree with a trunk, or
+    a little pot set on a table, shelf or counter."""
+    variant = p.choice(("bush", "spiky", "tree", "small"))
+    if variant == "small":
+        return _small_plant(p)
     pot_r, pot_h = p.uniform(0.1, 0.2), p.uniform(0.18, 0.35)
     pot = p.mat("ceramic") if p.rng.random() < 0.5 else p.mat("stone")
     if p.rng.random() < 0.5:
@@ -40,6 +43,16 @@ def build_plant(p: Parts) -> Shape:
         p.sphere((p.uniform(-0.15, 0.15), p.uniform(-0.15, 0.15),
                   pot_h + trunk_h + p.uniform(-0.05, 0.2)), crown * p.uniform(0.6, 1.0), leaf)
     return Shape((crown + 0.1, crown + 0.1), pot_h + trunk_h + crown + 0.2, variant=variant)
+
+
+def _small_plant(p: Parts) -> Shape:
+    r, h = p.uniform(0.05, 0.09), p.uniform(0.08, 0.14)
+    p.cylinder((0, 0, h / 2), r, h / 2, p.mat(p.choice(("ceramic", "stone", "paint"))))
+    leaf = p.mat("leaf")
+    for _ in range(int(p.rng.integers(2, 5))):
+        p.sphere((p.uniform(-r, r), p.uniform(-r, r), h + p.uniform(0.03, 0.12)),
+                 p.uniform(0.04, 0.08), leaf)
+    return Shape((r + 0.06, r + 0.06), h + 0.2, variant="small", mount="surface")
 
 
 def _compose(a: list[float], b: list[float]) -> list[float]:

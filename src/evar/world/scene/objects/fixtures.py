@@ -90,7 +90,7 @@ def build_window(p: Parts) -> Shape:
         p.box((0, 0.035, cz), (w / 2, 0.035, 0.03), frame)
     if variant != "french" and p.rng.random() < 0.7:
         p.box((0, 0.09, bottom - 0.02), (w / 2 + 0.05, 0.09, 0.02), frame)
-    blind = variant != "french" and p.rng.random() < 0.35
+    blind = variant != "french" and p.rng.random() < 0.5
     if blind:
         _blind(p, w, cz, h)
     return Shape((w / 2 + 0.05, 0.18), bottom + h,
