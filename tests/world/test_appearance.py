@@ -145,3 +145,13 @@ def test_free_standing_islands_keep_an_aisle():
         gap_x = abs(other.x - pose.x) - hx - 0.1 * math.sqrt(2)
         gap_y = abs(other.y - pose.y) - hy - 0.1 * math.sqrt(2)
         assert max(gap_x, gap_y) >= AISLE - 0.06, (other, pose)
+
+
+def test_no_object_geom_is_transparent():
+    """The renderer's visible mask compares depths, and transparent geoms write no depth."""
+    for category in CATEGORIES:
+        studio = build_studio(category, variants=12, seed=4)
+        ids = np.concatenate([o.geom_ids for o in studio.objects])
+        assert np.all(studio.model.geom_rgba[ids, 3] == 1.0), category
+    apartment = build_apartment(5, "train")
+    assert np.all(apartment.model.geom_rgba[apartment.geom_object >= 0, 3] == 1.0)

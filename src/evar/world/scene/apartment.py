@@ -215,21 +215,22 @@ class _Builder:
     # -- objects ----------------------------------------------------------------------------
 
     def _new_object(self, category: str | None, kind: str, room: Room,
-                    opening: tuple[float, float] | None = None) -> tuple[
-            mujoco.MjsBody, Parts, PlacedObject]:
+                    opening: tuple[float, float] | None = None) -> tuple[Parts, PlacedObject]:
+        """Build an object's parts (not yet in the spec) and its record."""
         index = len(self.objects)
-        name = f"obj{index:03d}_{kind}"
-        body = self.spec.worldbody.add_body(name=name)
-        parts = Parts(body, self.materials, self.rng, opening)
+        parts = Parts(self.materials, self.rng, opening)
         if category is not None:
             shape = category_builder(category)(parts)
         else:
             shape = build_clutter(parts, kind)
-        placed = PlacedObject(index, category, kind, room.index, Pose(0, 0, 0, 0), shape, name)
-        return body, parts, placed
+        placed = PlacedObject(index, category, kind, room.index, Pose(0, 0, 0, 0), shape,
+                              f"obj{index:03d}_{kind}")
+        return parts, placed
 
-    def _commit(self, body: mujoco.MjsBody, placed: PlacedObject, pose: Pose,
+    def _commit(self, parts: Parts, placed: PlacedObject, pose: Pose,
                 room: Room) -> PlacedObject:
+        body = self.spec.worldbody.add_body(name=placed.body_name)
+        parts.add_to(body)
         body.pos = [pose.x, pose.y, pose.z]
         body.quat = _yaw_quat(pose.yaw)
         placed.pose = pose
@@ -242,35 +243,30 @@ class _Builder:
     def add(self, category: str | None, kind: str, room: Room,
             hosts: tuple[str, ...] | None = None) -> PlacedObject | None:
         """Build one object and place it in ``room``; drop it when it does not fit."""
-        body, _, placed = self._new_object(category, kind, room)
+        parts, placed = self._new_object(category, kind, room)
         if placed.shape.mount == "surface":
             pose = self.placer.on_surface(placed.shape, room, kind, hosts)
         else:
             pose = self.placer.place(placed.shape, room, kind)
-        if pose is None:
-            self.spec.delete(body)
-            return None
-        return self._commit(body, placed, pose, room)
+        return None if pose is None else self._commit(parts, placed, pose, room)
 
     def furnish(self) -> None:
         """Doors, then large furniture, wall items, companions and surface items, then clutter."""
         for index in range(len(self.plan.doorways)):
             if self.rng.random() < DOOR_PROBABILITY:
                 doorway = self.plan.doorways[index]
-                body, _, placed = self._new_object("door", "door",
-                                                   self.plan.rooms[doorway.rooms[0]],
-                                                   (doorway.width, doorway.height))
+                parts, placed = self._new_object("door", "door",
+                                                 self.plan.rooms[doorway.rooms[0]],
+                                                 (doorway.width, doorway.height))
                 pose, swing_room = self.placer.door_in_doorway(placed.shape, index)
                 placed.room = swing_room
-                self._commit(body, placed, pose, self.plan.rooms[swing_room])
+                self._commit(parts, placed, pose, self.plan.rooms[swing_room])
         entrance = next((r for r in self.plan.rooms if r.kind == "hallway"), None) or max(
             self.plan.rooms, key=lambda r: r.area)
-        body, _, placed = self._new_object("door", "door", entrance)
+        parts, placed = self._new_object("door", "door", entrance)
         front = self.placer.entrance_door(placed.shape, entrance)
-        if front is None:
-            self.spec.delete(body)
-        else:
-            self._commit(body, placed, front, entrance)
+        if front is not None:
+            self._commit(parts, placed, front, entrance)
         for room in self.plan.rooms:
             counts = {c: int(self.rng.poisson(m)) for c, m in ROOM_PRIORS[room.kind].items()}
             later = ("cushion", "curtain", "towel", "clothes", "tv_monitor")
@@ -292,12 +288,10 @@ class _Builder:
         for side in range(4):
             if self.rng.random() >= chance:
                 continue
-            body, _, placed = self._new_object(category, category, room)
+            parts, placed = self._new_object(category, category, room)
             pose = self.placer.around(host.pose, host.shape, placed.shape, room, side)
-            if pose is None:
-                self.spec.delete(body)
-            else:
-                self._commit(body, placed, pose, room)
+            if pose is not None:
+                self._commit(parts, placed, pose, room)
 
     # -- compile ----------------------------------------------------------------------------
 

@@ -138,7 +138,7 @@ class MaterialLibrary:
                            [partial(textures.carpet, color=_scaled(c, 0.8))
                             for c in s.fabrics[:3]], rng, specular=0.0, repeat=1.0)
         self._plain("ceramic", [(0.95, 0.95, 0.93), (0.9, 0.92, 0.95)], specular=0.5)
-        self._plain("glass", [(0.7, 0.85, 0.9)], specular=0.9)
+        self._plain("glass", [(0.58, 0.7, 0.76)], specular=0.5)
         self._plain("soil", [(0.3, 0.2, 0.12)], specular=0.0)
         self._plain("rubber", [(0.12, 0.12, 0.13)], specular=0.1)
         self._plain("plastic", [(0.9, 0.9, 0.9), (0.2, 0.2, 0.22), (0.8, 0.3, 0.2),

@@ -53,7 +53,9 @@ def build_studio(category: str, variants: int = 4, *, seed: int = 0,
         light.diffuse = [0.35, 0.35, 0.35]
         name = f"variant{k}"
         body = world.add_body(name=name, pos=[x, 0, 0])
-        shape = builder(Parts(body, materials, rng))
+        parts = Parts(materials, rng)
+        shape = builder(parts)
+        parts.add_to(body)
         if shape.mount in ("floor", "floor_wall", "surface"):
             body.pos = [x, shape.half[1] + 0.02, 0]
         objects.append(PlacedObject(k, category, category, 0, Pose(x, 0, 0, 0), shape, name))

@@ -98,13 +98,17 @@ def build_shower(p: Parts) -> Shape:
             p.box((x, hy + (0.02 if k % 2 else 0.0), h / 2 + 0.1), (hx / 8 + 0.004, 0.012,
                   h / 2 - 0.05), cloth)
         return Shape((hx, hy + 0.03), h + 0.06, variant=variant, mount="floor_wall")
-    glass = p.mat("glass")
-    p.box((0, hy, h / 2 + 0.04), (hx if variant == "enclosure" else hx * 0.6, 0.006, h / 2),
-          glass, rgba=(0.75, 0.88, 0.95, 0.35))
+    # a tiled back wall, and frosted glass panels lower than the shower head that leave the
+    # entry open; opaque, because the renderer's visible mask needs every geom to write depth
+    p.box((0, -hy + 0.01, h / 2 + 0.08), (hx, 0.01, h / 2), p.mat("floor_tile"))
+    glass, top = p.mat("glass"), h - p.uniform(0.2, 0.35)
+    panel = hx * p.uniform(0.5, 0.65)
+    p.box((hx - panel, hy, top / 2 + 0.08), (panel, 0.006, top / 2), glass)
+    p.box((hx - panel, hy, top + 0.08), (panel, 0.015, 0.015), metal)
+    p.box((hx - 2 * panel, hy, top / 2 + 0.08), (0.015, 0.015, top / 2), metal)
     if variant == "enclosure":
-        p.box((hx, 0, h / 2 + 0.04), (0.006, hy, h / 2), glass, rgba=(0.75, 0.88, 0.95, 0.35))
-        p.box((0, hy, h + 0.04), (hx, 0.02, 0.02), metal)
-        p.box((hx * 0.4, hy + 0.02, 1.0), (0.01, 0.01, 0.15), metal)
+        p.box((hx, 0, top / 2 + 0.08), (0.006, hy, top / 2), glass)
+        p.box((hx, 0, top + 0.08), (0.015, hy, 0.015), metal)
     return Shape((hx + 0.01, hy + 0.01), h + 0.05, variant=variant, mount="floor_wall")
 
 

@@ -39,8 +39,7 @@ def build_door(p: Parts) -> Shape:
     elif variant == "glazed":
         p.box((0, 0, h * 0.7), (w / 2 - 0.1, t / 2 + 0.004, h * 0.2), p.mat("glass"))
     elif variant == "glass":
-        p.box((0, 0, h / 2), (w / 2 - 0.08, t / 2 + 0.004, h / 2 - 0.1), p.mat("glass"),
-              rgba=(0.75, 0.85, 0.9, 0.55))
+        p.box((0, 0, h / 2), (w / 2 - 0.08, t / 2 + 0.004, h / 2 - 0.1), p.mat("glass"))
     elif variant == "planks":
         for k in range(1, 5):
             p.box((-w / 2 + k * w / 5, 0, h / 2), (0.006, t / 2 + 0.004, h / 2 - 0.01),
@@ -128,8 +127,7 @@ def build_mirror(p: Parts) -> Shape:
     glass = p.mat("mirror")
     if variant == "round":
         r, cz = p.uniform(0.2, 0.5), p.uniform(1.2, 1.7)
-        disc = p.cylinder((0, 0.012, cz), r, 0.01, glass, axis="y")
-        disc.quat = quat_axis_angle("x", -90)  # the cap facing +y shows the picture upright
+        p.cylinder((0, 0.012, cz), r, 0.01, glass, axis="-y")
         rim = p.uniform(0.01, 0.06)
         p.cylinder((0, 0.008, cz), r + rim, 0.008, p.mat(p.choice(("metal", "wood", "paint"))),
                    axis="y")
@@ -214,8 +212,6 @@ def build_fireplace(p: Parts) -> Shape:
         p.box((0, 0, 0.15 + h / 2), (hx, hy, h / 2), iron)
         p.legs(hx, hy, 0.15, iron, radius=0.02, round_legs=False)
         p.box((0, hy + 0.003, 0.15 + h * 0.45), (hx - 0.07, 0.004, h * 0.3), fire)
-        p.box((0, hy + 0.006, 0.15 + h * 0.45), (hx - 0.05, 0.003, h * 0.33 + 0.02), iron,
-              rgba=(0.15, 0.15, 0.16, 0.25))
         top = p.uniform(2.1, 2.4)
         p.cylinder((0, -0.02, (0.15 + h + top) / 2), 0.065, (top - 0.15 - h) / 2, iron)
         p.box((0, 0.05, 0.01), (hx + 0.2, hy + 0.2, 0.01), p.mat("stone"))

@@ -55,19 +55,44 @@ class Shape:
     clearance: float = 0.0
 
 
-class Parts:
-    """Adds geoms to one object's body; every random choice comes from ``rng``.
+@dataclass(frozen=True)
+class GeomSpec:
+    """One primitive of an object, in its local frame, before it joins a MuJoCo body."""
 
+    kind: mujoco.mjtGeom
+    pos: Vec3
+    size: tuple[float, float, float]
+    material: str
+    quat: tuple[float, float, float, float] | None
+    rgba: tuple[float, float, float, float] | None
+
+
+class Parts:
+    """Collects the geoms of one object; every random choice comes from ``rng``.
+
+    Geoms are recorded, not added to a spec, so that an object that finds no place costs
+    nothing to drop; :meth:`add_to` puts them on the object's body once it is placed.
     ``opening`` is the ``(width, height)`` of the doorway a door leaf must fit, when known.
     """
 
-    def __init__(self, body: mujoco.MjsBody, materials: MaterialLibrary,
-                 rng: np.random.Generator, opening: tuple[float, float] | None = None) -> None:
-        self.body = body
+    def __init__(self, materials: MaterialLibrary, rng: np.random.Generator,
+                 opening: tuple[float, float] | None = None) -> None:
         self.materials = materials
         self.rng = rng
         self.opening = opening
-        self.count = 0
+        self.geoms: list[GeomSpec] = []
+
+    def add_to(self, body: mujoco.MjsBody) -> None:
+        """Add the recorded geoms to ``body`` (visual only: no contacts)."""
+        for g in self.geoms:
+            geom = body.add_geom(type=g.kind, pos=list(g.pos), size=list(g.size),
+                                 material=g.material)
+            if g.quat is not None:
+                geom.quat = list(g.quat)
+            if g.rgba is not None:
+                geom.rgba = list(g.rgba)
+            geom.contype = 0
+            geom.conaffinity = 0
 
     def mat(self, role: str) -> str:
         """Pick a material name of ``role``."""
@@ -86,45 +111,40 @@ class Parts:
         return options[int(self.rng.integers(len(options)))]
 
     def _add(self, kind: mujoco.mjtGeom, pos: Vec3, size: list[float], material: str,
-             quat: list[float] | None, rgba: tuple[float, float, float, float] | None
-             ) -> mujoco.MjsGeom:
-        geom = self.body.add_geom(type=kind, pos=list(pos), size=size, material=material)
-        if quat is not None:
-            geom.quat = quat
-        if rgba is not None:
-            geom.rgba = list(rgba)
-        geom.contype = 0
-        geom.conaffinity = 0
-        self.count += 1
-        return geom
+             quat: list[float] | None, rgba: tuple[float, float, float, float] | None) -> None:
+        self.geoms.append(GeomSpec(kind, tuple(pos), (size[0], size[1], size[2]), material,
+                                   None if quat is None else (quat[0], quat[1], quat[2], quat[3]),
+                                   rgba))
 
     def box(self, pos: Vec3, half: Vec3, material: str, *, quat: list[float] | None = None,
-            rgba: tuple[float, float, float, float] | None = None) -> mujoco.MjsGeom:
+            rgba: tuple[float, float, float, float] | None = None) -> None:
         """A box centred at ``pos`` with half-sizes ``half``."""
-        return self._add(mujoco.mjtGeom.mjGEOM_BOX, pos, list(half), material, quat, rgba)
+        self._add(mujoco.mjtGeom.mjGEOM_BOX, pos, list(half), material, quat, rgba)
 
     def cylinder(self, pos: Vec3, radius: float, half_height: float, material: str, *,
                  axis: str = "z", rgba: tuple[float, float, float, float] | None = None
-                 ) -> mujoco.MjsGeom:
-        """A cylinder centred at ``pos`` along ``axis`` (x, y or z)."""
-        quat = {"z": None, "x": quat_axis_angle("y", 90), "y": quat_axis_angle("x", 90)}[axis]
-        return self._add(mujoco.mjtGeom.mjGEOM_CYLINDER, pos, [radius, half_height, 0],
+                 ) -> None:
+        """A cylinder centred at ``pos`` along ``axis`` (x, y, z; ``-y``: the cap facing +y
+        shows a texture upright)."""
+        quat = {"z": None, "x": quat_axis_angle("y", 90), "y": quat_axis_angle("x", 90),
+                "-y": quat_axis_angle("x", -90)}[axis]
+        self._add(mujoco.mjtGeom.mjGEOM_CYLINDER, pos, [radius, half_height, 0],
                          material, quat, rgba)
 
     def capsule(self, pos: Vec3, radius: float, half_height: float, material: str, *,
-                quat: list[float] | None = None) -> mujoco.MjsGeom:
+                quat: list[float] | None = None) -> None:
         """A capsule centred at ``pos``; its axis is local z rotated by ``quat``."""
-        return self._add(mujoco.mjtGeom.mjGEOM_CAPSULE, pos, [radius, half_height, 0],
+        self._add(mujoco.mjtGeom.mjGEOM_CAPSULE, pos, [radius, half_height, 0],
                          material, quat, None)
 
-    def sphere(self, pos: Vec3, radius: float, material: str) -> mujoco.MjsGeom:
+    def sphere(self, pos: Vec3, radius: float, material: str) -> None:
         """A sphere."""
-        return self._add(mujoco.mjtGeom.mjGEOM_SPHERE, pos, [radius, 0, 0], material, None, None)
+        self._add(mujoco.mjtGeom.mjGEOM_SPHERE, pos, [radius, 0, 0], material, None, None)
 
     def ellipsoid(self, pos: Vec3, radii: Vec3, material: str, *,
-                  quat: list[float] | None = None) -> mujoco.MjsGeom:
+                  quat: list[float] | None = None) -> None:
         """An ellipsoid with the given radii."""
-        return self._add(mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos, list(radii), material, quat, None)
+        self._add(mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos, list(radii), material, quat, None)
 
     def legs(self, half_x: float, half_y: float, height: float, material: str, *,
              inset: float = 0.03, radius: float = 0.02, round_legs: bool = True,

@@ -181,8 +181,8 @@ def build_sofa(p: Parts) -> Shape:
     if base == "legs":
         p.legs(hx, hy, lift, p.mat("wood"), radius=0.022)
     surface = Surface(-hx + arm_w + 0.1, -hy + 0.25, hx - arm_w - 0.1, -hy + 0.35, lift + 0.39)
-    return Shape((hx, hy), lift + 0.3 + back_h, [surface],
-                 variant=f"{seats}seat/{arms}/{base}")
+    return Shape((hx, hy), lift + 0.3 + back_h, [surface], variant=f"{seats}seat/{arms}/{base}",
+                 mount="floor_wall" if p.rng.random() < 0.6 else "floor")
 
 
 def build_bed(p: Parts) -> Shape:
@@ -212,7 +212,7 @@ def build_bed(p: Parts) -> Shape:
         p.ellipsoid((x, -hy + 0.22, mattress_top + 0.06), (hx / 2.4 if size != "single" else 0.3,
                     0.14, 0.06), p.mat("fabric"))
     surface = Surface(-hx + 0.1, -0.2, hx - 0.1, 0.6, mattress_top + 0.035)
-    return Shape((hx + 0.03, hy + 0.06), head_h, [surface],
+    return Shape((hx + 0.03, hy + 0.06), head_h, [surface], mount="floor_wall",
                  variant=f"{size}/{base}{'/footboard' if footboard else ''}")
 
 

@@ -50,7 +50,8 @@ def build_table(p: Parts) -> Shape:
         legs = p.mat(p.choice(("dark_metal", "metal"))) if p.rng.random() < 0.5 else wood
         p.box((-side * (hx - 0.03), 0, (h - 0.04) / 2), (0.025, hy - 0.03, (h - 0.04) / 2), legs)
         p.box((0, -hy + 0.04, h * 0.6), (hx - 0.05, 0.01, h * 0.2), wood)
-        return Shape((hx, hy), h, _top(hx, hy, h), variant=variant)
+        return Shape((hx, hy), h, _top(hx, hy, h), variant=variant,
+                     mount="floor_wall" if p.rng.random() < 0.7 else "floor")
     hx, hy, h = p.uniform(0.5, 1.1), p.uniform(0.35, 0.55), p.uniform(0.72, 0.78)
     p.box((0, 0, h - 0.02), (hx, hy, 0.02), wood)
     legs = wood if p.rng.random() < 0.7 else p.mat("dark_metal")
@@ -101,12 +102,23 @@ def build_counter(p: Parts) -> Shape:
             p.box((x, hy - 0.075, h / 2), (hx / n - 0.04, 0.008, h / 2 - 0.12), top)
         p.box((0, 0.02, h - 0.025), (hx + 0.03, hy, 0.025), top)
         p.cylinder((0, hy + 0.05, 0.2), 0.015, hx - 0.05, p.mat("metal"), axis="x")
-        return Shape((hx + 0.03, hy + 0.07), h, _top(hx, hy, h), variant=variant)
+        return Shape((hx + 0.03, hy + 0.07), h, _top(hx, hy, h), variant=variant,
+                     mount="floor_wall")
     hx, hy = p.uniform(0.6, 1.4), p.uniform(0.29, 0.32)
     _base_units(p, hx, hy, h, body, variant == "drawers")
     p.box((0, 0.01, h - 0.02), (hx, hy + 0.01, 0.02), top)
     return Shape((hx, hy + 0.02), h, [Surface(-hx + 0.05, -hy + 0.05, hx - 0.05, hy, h)],
-                 variant=variant)
+                 variant=variant, mount="floor_wall")
+
+
+def _door_frame(p: Parts, x: float, y: float, z: float, hw: float, hh: float,
+                material: str) -> None:
+    """The stiles and rails of a glazed cabinet door in the x-z plane at depth ``y``."""
+    bar = 0.03
+    for dz in (-hh + bar, hh - bar):
+        p.box((x, y, z + dz), (hw, 0.01, bar), material)
+    for dx in (-hw + bar, hw - bar):
+        p.box((x + dx, y, z), (bar, 0.01, hh), material)
 
 
 def build_cabinet(p: Parts) -> Shape:
@@ -135,8 +147,12 @@ def build_cabinet(p: Parts) -> Shape:
         p.box((0, -0.02, lift / 2), (hx - 0.02, hy - 0.02, lift / 2), p.mat("rubber"))
     for k in range(doors):
         x = -hx + (k + 0.5) * 2 * hx / doors
-        p.box((x, y0 + hy + 0.008, lift + h / 2), (hx / doors - 0.012, 0.008, h / 2 - 0.02),
-              p.mat("glass") if glass else wood, rgba=(0.7, 0.8, 0.85, 0.3) if glass else None)
+        if glass:  # glazed doors: a frame round open glazing (no transparent geoms)
+            _door_frame(p, x, y0 + hy + 0.008, lift + h / 2, hx / doors - 0.012, h / 2 - 0.02,
+                        wood)
+        else:
+            p.box((x, y0 + hy + 0.008, lift + h / 2), (hx / doors - 0.012, 0.008, h / 2 - 0.02),
+                  wood)
         side = 1 if k % 2 == 0 else -1
         _handle(p, x + side * (hx / doors - 0.05), y0 + hy + 0.02, lift + h * 0.5, metal, True)
     if glass:
@@ -174,7 +190,7 @@ def build_chest_of_drawers(p: Parts) -> Shape:
             else:
                 _handle(p, x, hy + 0.025, z, metal, False)
     return Shape((hx, hy + 0.03), h, _top(hx, hy, h, 0.03),
-                 variant=f"{variant}/{'knobs' if knobs else 'pulls'}")
+                 variant=f"{variant}/{'knobs' if knobs else 'pulls'}", mount="floor_wall")
 
 
 def build_furniture(p: Parts) -> Shape:
@@ -195,7 +211,7 @@ def build_furniture(p: Parts) -> Shape:
                     bx = -hx + 0.05 + b * 0.045
                     bh = p.uniform(0.1, 0.16)
                     p.box((bx, 0, z + bh / 2 + 0.012), (0.018, hy * 0.75, bh / 2), p.mat("plastic"))
-        return Shape((hx + 0.015, hy), h, variant=variant)
+        return Shape((hx + 0.015, hy), h, variant=variant, mount="floor_wall")
     if variant == "wardrobe":
         hx, hy, h = p.uniform(0.45, 0.8), p.uniform(0.28, 0.32), p.uniform(1.8, 2.1)
         p.box((0, 0, h / 2), (hx, hy, h / 2), wood)
@@ -204,13 +220,14 @@ def build_furniture(p: Parts) -> Shape:
             p.box((x, hy + 0.006, h / 2 + 0.04), (hx / 2 - 0.01, 0.006, h / 2 - 0.06), wood)
         for x in (-0.04, 0.04):
             _handle(p, x, hy + 0.02, h * 0.5, p.mat("metal"), True)
-        return Shape((hx, hy + 0.02), h, variant=variant)
+        return Shape((hx, hy + 0.02), h, variant=variant, mount="floor_wall")
     hx, hy, h = p.uniform(0.6, 0.9), p.uniform(0.2, 0.25), p.uniform(0.6, 0.75)
     p.box((0, 0, 0.2 + (h - 0.2) / 2), (hx, hy, (h - 0.2) / 2), wood)
     p.legs(hx, hy, 0.2, p.mat("dark_metal"), radius=0.015, inset=0.05)
     p.box((0, hy + 0.005, 0.2 + (h - 0.2) / 2), (hx - 0.03, 0.005, (h - 0.2) / 2 - 0.03),
           p.mat("fabric"))
-    return Shape((hx, hy + 0.01), h, _top(hx, hy, h, 0.03), variant=variant)
+    return Shape((hx, hy + 0.01), h, _top(hx, hy, h, 0.03), variant=variant,
+                 mount="floor_wall")
 
 
 def build_appliances(p: Parts) -> Shape:
@@ -226,14 +243,15 @@ def build_appliances(p: Parts) -> Shape:
         p.box((0, hy + 0.01, (split + h) / 2), (hx - 0.01, 0.01, (h - split) / 2 - 0.01), shell)
         for z in (split - 0.25, split + 0.2):
             _handle(p, hx - 0.06, hy + 0.035, z, dark, True)
-        return Shape((hx, hy + 0.04), h, variant=variant)
+        return Shape((hx, hy + 0.04), h, variant=variant, mount="floor_wall")
     if variant == "washer":
         s, h = p.uniform(0.29, 0.31), p.uniform(0.84, 0.88)
         p.box((0, 0, h / 2), (s, s, h / 2), shell)
         p.cylinder((0, s + 0.01, h * 0.45), 0.17, 0.012, p.mat("glass"), axis="y")
         p.cylinder((0, s + 0.005, h * 0.45), 0.2, 0.006, dark, axis="y")
         p.box((0, s + 0.005, h - 0.07), (s - 0.03, 0.005, 0.04), dark)
-        return Shape((s, s + 0.02), h, [Surface(-s, -s, s, s, h)], variant=variant)
+        return Shape((s, s + 0.02), h, [Surface(-s, -s, s, s, h)], variant=variant,
+                     mount="floor_wall")
     s, h = p.uniform(0.29, 0.31), p.uniform(0.86, 0.9)
     p.box((0, 0, h / 2), (s, s, h / 2), shell)
     p.box((0, s + 0.006, h * 0.42), (s - 0.04, 0.006, h * 0.25), p.mat("screen"))
@@ -242,4 +260,4 @@ def build_appliances(p: Parts) -> Shape:
     for x in (-0.12, 0.12):
         for y in (-0.12, 0.12):
             p.cylinder((x, y, h + 0.014), 0.07, 0.003, p.mat("rubber"))
-    return Shape((s, s + 0.03), h, variant=variant)
+    return Shape((s, s + 0.03), h, variant=variant, mount="floor_wall")
