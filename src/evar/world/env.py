@@ -198,6 +198,12 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
             return self._by_id[episode_id]
         if options and "episode" in options:
             return options["episode"]
+        for _ in range(int((options or {}).get("skip_episodes", 0))):
+            self._draw_episode()  # fast-forward the walk (a resumed trainer)
+        return self._draw_episode()
+
+    def _draw_episode(self) -> Episode:
+        """The next episode of the seeded walk (or sampled online)."""
         if self.episodes is not None:
             if self._order is None:
                 self._order = apartment_groups(self.episodes, self.np_random)
@@ -222,7 +228,8 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Start an episode: ``options={"episode_id": ID}`` (or :attr:`next_episode_id`)
-        replays one, else the next is drawn."""
+        replays one, else the next is drawn; ``options={"skip_episodes": n}`` first draws and
+        discards n (a resumed trainer continuing its walk without replaying it)."""
         if seed is None and not self._seeded:
             seed = self._seed
         super().reset(seed=seed)
