@@ -250,8 +250,7 @@ class Placer:
         normal = (float(np.sign(rx - ox)), 0.0) if doorway.vertical else (
             0.0, float(np.sign(ry - oy)))
         side = 1 if self.rng.random() < 0.5 else -1
-        angle = float(self.rng.uniform(1.2, 1.75) if self.rng.random() < 0.8
-                      else self.rng.uniform(0.3, 0.7))
+        angle = float(self.rng.uniform(1.35, 1.75))  # swung open, clear of the opening
         cx, cy = doorway.position
         hinge = (cx - side * along[0] * doorway.width / 2, cy - side * along[1] * doorway.width / 2)
         direction = (side * along[0] * math.cos(angle) + normal[0] * math.sin(angle),

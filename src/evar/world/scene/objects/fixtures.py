@@ -3,6 +3,8 @@ fireplace, towel and clothes."""
 
 from __future__ import annotations
 
+import math
+
 from evar.world.scene.objects.parts import Parts, Shape, quat_axis_angle
 
 
@@ -67,7 +69,7 @@ def build_window(p: Parts) -> Shape:
     """Window: single pane, a cross of mullions, a tall two-leaf casement, a sash of two stacked
     panes, or a French window to the floor; at many sizes and sill heights, sometimes with a
     blind. What it shows is one of several outdoor views."""
-    variant = p.choice(("single", "cross", "casement", "sash", "french"))
+    variant = p.choice(("single", "cross", "casement", "sash", "french", "french"))
     frame = p.mat("paint") if p.rng.random() < 0.6 else p.mat("wood")
     if variant == "french":
         w, bottom = p.uniform(0.9, 1.6), p.uniform(0.02, 0.1)
@@ -98,8 +100,13 @@ def build_window(p: Parts) -> Shape:
 
 def build_picture(p: Parts) -> Shape:
     """Picture: a painting, sketch or photograph in a thick frame, a thin frame, behind a pale
-    mount, or as a frameless canvas; from postcard to large, hung low or high."""
-    variant = p.choice(("thick_frame", "thin_frame", "mounted", "canvas"))
+    mount, or as a frameless canvas; from postcard to large, hung low or high; or a small
+    framed photograph standing on a piece of furniture, or a large canvas leaning on the
+    floor against the wall."""
+    variant = p.choice(("thick_frame", "thin_frame", "mounted", "canvas", "standing",
+                        "leaning"))
+    if variant in ("standing", "leaning"):
+        return _propped_picture(p, variant)
     scale = p.uniform(0.2, 1.2)
     aspect = p.uniform(0.6, 1.6)
     w, h = scale * aspect ** 0.5, min(1.1, scale / aspect ** 0.5)
@@ -118,6 +125,24 @@ def build_picture(p: Parts) -> Shape:
         frame = p.mat(p.choice(("wood", "wood", "paint", "dark_metal", "metal")))
         _frame(p, 0, cz, w / 2 + bar, h / 2 + bar, depth + 0.01, bar, frame)
     return Shape((w / 2 + bar, 0.04), cz + h / 2 + bar, variant=variant, mount="wall")
+
+
+def _propped_picture(p: Parts, variant: str) -> Shape:
+    """A picture tilted back on a strut (on a surface) or against the wall (on the floor)."""
+    small = variant == "standing"
+    w = p.uniform(0.08, 0.16) if small else p.uniform(0.3, 0.6)
+    h = w * p.uniform(0.7, 1.4)
+    hy = 0.06 if small else 0.14
+    tilt = quat_axis_angle("x", 12 if small else 8)  # top leans back towards -y
+    y = -hy + 0.01 + math.sin(math.radians(12 if small else 8)) * h
+    p.box((0, y, h + 0.005), (w, 0.008, h), p.mat(p.choice(("wood", "paint", "dark_metal"))),
+          quat=tilt)
+    p.box((0, y + 0.009, h + 0.005), (w * 0.82, 0.002, h * 0.82), p.mat("art"), quat=tilt)
+    if small:
+        p.box((0, y - 0.05, h * 0.6), (0.01, 0.005, h * 0.6), p.mat("wood"),
+              quat=quat_axis_angle("x", -20))
+    return Shape((w, hy), 2 * h + 0.01, variant=variant,
+                 mount="surface" if small else "floor_wall")
 
 
 def build_mirror(p: Parts) -> Shape:
