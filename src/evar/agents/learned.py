@@ -9,17 +9,17 @@ import numpy as np
 import torch
 
 from evar.agents.base import Agent, AgentState, Observations, register_agent
-from evar.agents.policy_net import START_ACTION, PolicyNetwork, policy_inputs
+from evar.agents.policy_net import START_ACTION, PolicyNetwork, policy_inputs, pool_views
 from evar.errors import ConfigError
 
 
 class PolicyAgent(Agent):
     """A trained :class:`~evar.agents.policy_net.PolicyNetwork` acting on batches.
 
-    Its memory per environment: the first view, the GRU's hidden state and the previous
-    action; ``done`` resets them. Actions are sampled from the policy with each
-    environment's generator (so the seed matters), or its most likely action with
-    ``greedy=True``.
+    Its memory per environment: the first view (pooled to the policy's input), the GRU's
+    hidden state and the previous action; ``done`` resets them. Actions are sampled from the
+    policy with each environment's generator (so the seed matters), or its most likely action
+    with ``greedy=True``.
     """
 
     title = "PPO"
@@ -59,9 +59,9 @@ class PolicyAgent(Agent):
         starts = np.asarray(done, bool)
         fresh = torch.from_numpy(starts)
         if memory["first"] is None:
-            memory["first"] = rgb.copy()
-        else:
-            memory["first"][starts] = rgb[starts]
+            memory["first"] = pool_views(rgb, self.net.config)
+        elif starts.any():
+            memory["first"][fresh] = pool_views(rgb[starts], self.net.config)
         memory["previous"] = torch.where(fresh, START_ACTION, memory["previous"])
         x = policy_inputs(memory["first"], rgb, np.asarray(observations["query_box"]),
                           self.net.config)

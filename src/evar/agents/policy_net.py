@@ -16,12 +16,14 @@ statistics from each minibatch in a separate no-grad pass (:meth:`refresh_batchn
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 
 from evar.errors import ConfigError, check_field_types
+from evar.recognition.precision import default_bf16
 from evar.task import ACTIONS
 
 START_ACTION = len(ACTIONS)
@@ -55,45 +57,67 @@ class PolicyConfig:
             raise ConfigError("channels, action_embedding and hidden must be >= 1")
 
 
-def policy_inputs(first: np.ndarray, current: np.ndarray, boxes: np.ndarray,
-                  config: PolicyConfig) -> Tensor:
-    """The network's image input [B, 7, h, w] in [0, 1] from uint8 frames [B, H, W, 3] (first
-    and current views) and xyxy query boxes [B, 4] in frame pixels."""
-    height, width = current.shape[1:3]
+def pool_views(frames: np.ndarray, config: PolicyConfig) -> Tensor:
+    """Views [B, 3, h, w] in [0, 1] (channels_last) from uint8 frames [B, H, W, 3]: exact
+    averages over the blocks of frame pixels that make one policy pixel."""
+    height, width = frames.shape[1:3]
     fy, fx = height // config.height, width // config.width
     if fy * config.height != height or fx * config.width != width:
         raise ConfigError(f"frames of {height}x{width} are not a whole multiple of the "
                           f"policy's {config.height}x{config.width}")
+    x = torch.from_numpy(np.ascontiguousarray(frames)).permute(0, 3, 1, 2).float()
+    return nn.functional.avg_pool2d(x, (fy, fx)).div_(255)
 
-    def pool(frames: np.ndarray) -> Tensor:
-        x = torch.from_numpy(np.ascontiguousarray(frames)).float().div_(255)
-        x = x.reshape(len(frames), config.height, fy, config.width, fx, 3).mean(dim=(2, 4))
-        return x.permute(0, 3, 1, 2)
 
-    scale = np.array([fx, fy, fx, fy], np.float64)
+def query_masks(boxes: np.ndarray, frame_size: tuple[int, int], config: PolicyConfig
+                ) -> Tensor:
+    """The query boxes rasterised at the policy's resolution: [B, 1, h, w], 1 on the policy
+    pixels whose centre lies in the xyxy box [B, 4] (pixels of a frame of ``frame_size``
+    (H, W))."""
+    height, width = frame_size
+    scale = np.array([width / config.width, height / config.height] * 2, np.float64)
     cells = np.asarray(boxes, np.float64) / scale
     ys = np.arange(config.height)[None, :] + 0.5
     xs = np.arange(config.width)[None, :] + 0.5
     inside_y = (ys >= cells[:, 1:2]) & (ys < cells[:, 3:4])  # [B, h]
     inside_x = (xs >= cells[:, 0:1]) & (xs < cells[:, 2:3])  # [B, w]
-    mask = torch.from_numpy((inside_y[:, :, None] & inside_x[:, None, :]).astype(np.float32))
-    return torch.cat([pool(first), pool(current), mask[:, None]], dim=1)
+    mask = (inside_y[:, :, None] & inside_x[:, None, :]).astype(np.float32)
+    return torch.from_numpy(mask)[:, None]
+
+
+def policy_inputs(first: np.ndarray | Tensor, current: np.ndarray, boxes: np.ndarray,
+                  config: PolicyConfig) -> Tensor:
+    """The network's image input [B, 7, h, w] in [0, 1] from uint8 frames [B, H, W, 3] (first
+    and current views) and xyxy query boxes [B, 4] in frame pixels. ``first`` may be given
+    already pooled (:func:`pool_views`, once per episode instead of once per step)."""
+    if not isinstance(first, Tensor):
+        first = pool_views(first, config)
+    return torch.cat([first, pool_views(current, config),
+                      query_masks(boxes, current.shape[1:3], config)], dim=1)
 
 
 class PolicyNetwork(nn.Module):
     """``forward(images[T, B, 7, h, w], previous[T, B], hidden[B, H], done[T, B])`` ->
     ``(logits[T, B, 5], values[T, B], hidden[B, H])``. ``done[t, b]`` marks the first step
-    of an episode: the hidden state is zeroed there before the step."""
+    of an episode: the hidden state is zeroed there before the step.
 
-    def __init__(self, config: PolicyConfig | None = None) -> None:
+    The encoder runs channels_last, under bf16 autocast where ``bf16`` (default
+    :func:`~evar.recognition.precision.default_bf16`: where the CPU has native bf16); its
+    features, the GRU and the heads stay fp32.
+    """
+
+    def __init__(self, config: PolicyConfig | None = None, *, bf16: bool | None = None
+                 ) -> None:
         super().__init__()
         self.config = config or PolicyConfig()
+        self.bf16 = default_bf16() if bf16 is None else bf16
         c = self.config.channels
         blocks: list[nn.Module] = []
         for index in range(4):
             blocks += [nn.Conv2d(7 if index == 0 else c, c, 5, padding=2),
                        nn.BatchNorm2d(c), nn.ReLU(inplace=True), nn.MaxPool2d(2)]
         self.encoder = nn.Sequential(*blocks, nn.Flatten())
+        self.encoder.to(memory_format=torch.channels_last)
         features = c * (self.config.height // 16) * (self.config.width // 16)
         self.previous_action = nn.Embedding(len(ACTIONS) + 1, self.config.action_embedding)
         self.gru = nn.GRU(features + self.config.action_embedding, self.config.hidden)
@@ -109,8 +133,10 @@ class PolicyNetwork(nn.Module):
         return torch.zeros(batch, self.config.hidden)
 
     def encode(self, images: Tensor) -> Tensor:
-        """Encoder features [N, F] of images [N, 7, h, w]."""
-        return self.encoder(images)
+        """Encoder features [N, F] (fp32) of images [N, 7, h, w]."""
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
+            features = self.encoder(images.contiguous(memory_format=torch.channels_last))
+        return features.float()
 
     def forward(self, images: Tensor, previous: Tensor, hidden: Tensor, done: Tensor
                 ) -> tuple[Tensor, Tensor, Tensor]:
@@ -118,11 +144,13 @@ class PolicyNetwork(nn.Module):
         steps, batch = images.shape[:2]
         features = self.encode(images.flatten(0, 1)).view(steps, batch, -1)
         x = torch.cat([features, self.previous_action(previous)], dim=-1)
+        # one GRU call per stretch of steps without an episode start after its first
+        cuts = [0, *(torch.nonzero(done[1:].any(dim=1))[:, 0] + 1).tolist(), steps]
         outputs = []
         h = hidden[None]
-        for t in range(steps):
-            h = h * (~done[t]).float()[None, :, None]
-            out, h = self.gru(x[t:t + 1], h)
+        for begin, end in pairwise(cuts):
+            h = h * (~done[begin]).float()[None, :, None]
+            out, h = self.gru(x[begin:end], h)
             outputs.append(out)
         y = torch.cat(outputs)
         return self.actor(y), self.critic(y).squeeze(-1), h[0]
@@ -133,5 +161,5 @@ class PolicyNetwork(nn.Module):
         gradient; the network's mode is left as it was)."""
         mode = self.training
         self.encoder.train()
-        self.encoder(images)
+        self.encode(images)
         self.train(mode)
