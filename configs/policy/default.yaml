@@ -28,3 +28,10 @@ val_limit: 60
 eval_every: 20
 checkpoint_every: 5
 seed: 0
+# --init bc-fixation only: behaviour cloning of the fixation heuristic before PPO, on
+# bc_episodes training-pool episodes (whole apartments), bc_epochs epochs of minibatches of
+# bc_batch_episodes episodes, Adam at bc_lr (PPO then starts a fresh Adam at lr).
+bc_episodes: 300
+bc_epochs: 5
+bc_batch_episodes: 16
+bc_lr: 3.0e-4

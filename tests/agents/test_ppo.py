@@ -64,6 +64,26 @@ def test_network_resets_memory_at_episode_starts():
     fresh, _, _ = net(images[:, :1], previous[:, :1], torch.zeros(1, 8), done[:, :1])
     torch.testing.assert_close(logits[:, 0], fresh[:, 0])  # env 0 started anew
     assert logits.shape == (3, 2, 5) and values.shape == (3, 2)
+    done[1, 1] = True  # env 1 starts a new episode at step 2
+    logits, _, _ = net(images, previous, hidden, done)
+    fresh, _, _ = net(images[1:, 1:], previous[1:, 1:], torch.zeros(1, 8), done[1:, 1:])
+    torch.testing.assert_close(logits[1:, 1], fresh[:, 0])
+    h, steps = hidden, []
+    for t in range(3):  # one step at a time, as when acting
+        out, _, h = net(images[t:t + 1], previous[t:t + 1], h, done[t:t + 1])
+        steps.append(out)
+    torch.testing.assert_close(logits, torch.cat(steps))
+
+
+def test_encoder_runs_channels_last_and_bf16_where_asked():
+    net = PolicyNetwork(PolicyConfig(16, 16, channels=4, hidden=8), bf16=True)
+    assert net.encoder[0].weight.is_contiguous(memory_format=torch.channels_last)
+    features = net.encode(torch.rand(3, 7, 16, 16))
+    assert features.dtype == torch.float32 and features.shape == (3, 4)
+    fp32 = PolicyNetwork(PolicyConfig(16, 16, channels=4, hidden=8), bf16=False)
+    fp32.load_state_dict(net.state_dict())
+    x = torch.rand(3, 7, 16, 16)
+    torch.testing.assert_close(net.encode(x), fp32.encode(x), atol=0.05, rtol=0.05)
 
 
 @pytest.fixture(scope="module")
@@ -115,6 +135,28 @@ def test_training_resumes_identically_after_a_kill(tiny_run, monkeypatch):
 
     with pytest.raises(ConfigError, match="differs in lr"):
         train_policy(dataclasses.replace(config, lr=0.5), killed, resume=True, progress=False)
+
+
+def test_walk_continues_and_fast_forwards(tiny_run):
+    """The episode walks are seeded once: a second rollout continues them, and a new env
+    restarted with the same seeds skipping one round's episodes gives that second rollout."""
+    _, config = tiny_run
+    net = PolicyNetwork(config.policy_config()).eval()
+    seeds = ppo.walk_seeds(config, 0)
+    env = ppo.make_training_env(config, 0)
+    try:
+        first = ppo.collect(env, net, config, 1, restart=(seeds, 0))
+        second = ppo.collect(env, net, config, 2)
+    finally:
+        env.close()
+    env = ppo.make_training_env(config, 0)
+    try:
+        resumed = ppo.collect(env, net, config, 2, restart=(seeds, 1))
+    finally:
+        env.close()
+    assert not torch.equal(first.images[0], second.images[0])  # new episodes, not a restart
+    assert torch.equal(second.images, resumed.images)
+    assert torch.equal(second.actions, resumed.actions)
 
 
 def test_trained_policy_is_an_agent(tiny_run):

@@ -10,9 +10,11 @@ are averaged across ranks; gloo on CPU, nccl on GPU).
 
 Every episode lasts T = 10 observations (9 actions), so the N environments of a rank stay in
 lockstep: an update collects ``episodes_per_rollout`` rounds of N episodes. The env
-terminates at T, so nothing is bootstrapped past it. Each update reseeds the environments
-and the action sampler from (seed, rank, update), which is what makes a resumed run continue
-exactly as the uninterrupted one.
+terminates at T, so nothing is bootstrapped past it. The environments' episode walks are
+seeded once, at the start of a run (a resumed run fast-forwards them past the episodes
+already trained on); each update seeds the action sampler and the minibatch order from
+(seed, rank, update). That is what makes a resumed run continue exactly as the
+uninterrupted one.
 """
 
 from __future__ import annotations
@@ -33,7 +35,13 @@ from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
 
 from evar import __version__
-from evar.agents.policy_net import START_ACTION, PolicyConfig, PolicyNetwork, policy_inputs
+from evar.agents.policy_net import (
+    START_ACTION,
+    PolicyConfig,
+    PolicyNetwork,
+    policy_inputs,
+    pool_views,
+)
 from evar.agents.rewards import REWARDS, RecognitionReward
 from evar.configfile import load_yaml_config
 from evar.distributed import rank_and_world
@@ -49,6 +57,9 @@ from evar.task import EPISODE_STEPS, GENERATOR_VERSION
 
 FORMAT = "evar-policy-1"
 LAST = "last.safetensors"
+INITS: tuple[str, ...] = ("none", "bc-fixation")
+"""How a new run initialises its policy: at random, or by behaviour cloning the fixation
+heuristic (:mod:`evar.agents.imitation`)."""
 
 
 @dataclass(frozen=True)
@@ -81,6 +92,12 @@ class PPOConfig:
         eval_every, checkpoint_every, log_every: in updates.
         seed: the run's seed.
         threads: torch threads per rank (0: torch's default).
+        bc_episodes: with ``--init bc-fixation``, training-pool episodes (whole apartments,
+            seeded by ``seed``) rolled out by the fixation heuristic for behaviour cloning.
+        bc_epochs: passes of behaviour cloning over those episodes.
+        bc_batch_episodes: episodes per behaviour-cloning minibatch.
+        bc_lr: behaviour cloning's Adam learning rate (PPO then starts a fresh Adam at
+            ``lr``).
     """
 
     total_env_steps: int = 500_000
@@ -115,13 +132,18 @@ class PPOConfig:
     log_every: int = 1
     seed: int = 0
     threads: int = 0
+    bc_episodes: int = 300
+    bc_epochs: int = 5
+    bc_batch_episodes: int = 16
+    bc_lr: float = 3e-4
 
     def __post_init__(self) -> None:
         check_field_types(self)
         require_fields(self, ("total_env_steps", "num_envs", "episodes_per_rollout", "epochs",
                               "minibatches", "height", "width", "val_limit", "eval_every",
-                              "checkpoint_every", "log_every"), at_least=1)
-        require_fields(self, ("lr", "adam_eps", "clip", "max_grad_norm"))
+                              "checkpoint_every", "log_every", "bc_episodes", "bc_epochs",
+                              "bc_batch_episodes"), at_least=1)
+        require_fields(self, ("lr", "adam_eps", "clip", "max_grad_norm", "bc_lr"))
         require_fields(self, ("policy_coef", "value_coef", "entropy_coef", "seed", "threads"),
                        at_least=0)
         if not (0 <= self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
@@ -145,6 +167,11 @@ class PPOConfig:
     def steps_per_update(self) -> int:
         """Environment steps one rank collects per update."""
         return self.num_envs * self.episodes_per_rollout * (EPISODE_STEPS - 1)
+
+
+def make_optimizer(net: PolicyNetwork, lr: float, eps: float) -> torch.optim.Adam:
+    """Adam over every parameter (multi-tensor: one kernel per step for all of them)."""
+    return torch.optim.Adam(net.parameters(), lr=lr, eps=eps, foreach=True)
 
 
 def load_ppo_config(path: str | Path, **overrides: Any) -> PPOConfig:
@@ -201,10 +228,16 @@ def _update_seed(config: PPOConfig, rank: int, update: int) -> int:
                .generate_state(1)[0])
 
 
-def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed: int
-            ) -> Rollout:
+def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed: int, *,
+            restart: tuple[list[int], int] | None = None) -> Rollout:
     """``episodes_per_rollout`` rounds of episodes in every environment, actions sampled
-    from the policy (BatchNorm on its running statistics)."""
+    from the policy (BatchNorm on its running statistics) with a generator seeded by
+    ``seed``.
+
+    The environments' episode walks continue where the last rollout left them; with
+    ``restart=(seeds, skip)`` they start anew from ``seeds`` (one per environment) and
+    first skip ``skip`` episodes each (where a resumed run stopped).
+    """
     net.eval()
     generator = torch.Generator().manual_seed(seed)
     policy = net.config
@@ -215,12 +248,14 @@ def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed:
     keys = ("images", "previous", "actions", "logprobs", "values")
     buffers: dict[str, list[torch.Tensor]] = {key: [] for key in keys}
     for k in range(rounds):
-        seeds = [(seed + k * n + j) % 2**31 for j in range(n)] if k == 0 else None
-        obs, info = env.reset(seed=seeds)
+        if k == 0 and restart is not None:
+            obs, info = env.reset(seed=restart[0], options={"skip_episodes": restart[1]})
+        else:
+            obs, info = env.reset()
         labels = np.asarray(info["target_category_index"])
         columns = slice(k * n, (k + 1) * n)
         belief_true[0, columns] = info["belief"][np.arange(n), labels]
-        first = obs["rgb"].copy()
+        first = pool_views(obs["rgb"], policy)
         hidden = net.initial_hidden(n)
         prev = torch.full((n,), START_ACTION, dtype=torch.long)
         done = torch.ones(n, dtype=torch.bool)
@@ -296,24 +331,27 @@ def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Ro
     return stats
 
 
+def _all_reduce_mean(tensors: list[torch.Tensor], world: int) -> None:
+    """Average ``tensors`` in place over the ranks, in one all-reduce."""
+    flat = torch.cat([t.reshape(-1) for t in tensors])
+    dist.all_reduce(flat)
+    flat /= world
+    for tensor, part in zip(tensors, flat.split([t.numel() for t in tensors]), strict=True):
+        tensor.copy_(part.view(tensor.shape))
+
+
 def _average_gradients(net: torch.nn.Module, world: int) -> None:
-    if world == 1:
-        return
-    for parameter in net.parameters():
-        if parameter.grad is not None:
-            dist.all_reduce(parameter.grad)
-            parameter.grad /= world
+    if world > 1:
+        _all_reduce_mean([p.grad for p in net.parameters() if p.grad is not None], world)
 
 
 def _average_buffers(net: torch.nn.Module, world: int) -> None:
     """BatchNorm statistics averaged over ranks, so that every rank acts alike."""
     if world == 1:
         return
+    _all_reduce_mean([b for b in net.buffers() if b.is_floating_point()], world)
     for name, buffer in net.named_buffers():
-        if buffer.is_floating_point():
-            dist.all_reduce(buffer)
-            buffer /= world
-        elif name.endswith("num_batches_tracked"):
+        if name.endswith("num_batches_tracked"):
             dist.broadcast(buffer, 0)
 
 
@@ -322,9 +360,11 @@ def _average_buffers(net: torch.nn.Module, world: int) -> None:
 
 def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: int,
                 env_steps: int, history: list[dict[str, Any]], recognizer_sha256: str,
-                optimizer: torch.optim.Optimizer | None = None, half: bool = False) -> Path:
+                optimizer: torch.optim.Optimizer | None = None, half: bool = False,
+                init: dict[str, Any] | None = None) -> Path:
     """One ``.safetensors`` file: the network (``model.``), Adam's state (``optim.``) and
-    JSON metadata (config, recognizer sha256, versions, progress, history); atomic."""
+    JSON metadata (config, recognizer sha256, versions, progress, history, and how the
+    policy was initialised: ``init``, e.g. the behaviour-cloning stage's record); atomic."""
     tensors = {f"model.{k}": (v.half() if half and v.is_floating_point() else v).contiguous()
                for k, v in net.state_dict().items()}
     steps = {}
@@ -342,6 +382,7 @@ def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: in
                 "recognizer_sha256": recognizer_sha256, "update": str(update),
                 "env_steps": str(env_steps), "history": json.dumps(history),
                 "optimizer_steps": json.dumps(steps),
+                "init": json.dumps(init or {"kind": "none"}),
                 "versions": json.dumps({"evar": __version__, "torch": torch.__version__,
                                         "world": GENERATOR_VERSION})}
     return atomic_write_bytes(path, save_bytes(tensors, metadata=metadata))
@@ -357,7 +398,8 @@ def read_policy(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, An
             raise ValueError(f"format {meta.get('format')!r}")
         decoded = {k: json.loads(v) for k, v in meta.items()
                    if k in ("config", "policy_config", "history", "optimizer_steps",
-                            "versions")}
+                            "versions", "init")}
+        decoded.setdefault("init", {"kind": "none"})
         decoded |= {"update": int(meta["update"]), "env_steps": int(meta["env_steps"]),
                     "recognizer_sha256": meta["recognizer_sha256"]}
     except Exception as error:  # any unreadable file is the user's input
@@ -380,13 +422,15 @@ def load_policy(path: str | Path) -> tuple[PolicyNetwork, dict[str, Any]]:
 
 def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
              optimizer: torch.optim.Optimizer, recognizer_sha256: str, resume: bool
-             ) -> tuple[int, int, list[dict[str, Any]]]:
+             ) -> tuple[int, int, list[dict[str, Any]], dict[str, Any] | None]:
+    """(update, env steps, history, init record) of the run in ``out`` (zeros and None for
+    a new run), its network and Adam state loaded."""
     if not (out / LAST).exists():
-        return 0, 0, []
+        return 0, 0, [], None
     if not resume:
         raise ConfigError(f"{out} already holds a run; pass --resume or use a new --out")
     tensors, meta = read_policy(out / LAST)
-    saved = meta["config"] | {"total_env_steps": config.total_env_steps}
+    saved = asdict(PPOConfig()) | meta["config"] | {"total_env_steps": config.total_env_steps}
     now = asdict(config)
     if saved != now:
         changed = sorted(k for k in now if saved.get(k) != now[k])
@@ -405,7 +449,7 @@ def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
                 "step": torch.tensor(meta["optimizer_steps"][str(i)]),
                 "exp_avg": tensors[f"optim.{i}.exp_avg"].clone(),
                 "exp_avg_sq": tensors[f"optim.{i}.exp_avg_sq"].clone()}
-    return meta["update"], meta["env_steps"], list(meta["history"])
+    return meta["update"], meta["env_steps"], list(meta["history"]), meta["init"]
 
 
 # -- the run ----------------------------------------------------------------------------------
@@ -448,6 +492,13 @@ def validation(config: PPOConfig) -> Validate:
     return validate
 
 
+def walk_seeds(config: PPOConfig, rank: int) -> list[int]:
+    """The seeds of this rank's environments' episode walks (consecutive, as
+    ``make_vector_env`` seeds them)."""
+    first = config.seed * 1000 + rank * config.num_envs
+    return [first + i for i in range(config.num_envs)]
+
+
 def make_training_env(config: PPOConfig, rank: int) -> RecognitionReward:
     """This rank's vector env of training episodes with the recognizer's reward."""
     import gymnasium as gym
@@ -461,25 +512,54 @@ def make_training_env(config: PPOConfig, rank: int) -> RecognitionReward:
     if tuple(meta["resolution"]) != (config.height, config.width):
         raise ConfigError(f"{config.recognizer} was trained at {meta['resolution'][0]}x"
                           f"{meta['resolution'][1]}; set height and width to match")
-    seed = config.seed * 1000 + rank * config.num_envs
+    seeds = walk_seeds(config, rank)
     if config.vector == "async":
         vec: Any = make_vector_env(config.num_envs, split="train", height=config.height,
-                                   width=config.width, seed=seed)
+                                   width=config.width, seed=seeds[0])
     else:
         def factory(i: int) -> Callable[[], Any]:
             return lambda: make_env(split="train", height=config.height, width=config.width,
-                                    seed=seed + i)
+                                    seed=seeds[i])
 
         vec = gym.vector.SyncVectorEnv([factory(i) for i in range(config.num_envs)])
     return RecognitionReward(vec, Predictor(model, compile=config.compile), config.reward)
 
 
+def _initialise(init: str, record: dict[str, Any] | None, out: Path, config: PPOConfig,
+                net: PolicyNetwork, optimizer: torch.optim.Optimizer, recognizer_sha256: str,
+                lead: bool, progress: bool) -> dict[str, Any]:
+    """The run's init record: a resumed run's own (``init`` must agree with it, or be
+    ``none``); for a new one with ``bc-fixation``, behaviour cloning on the lead rank,
+    checkpointed at update 0."""
+    if record is not None:
+        if init not in ("none", record["kind"]):
+            raise ConfigError(f"{out / LAST} was started with --init {record['kind']}; "
+                              "resume it without --init or with the same one")
+        return record
+    if init == "bc-fixation" and lead:
+        from evar.agents.imitation import clone_fixation
+
+        record = clone_fixation(net, config, progress=progress)
+        save_policy(out / LAST, net, config=config, update=0, env_steps=0, history=[],
+                    recognizer_sha256=recognizer_sha256, optimizer=optimizer, init=record)
+        return record
+    return {"kind": init}
+
+
 def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | None = None,
-                 resume: bool = False, progress: bool = True) -> dict[str, Any]:
+                 resume: bool = False, progress: bool = True, init: str = "none"
+                 ) -> dict[str, Any]:
     """Train (or resume) a policy; the checkpoint is ``out/last.safetensors``.
 
-    Returns the updates, env steps and history of the run.
+    ``init="bc-fixation"`` starts a new run by behaviour cloning the fixation heuristic
+    (:func:`evar.agents.imitation.clone_fixation`, on rank 0; the other ranks receive its
+    parameters), checkpointed with its record before PPO's first update, so a resumed run
+    never repeats it.
+
+    Returns the updates, env steps, history and init record of the run.
     """
+    if init not in INITS:
+        raise ConfigError(f"init must be one of {', '.join(INITS)}, got {init!r}")
     out = Path(out)
     rank, world = rank_and_world()
     if config.threads:
@@ -488,9 +568,11 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     recognizer_sha256 = file_sha256(config.recognizer) if Path(config.recognizer).is_file() \
         else ""
     net = PolicyNetwork(config.policy_config())
-    optimizer = torch.optim.Adam(net.parameters(), lr=config.lr, eps=config.adam_eps)
-    update, env_steps, history = _restore(out, config, net, optimizer, recognizer_sha256,
-                                          resume)
+    optimizer = make_optimizer(net, config.lr, config.adam_eps)
+    update, env_steps, history, record = _restore(out, config, net, optimizer,
+                                                  recognizer_sha256, resume)
+    record = _initialise(init, record, out, config, net, optimizer, recognizer_sha256,
+                         rank == 0, progress)
     if world > 1:  # every rank starts from rank 0's parameters
         for tensor in net.state_dict().values():
             dist.broadcast(tensor, 0)
@@ -501,10 +583,14 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     bar = tqdm(total=total_updates * per_update, initial=update * per_update,
                desc="policy env-steps", unit="step", disable=not progress or rank != 0)
     began, first_steps = time.perf_counter(), env_steps
+    # the walks start once, past the episodes of the updates already done
+    restart: tuple[list[int], int] | None = (walk_seeds(config, rank),
+                                             update * config.episodes_per_rollout)
     try:
         while update < total_updates:
             seed = _update_seed(config, rank, update)
-            rollout = collect(env, net, config, seed)
+            rollout = collect(env, net, config, seed, restart=restart)
+            restart = None
             stats = ppo_update(net, optimizer, rollout, config, seed, world)
             update += 1
             env_steps += per_update
@@ -524,7 +610,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
                 if update % config.checkpoint_every == 0 or update == total_updates:
                     save_policy(out / LAST, net, config=config, update=update,
                                 env_steps=env_steps, history=history,
-                                recognizer_sha256=recognizer_sha256, optimizer=optimizer)
+                                recognizer_sha256=recognizer_sha256, optimizer=optimizer,
+                                init=record)
     finally:
         bar.close()
         env.close()
@@ -532,7 +619,7 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
             writer.close()
     if world > 1:
         _check_ranks_agree(net)
-    return {"updates": update, "env_steps": env_steps, "history": history}
+    return {"updates": update, "env_steps": env_steps, "history": history, "init": record}
 
 
 def _check_ranks_agree(net: PolicyNetwork) -> None:

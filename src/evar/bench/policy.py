@@ -21,7 +21,14 @@ import numpy as np
 import torch
 
 from evar.agents.policy_net import policy_inputs
-from evar.agents.ppo import PPOConfig, collect, make_training_env, ppo_update
+from evar.agents.ppo import (
+    PPOConfig,
+    collect,
+    make_optimizer,
+    make_training_env,
+    ppo_update,
+    walk_seeds,
+)
 from evar.agents.rewards import RecognitionReward
 from evar.bench.machine import cpu_model
 from evar.recognition.precision import native_bf16
@@ -49,12 +56,13 @@ def _loop_rate(config: PPOConfig, updates: int, rank: int = 0, world: int = 1, *
     if learner_only:
         env = RecognitionReward(env.env, _ZeroPredictor(), config.reward)  # type: ignore
     net = PolicyNetwork(config.policy_config())
-    optimizer = torch.optim.Adam(net.parameters(), lr=config.lr, eps=config.adam_eps)
+    optimizer = make_optimizer(net, config.lr, config.adam_eps)
     try:
         for update in range(updates + 1):
             if update == 1:
                 start = time.perf_counter()
-            rollout = collect(env, net, config, seed=update)
+            restart = (walk_seeds(config, rank), 0) if update == 0 else None
+            rollout = collect(env, net, config, seed=update, restart=restart)
             ppo_update(net, optimizer, rollout, config, update, world)
         elapsed = time.perf_counter() - start
     finally:

@@ -37,6 +37,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                        help="continue the run in OUT (same config, except total_env_steps)")
     train.add_argument("--total-env-steps", type=positive_int,
                        help="override the config's budget")
+    train.add_argument(
+        "--init", choices=("none", "bc-fixation"), default="none",
+        help="how a new run initialises the policy: 'none' (random, the paper's) or "
+             "'bc-fixation': first behaviour-clone the fixation heuristic (roll it out on "
+             "bc_episodes training-pool episodes, bc_epochs epochs of cross-entropy on its "
+             "actions; a few minutes at the default config), checkpoint that with its "
+             "record, then continue with PPO. A resumed run never repeats it")
     train.set_defaults(func=run_train)
 
 
@@ -46,7 +53,8 @@ def run_train(args: argparse.Namespace) -> int:
 
     config = load_ppo_config(args.config, reward=args.reward,
                              total_env_steps=args.total_env_steps)
-    result = train_policy(config, args.out, validate=validation(config), resume=args.resume)
+    result = train_policy(config, args.out, validate=validation(config), resume=args.resume,
+                          init=args.init)
     if os.environ.get("RANK", "0") == "0":
         last = result["history"][-1] if result["history"] else {}
         print(f"{result['env_steps']} env steps in {result['updates']} updates; val top-1 "

@@ -1,0 +1,105 @@
+import dataclasses
+
+import pytest
+import torch
+import yaml
+
+import evar.agents.imitation as imitation
+from evar.agents.imitation import (
+    behaviour_clone,
+    demonstrations,
+    imitation_metrics,
+    training_episodes,
+)
+from evar.agents.policy_net import PolicyNetwork
+from evar.agents.ppo import PPOConfig, read_policy
+from evar.errors import ConfigError
+from evar.recognition.checkpoint import save_checkpoint
+from evar.recognition.model import build_recognizer
+
+TINY = {"height": 64, "width": 80, "policy_height": 16, "policy_width": 16, "channels": 4,
+        "hidden": 16}
+
+
+@pytest.fixture(scope="module")
+def demos():
+    episodes = training_episodes(20, seed=0)
+    assert len(episodes) == 20 and len({e.apartment_seed for e in episodes}) == 2  # whole ones
+    torch.manual_seed(0)
+    net = PolicyNetwork(PPOConfig(**TINY).policy_config())
+    return net, demonstrations(episodes, net, height=64, width=80)
+
+
+def test_demonstrations_are_the_fixation_episodes(demos):
+    from evar.agents import FixationAgent, run_episodes
+
+    _, data = demos
+    assert data.views.shape == (20, 9, 3, 16, 16) and data.masks.shape == (20, 9, 16, 16)
+    episodes = training_episodes(20, seed=0)[:3]
+    rollout = run_episodes(episodes, FixationAgent(), height=64, width=80)
+    assert torch.equal(data.actions[:3], torch.from_numpy(rollout.actions).long())
+    images, previous, start = data.batch(torch.tensor([0, 1]))
+    assert images.shape == (9, 2, 7, 16, 16) and start[0].all() and not start[1:].any()
+    assert torch.equal(images[:, :, :3], images[:1, :, 3:6].expand(9, -1, -1, -1, -1))
+    assert torch.equal(previous[1:], data.actions[:2, :-1].T)
+
+
+def test_cloning_imitates_fixation(demos):
+    net, data = demos
+    before = imitation_metrics(net, data)
+    behaviour_clone(net, data, epochs=30, batch_episodes=5, lr=3e-3, seed=0)
+    after = imitation_metrics(net, data)
+    assert after["cross_entropy"] < 0.7 * before["cross_entropy"]
+    assert after["agreement"] > 0.5
+    assert after["first_action_agreement"] > 0.2  # chance: 1 in 5 actions
+
+
+@pytest.fixture(scope="module")
+def tiny_config(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bc")
+    torch.manual_seed(0)
+    recognizer = save_checkpoint(root / "rec.safetensors", build_recognizer().eval(),
+                                 resolution=(64, 80))
+    config = PPOConfig(total_env_steps=18, num_envs=2, vector="sync", episodes_per_rollout=1,
+                       epochs=1, minibatches=1, recognizer=str(recognizer), compile="off",
+                       val_limit=2, eval_every=1, checkpoint_every=1, bc_episodes=10,
+                       bc_epochs=2, bc_batch_episodes=5, **TINY)
+    path = root / "c.yaml"
+    path.write_text(yaml.safe_dump(dataclasses.asdict(config)))
+    return root, path
+
+
+def test_cli_bc_then_ppo_and_resume_skips_bc(tiny_config, monkeypatch, capsys):
+    from evar.cli.main import main
+
+    root, path = tiny_config
+    out = root / "run"
+    assert main(["policy", "train", "--config", str(path), "--init", "bc-fixation",
+                 "--out", str(out)]) == 0
+    meta = read_policy(out / "last.safetensors")[1]
+    record = meta["init"]
+    assert record["kind"] == "bc-fixation" and record["episodes"] == 10
+    assert record["after"]["cross_entropy"] < record["before"]["cross_entropy"]
+    assert meta["update"] == 1
+
+    def no_second_time(*args, **kwargs):
+        raise AssertionError("behaviour cloning ran again on resume")
+
+    monkeypatch.setattr(imitation, "clone_fixation", no_second_time)
+    assert main(["policy", "train", "--config", str(path), "--out", str(out), "--resume",
+                 "--total-env-steps", "36"]) == 0
+    meta = read_policy(out / "last.safetensors")[1]
+    assert meta["update"] == 2 and meta["init"] == record
+    from evar.agents.ppo import load_ppo_config, train_policy
+
+    with pytest.raises(ConfigError, match="init must be one of none, bc-fixation"):
+        train_policy(load_ppo_config(path), out, resume=True, init="bc-fixaton")
+
+
+def test_help_explains_init(capsys):
+    from evar.cli.main import main
+
+    with pytest.raises(SystemExit):
+        main(["policy", "train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--init {none,bc-fixation}" in text and "behaviour-clone the fixation" in text
