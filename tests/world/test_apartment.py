@@ -58,3 +58,14 @@ def test_windows_on_outer_walls_and_doors_in_doorways():
 def test_bad_split_or_seed(split, seed):
     with pytest.raises(ConfigError):
         build_apartment(seed, split)
+
+
+def test_doorways_stay_passable():
+    """Door leaves swing clear and furniture keeps off: the agent's body fits every doorway."""
+    for seed in range(8):
+        apartment = build_apartment(seed, "train")
+        for d in apartment.plan.doorways:
+            x, y = d.position
+            for s in (-0.3, 0.0, 0.3):
+                px, py = (x + s, y) if d.vertical else (x, y + s)
+                assert apartment.grid.is_navigable(px, py, 0.18), (seed, d)
