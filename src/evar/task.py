@@ -61,14 +61,33 @@ at T."""
 
 # -- splits -----------------------------------------------------------------------------------
 
-SPLITS: tuple[str, ...] = ("train", "val", "test")
-"""Split names: disjoint apartments; val and test are shipped as episode files."""
+SPLITS: tuple[str, ...] = ("train", "val", "test", "test-open")
+"""Split names: disjoint apartments. ``test-open`` has the test split's style and also
+holds objects of :data:`OPEN_SET_CATEGORIES`."""
 
-SHIPPED_SPLITS: tuple[str, ...] = ("train", "val", "test")
+SHIPPED_SPLITS: tuple[str, ...] = ("train", "val", "test", "test-open")
 """Splits with an episodes file under ``data/episodes/`` (train: the pre-sampled pool that
 training resets draw from)."""
 
-GENERATOR_VERSION = "evar-apartments-1"
+OPEN_SET_CATEGORIES: tuple[str, ...] = ("piano", "bicycle", "guitar", "ladder", "suitcase",
+                                        "globe")
+"""Object categories outside the task: no recognizer is trained on them; only the
+``test-open`` split's apartments hold them, and its episodes with such a target measure
+whether uncertainty rejects the unknown."""
+
+UNKNOWN_CLASS = -1
+"""The class index of a target of an open-set category."""
+
+
+def target_class_index(category: str) -> int:
+    """The class index of a target: :func:`category_index` for a task category,
+    :data:`UNKNOWN_CLASS` for an open-set one (anything else raises ``UnknownNameError``)."""
+    if category in OPEN_SET_CATEGORIES:
+        return UNKNOWN_CLASS
+    return category_index(category)
+
+
+GENERATOR_VERSION = "evar-apartments-2"
 """The scene generator's version, recorded in episode files and checkpoints; bumped
 whenever the same seed would build a different apartment."""
 

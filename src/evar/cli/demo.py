@@ -15,7 +15,7 @@ from typing import Any
 import torch
 
 from evar.cli.parsing import add_compile_argument, compile_mode, positive_int, seed_list
-from evar.evidence import DEFAULT_FUSIONS, fuse, opinion
+from evar.evidence import DEFAULT_FUSIONS, fuse, fusion_rule, opinion
 
 CLASSES = ("chair", "stool", "seating")
 
@@ -83,7 +83,9 @@ def fusion_example() -> None:
     print("\nFused over the three views:")
     for rule in DEFAULT_FUSIONS:
         fused = fuse(beliefs.unsqueeze(1), uncertainties.unsqueeze(1), rule)
-        print(_row(f"  {rule}", fused.belief[0], fused.uncertainty[0]))
+        params = ", ".join(f"{k}={v:g}" for k, v in fusion_rule(rule).defaults.items())
+        label = f"{rule}({params})" if params else rule  # at the defaults: uncalibrated
+        print(_row(f"  {label}", fused.belief[0], fused.uncertainty[0]))
     print("\nThe first view alone would say 'stool' with u = "
           f"{float(uncertainties[0]):.2f}; ds fusion lets the confident later views decide.\n")
 

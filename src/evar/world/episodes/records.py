@@ -24,7 +24,13 @@ from typing import Any
 
 from evar.errors import DataFileError
 from evar.fileio import atomic_write_bytes
-from evar.task import CATEGORIES, REFERENCE_RESOLUTION, difficulty_score
+from evar.task import (
+    CATEGORIES,
+    OPEN_SET_CATEGORIES,
+    REFERENCE_RESOLUTION,
+    difficulty_score,
+    target_class_index,
+)
 
 RELEASED_FIELDS: tuple[str, ...] = (
     "episode_id", "scene_id", "start_position", "start_rotation", "target_category",
@@ -89,8 +95,8 @@ class Episode:
 
     @property
     def target_category_index(self) -> int:
-        """Class index of the target category."""
-        return CATEGORIES.index(self.target_category)
+        """Class index of the target category (``UNKNOWN_CLASS``, -1, for an open-set one)."""
+        return target_class_index(self.target_category)
 
     def to_record(self) -> dict[str, Any]:
         """The record written to files (Habitat conventions plus our fields)."""
@@ -160,9 +166,9 @@ def episode_from_record(record: dict[str, Any], where: str = "record") -> Episod
     if not isinstance(record, dict):
         raise DataFileError(f"{where} is not a JSON object")
     category = _field(record, "target_category", where)
-    if category not in CATEGORIES:
+    if category not in CATEGORIES + OPEN_SET_CATEGORIES:
         raise DataFileError(f"{where}: unknown target_category {category!r}; valid: "
-                            f"{', '.join(CATEGORIES)}")
+                            f"{', '.join(CATEGORIES + OPEN_SET_CATEGORIES)}")
     distance = _number(record, "euclidean_distance", where, 0.0, 1e3)
     vis = _number(record, "vis_percent", where, 0.0, 1.0)
     unocc = _number(record, "unocc_percent", where, 0.0, 1.0)
