@@ -142,9 +142,10 @@ class Parts:
         self._add(mujoco.mjtGeom.mjGEOM_SPHERE, pos, [radius, 0, 0], material, None, None)
 
     def ellipsoid(self, pos: Vec3, radii: Vec3, material: str, *,
-                  quat: list[float] | None = None) -> None:
+                  quat: list[float] | None = None,
+                  rgba: tuple[float, float, float, float] | None = None) -> None:
         """An ellipsoid with the given radii."""
-        self._add(mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos, list(radii), material, quat, None)
+        self._add(mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos, list(radii), material, quat, rgba)
 
     def legs(self, half_x: float, half_y: float, height: float, material: str, *,
              inset: float = 0.03, radius: float = 0.02, round_legs: bool = True,
