@@ -10,8 +10,7 @@ input: crop
 crop_size: 128
 crop_context: 2.0
 crop_min: 96            # 48 px of the 256x320 frame, in 512x640 pixels
-iterations: 100000
-time_budget_min: 110    # about 2 hours of the 2-core machine, resumes included
+iterations: 3000        # the budget in optimiser steps (about 110 min on one core of an AMX Xeon)
 batch_size: 30          # the paper's
 lr: 0.005               # the paper's SGD
 momentum: 0.9
@@ -19,7 +18,7 @@ weight_decay: 0.0005
 lr_step: 5000           # StepLR 5000 / 0.9 as the paper
 lr_gamma: 0.9
 kl_annealing_steps: 20000 # as default.yaml
-eval_every: 500
+eval_every: 400         # the loss comparison reads val top-1 at 800
 checkpoint_every: 250
 channels_last: true
 bf16: true

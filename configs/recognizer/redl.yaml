@@ -9,8 +9,7 @@ val_episodes: data/episodes/val.json.gz
 backbone: resnet18
 head: evidential
 input: full
-iterations: 100000
-time_budget_min: 110    # about 2 hours of the 2-core machine, resumes included
+iterations: 3000        # the budget in optimiser steps (about 110 min on one core of an AMX Xeon)
 batch_size: 30          # the paper's
 lr: 0.005               # the paper's SGD
 momentum: 0.9
@@ -19,7 +18,7 @@ lr_step: 5000           # StepLR 5000 / 0.9 as the paper
 lr_gamma: 0.9
 kl_annealing_steps: 20000 # λ_kl <= 0.17 in the budget: from scratch, a larger weight degraded
                           # val top-1 (docs/RESULTS.md); the shipped checkpoint used 4000
-eval_every: 500
+eval_every: 400         # the loss comparison reads val top-1 at 800
 checkpoint_every: 250
 channels_last: true
 bf16: true
