@@ -39,7 +39,8 @@ def measure(hfov: float, *, val_apartments: int, test_apartments: int, per_apart
     val = make_episodes("val", count=val_apartments * per_apartment,
                         apartments=val_apartments, workers=workers, agent=body)
     test = make_episodes("test", count=test_apartments * per_apartment,
-                         apartments=test_apartments, workers=workers, agent=body)
+                         apartments=test_apartments, workers=workers, agent=body,
+                         category_floor=0)  # the natural mix
     audit = shortcut_audit(val, test, height=height, width=width, body=body, progress=True)
     vfov = vertical_fov(hfov, height, width)
     return {"hfov_deg": hfov, "vfov_deg": vfov,
