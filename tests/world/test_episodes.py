@@ -198,3 +198,23 @@ def test_category_floor_tops_up_short_categories_only():
         assert before[e.target_category] < 2
         assert 3.0 <= e.euclidean_distance <= 6.0 and e.obs_pixels_unocc >= 300
     assert len({e.episode_id for e in floored}) == len(floored)
+
+
+def test_open_set_objects_only_in_test_open_apartments():
+    from evar.task import OPEN_SET_CATEGORIES, UNKNOWN_CLASS
+    from evar.world import build_apartment
+
+    found = set()
+    for seed in range(3):
+        assert not {o.category for o in build_apartment(seed, "test").objects} & set(
+            OPEN_SET_CATEGORIES)
+        found |= {o.category for o in build_apartment(seed, "test-open").objects}
+    assert found & set(OPEN_SET_CATEGORIES)
+    episodes = make_episodes("test-open", count=8, apartments=1, progress=False)
+    unknown = [e for e in episodes if e.target_category in OPEN_SET_CATEGORIES]
+    assert unknown and 2 * len(unknown) == len(episodes)  # as many known as unknown
+    assert {e.target_category_index for e in unknown} == {UNKNOWN_CLASS}
+    for e in episodes:  # sampled and scored as the test split
+        assert 3.0 <= e.euclidean_distance <= 6.0 and e.obs_pixels_unocc >= 300
+        assert e.difficulty == difficulty_level(difficulty_score(
+            e.vis_percent, e.euclidean_distance, e.obs_pixels_unocc))

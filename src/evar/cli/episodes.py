@@ -24,7 +24,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "sampling restricted to it (--category-floor). "
             "The output is written atomically; an existing file is replaced only on success."),
     )
-    make.add_argument("--split", required=True, choices=("train", "val", "test"))
+    make.add_argument("--split", required=True, choices=("train", "val", "test", "test-open"))
     make.add_argument("--count", type=positive_int, help="episodes (default: the split's default)")
     make.add_argument("--apartments", type=positive_int,
                       help="apartments to spread them over (default: the split's default)")

@@ -24,6 +24,7 @@ from evar.task import (
     DISTANCE_RANGE,
     GENERATOR_VERSION,
     MIN_VISIBLE_PIXELS,
+    OPEN_SET_CATEGORIES,
     REFERENCE_RESOLUTION,
     difficulty_level,
     difficulty_score,
@@ -34,10 +35,10 @@ from evar.world.sim.kinematics import AgentConfig, AgentPose
 from evar.world.sim.render import Renderer
 
 SPLIT_DEFAULTS: dict[str, tuple[int, int]] = {"test": (90, 30), "val": (50, 20),
-                                               "train": (500, 10)}
+                                               "train": (500, 10), "test-open": (60, 20)}
 """Default (apartments, episodes per apartment) of each split."""
 
-CATEGORY_FLOORS: dict[str, int] = {"test": 40, "val": 0, "train": 0}
+CATEGORY_FLOORS: dict[str, int] = {"test": 40, "val": 0, "train": 0, "test-open": 0}
 """Default minimum of episodes per category of each split (see the module docstring)."""
 
 TOP_UP_PER_APARTMENT = 3
@@ -168,13 +169,20 @@ def episode_rng(split: str, seed: int, apartment_seed: int) -> np.random.Generat
 
 def sample_apartment_episodes(split: str, apartment_seed: int, count: int, seed: int,
                               agent: AgentConfig | None = None) -> list[Episode]:
-    """``count`` episodes in apartment ``apartment_seed`` of ``split`` (deterministic)."""
+    """``count`` episodes in apartment ``apartment_seed`` of ``split`` (deterministic).
+
+    In ``test-open`` every other episode has an open-set target (an even ``k`` in its id),
+    the others a task category's.
+    """
     rng = episode_rng(split, seed, apartment_seed)
     sampler = EpisodeSampler(build_apartment(apartment_seed, split), agent=agent)
     episodes = []
     try:
         for k in range(count):
-            episode = sampler.sample(rng, f"{split}-{apartment_seed:05d}-{k:03d}")
+            categories = (None if split != "test-open" else
+                          OPEN_SET_CATEGORIES if k % 2 == 0 else CATEGORIES)
+            episode = sampler.sample(rng, f"{split}-{apartment_seed:05d}-{k:03d}",
+                                     categories=categories)
             if episode is not None:
                 episodes.append(episode)
     finally:
@@ -261,6 +269,15 @@ def top_up(split: str, episodes: list[Episode], floor: int, *, apartments: int, 
     return extra
 
 
+def balance_known_unknown(episodes: list[Episode]) -> list[Episode]:
+    """As many known-category as open-set targets: the larger group loses its last ones."""
+    unknown = [e for e in episodes if e.target_category in OPEN_SET_CATEGORIES]
+    known = [e for e in episodes if e.target_category not in OPEN_SET_CATEGORIES]
+    keep = min(len(known), len(unknown))
+    kept = {id(e) for e in known[:keep] + unknown[:keep]}
+    return [e for e in episodes if id(e) in kept]
+
+
 def make_episodes(split: str, *, count: int | None = None, apartments: int | None = None,
                   seed: int = 0, workers: int = 1, agent: AgentConfig | None = None,
                   category_floor: int | None = None, progress: bool = True) -> list[Episode]:
@@ -289,6 +306,8 @@ def make_episodes(split: str, *, count: int | None = None, apartments: int | Non
     jobs: list[Job] = [(split, i, n, seed, agent) for i, n in enumerate(shares) if n > 0]
     results = _run_jobs(jobs, workers, f"episodes ({split})", count, progress)
     episodes = [e for index in sorted(results) for e in results[index]]
+    if split == "test-open":
+        episodes = balance_known_unknown(episodes)
     if floor:
         episodes += top_up(split, episodes, floor, apartments=apartments, seed=seed,
                            workers=workers, agent=agent, progress=progress)

@@ -25,6 +25,7 @@ from evar.world.scene.materials import MaterialLibrary, style_for_split
 from evar.world.scene.objects import (
     CATEGORY_BUILDERS,
     CLUTTER_KINDS,
+    OPEN_SET_PRIORS,
     Parts,
     Shape,
     build_clutter,
@@ -105,7 +106,8 @@ class Apartment:
 
     @property
     def targets(self) -> list[PlacedObject]:
-        """Objects of the 27 categories (clutter excluded)."""
+        """Objects of a category (clutter excluded): the 27 task categories, and in
+        ``test-open`` apartments the open-set ones too."""
         return [o for o in self.objects if o.category is not None]
 
 
@@ -277,6 +279,10 @@ class _Builder:
                                           SURFACE_HOSTS.get(category))
                     if placed_obj is not None and category in COMPANIONS:
                         self._companions(placed_obj, room)
+            if self.split == "test-open":  # objects of no task category, as the others
+                for category, means in OPEN_SET_PRIORS.items():
+                    for _ in range(int(self.rng.poisson(means.get(room.kind, 0.0)))):
+                        self.add(category, category, room)
             for _ in range(int(self.rng.poisson(self.config.clutter_per_room))):
                 kind = CLUTTER_KINDS[int(self.rng.choice(len(CLUTTER_KINDS), p=CLUTTER_SHARES))]
                 self.add(None, kind, room)

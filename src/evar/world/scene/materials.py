@@ -64,7 +64,8 @@ TEST_STYLE = Style(
     tile_checker=False,
 )
 
-STYLES: dict[str, Style] = {"train": TRAIN_STYLE, "val": TRAIN_STYLE, "test": TEST_STYLE}
+STYLES: dict[str, Style] = {"train": TRAIN_STYLE, "val": TRAIN_STYLE, "test": TEST_STYLE,
+                            "test-open": TEST_STYLE}
 
 
 def _scaled(color: Color, factor: float) -> Color:

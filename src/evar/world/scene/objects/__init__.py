@@ -28,6 +28,7 @@ from evar.world.scene.objects.fixtures import (
     build_tv_monitor,
     build_window,
 )
+from evar.world.scene.objects.open_set import OPEN_SET_BUILDERS, OPEN_SET_PRIORS
 from evar.world.scene.objects.parts import Parts, Shape, Surface
 from evar.world.scene.objects.seating import (
     build_bed,
@@ -92,16 +93,20 @@ def register_category(name: str, builder: Builder, *, rooms: Mapping[str, float]
 
 
 def category_builder(category: str) -> Builder:
-    """The builder of a category; raises :class:`UnknownNameError` listing the valid ones."""
-    try:
-        return CATEGORY_BUILDERS[category]
-    except KeyError:
-        raise UnknownNameError("category", category, list(CATEGORY_BUILDERS)) from None
+    """The builder of a category (an open-set one too); raises :class:`UnknownNameError`
+    listing the valid ones."""
+    builder = CATEGORY_BUILDERS.get(category) or OPEN_SET_BUILDERS.get(category)
+    if builder is None:
+        raise UnknownNameError("category", category,
+                               list(CATEGORY_BUILDERS) + list(OPEN_SET_BUILDERS))
+    return builder
 
 
 __all__ = [
     "CATEGORY_BUILDERS",
     "CLUTTER_KINDS",
+    "OPEN_SET_BUILDERS",
+    "OPEN_SET_PRIORS",
     "Builder",
     "Parts",
     "Shape",

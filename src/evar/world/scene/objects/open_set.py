@@ -150,12 +150,14 @@ def build_globe(p: Parts) -> Shape:
     p.cylinder((0, 0, 0.015), radius * 0.8, 0.015, stand)
     p.cylinder((0, 0, leg / 2), 0.025, leg / 2, stand)
     centre = leg + radius + 0.03
-    p.sphere((0, 0, centre), radius, p.mat("ceramic"))
-    p.ellipsoid((0, 0, centre), (radius * 1.01, radius * 0.6, radius * 0.55), p.mat("plastic"),
-                rgba=(0.25, 0.5, 0.3, 1))
-    p.ellipsoid((radius * 0.3, 0, centre + radius * 0.4),
-                (radius * 0.72, radius * 0.72, radius * 0.5), p.mat("plastic"),
-                rgba=(0.2, 0.35, 0.7, 1))
+    p.ellipsoid((0, 0, centre), (radius, radius, radius), p.mat("ceramic"),
+                rgba=(0.25, 0.45, 0.8, 1))  # the sea
+    for k in range(3):  # continents: flattened patches just proud of the sphere
+        angle = math.radians(120 * k + p.uniform(-30, 30))
+        lift = p.uniform(-0.4, 0.5) * radius
+        p.ellipsoid((radius * 0.55 * math.cos(angle), radius * 0.55 * math.sin(angle),
+                     centre + lift), (radius * 0.5, radius * 0.5, radius * 0.45),
+                    p.mat("plastic"), rgba=(0.3, 0.55, 0.25, 1))
     for k in range(12):
         angle = 360 * k / 12
         x = (radius + 0.02) * math.cos(math.radians(angle))
