@@ -42,3 +42,20 @@ def test_world_audit_cli_on_a_small_split(tiny, tmp_path, capsys):
     assert result["fit_episodes"] == result["score_episodes"] == 4
     assert sum(r["count"] for r in result["box_by_category"].values()) == 4
     assert "box + visible colour" in capsys.readouterr().out
+
+
+def test_open_set_targets_are_left_out_of_the_audit(tiny):
+    from dataclasses import replace
+
+    from evar.evaluation.audit import shortcut_audit
+    from evar.world.episodes.records import load_episodes
+
+    episodes = load_episodes(tiny[2])
+    relabelled = [replace(e, target_category="piano") if i % 2 else e
+                  for i, e in enumerate(episodes)]
+    result = shortcut_audit(episodes, relabelled, k=1, height=64, width=80)
+    assert result["fit_episodes"] == 4 and result["score_episodes"] == 2
+    assert result["box_top1"] == 100.0  # the known half, each its own neighbour
+    unknown = [replace(e, target_category="globe") for e in episodes]
+    with pytest.raises(ConfigError, match="episodes with known targets to fit on"):
+        shortcut_audit(unknown, episodes)

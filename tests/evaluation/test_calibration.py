@@ -2,13 +2,14 @@
 
 import json
 import shutil
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from evar.cli.main import main
 from evar.evaluation.calibration import W_GRID, choose_discount, fused_ece
-from evar.world.episodes.records import save_episodes
+from evar.world.episodes.records import load_episodes, save_episodes
 from evar.world.episodes.sampling import make_episodes
 from tests.evaluation.test_metrics import T, _records
 
@@ -61,6 +62,8 @@ def test_calibration_refusals_are_one_line(tiny, tmp_path, capsys):
     test_split = tmp_path / "test.json.gz"
     save_episodes(test_split, make_episodes("test", count=1, apartments=1, seed=3,
                                             progress=False))
+    open_split = save_episodes(tmp_path / "test-open.json.gz",
+                               [replace(e, split="test-open") for e in load_episodes(episodes)])
     other = shutil.copy(checkpoint, tmp_path / "other.safetensors")
     stale = tmp_path / "stale.json"
     stale.write_text(json.dumps({"format": "evar-fusion-calibration-1", "rule": "ds_discount",
@@ -68,6 +71,8 @@ def test_calibration_refusals_are_one_line(tiny, tmp_path, capsys):
     cases = [
         (["fusion", "calibrate", "--episodes", str(test_split), "--recognizer-checkpoint",
           str(other), "--out", str(tmp_path / "c.json")], "validation episodes only"),
+        (["fusion", "calibrate", "--episodes", str(open_split), "--recognizer-checkpoint",
+          str(other), "--out", str(tmp_path / "c.json")], "test-open.json.gz: holds test"),
         (["fusion", "calibrate", "--episodes", str(episodes), "--agent", "nope",
           "--recognizer-checkpoint", str(other), "--out", str(tmp_path / "c.json")],
          "unknown agent 'nope'"),

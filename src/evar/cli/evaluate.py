@@ -34,7 +34,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "written atomically at the end."),
     )
     parser.add_argument("--episodes", default="test",
-                        help="a shipped split (val, test) or an episodes file (default test)")
+                        help="a shipped split (val, test, test-open) or an episodes file "
+                             "(default test)")
     parser.add_argument("--agents", default=",".join(agent_names(default_only=True)),
                         help=f"comma-separated agents of {', '.join(agent_names())} (default "
                              f"{','.join(agent_names(default_only=True))})")
@@ -82,6 +83,11 @@ def recognizer_checkpoints(names: str, files: str | None) -> list[Path]:
     return checkpoints
 
 
+def _number(value: float) -> str:
+    """Three decimals, or ``-`` for NaN (not measured)."""
+    return "-" if value != value else f"{value:.3f}"
+
+
 def run_eval(args: argparse.Namespace) -> int:
     """Evaluate and print a summary table."""
     from evar.data import episodes_path
@@ -111,6 +117,18 @@ def run_eval(args: argparse.Namespace) -> int:
         print(f"{row['recognizer']:<12}{row['agent']:<12}{row['fusion']:<12}{t['easy']:>7.1f}"
               f"{t['moderate']:>9.1f}{t['hard']:>7.1f}{t['all']:>7.1f}"
               f"{row['change']['all']:>+8.1f}{sel['ece']:>7.3f}{sel['aurc']:>7.3f}")
+    open_rows = [row for row in rows if "open_set" in row]
+    if open_rows:
+        print(f"open set: {open_rows[0]['open_set']['unknown_episodes']} unknown targets; "
+              "top-1 above is on the known ones")
+        print(f"{'recognizer':<12}{'agent':<12}{'fusion':<12}{'AUROC u':>9}{'entropy':>9}"
+              f"{'FPR@95':>8}{'t=1':>7}")
+    for row in open_rows:
+        o = row["open_set"]
+        print(f"{row['recognizer']:<12}{row['agent']:<12}{row['fusion']:<12}"
+              + "".join(f"{_number(o[key]):>{width}}" for key, width in
+                        (("auroc", 9), ("auroc_entropy", 9), ("fpr95", 8),
+                         ("auroc_single_view", 7))))
     fusions = {row["fusion"] for row in rows}
     if args.fusions is None and "ds_discount" not in fusions:
         print("ds_discount left out: no fusion calibration for the recognizer (evar fusion "

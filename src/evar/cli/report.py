@@ -16,7 +16,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Write Table 1 (recognizer x policy by difficulty, top-1/top-3, change t=1 -> 10) "
             "and Table 2 (fusion rules) in the paper's layout, with the paper's numbers beside "
-            "ours, to OUT/tables.md, print them, draw the paper's figures (success and "
+            "ours, the calibration and selective tables, and for a split with open-set "
+            "targets (test-open) the open-set table per recognizer, to OUT/tables.md, print "
+            "them, draw the paper's figures (success and "
             "uncertainty by step and difficulty, per category, distance and action shares), "
             "replay a few episodes per difficulty as filmstrips (PNG and GIF), and write the "
             "static OUT/index.html."),
@@ -33,7 +35,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run_report(args: argparse.Namespace) -> int:
     """Write and print the tables."""
     from evar.errors import DataFileError
-    from evar.evaluation.metrics import MEASURES, ROW_KEYS
+    from evar.evaluation.metrics import MEASURES, OPTIONAL_MEASURES, ROW_KEYS
     from evar.evaluation.tables import report_markdown
     from evar.fileio import check_writable, nan_for_null
 
@@ -55,8 +57,8 @@ def run_report(args: argparse.Namespace) -> int:
             if missing:
                 raise DataFileError(f"{path}: row {index} lacks {', '.join(missing)} (written "
                                     "by another evar version? rerun evar eval)")
-        rows += [{k: nan_for_null(v) if k in MEASURES else v for k, v in row.items()}
-                 for row in part]
+        rows += [{k: nan_for_null(v) if k in MEASURES + OPTIONAL_MEASURES else v
+                  for k, v in row.items()} for row in part]
     keys = [(r.get("recognizer"), r.get("agent"), r.get("fusion")) for r in rows]
     repeated = sorted({k for k in keys if keys.count(k) > 1}, key=str)
     if repeated:

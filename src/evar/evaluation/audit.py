@@ -19,7 +19,7 @@ from tqdm import tqdm
 from evar.agents.heuristics import SingleViewAgent
 from evar.agents.loop import run_episodes
 from evar.errors import ConfigError
-from evar.task import CATEGORIES
+from evar.task import CATEGORIES, UNKNOWN_CLASS
 from evar.world.episodes.records import Episode
 from evar.world.sim.kinematics import AgentConfig
 
@@ -90,15 +90,19 @@ def _top1(predictions: np.ndarray, labels: np.ndarray) -> dict[str, Any]:
 def shortcut_audit(fit: Sequence[Episode], score: Sequence[Episode], *, height: int = 256,
                    width: int = 320, k: int = 15, body: AgentConfig | None = None,
                    progress: bool = False) -> dict[str, Any]:
-    """Fit k-NN on ``fit``'s first views and score on ``score``'s; percent top-1.
+    """Fit k-NN on ``fit``'s first views and score on ``score``'s; percent top-1. Episodes
+    whose target is of an open-set category (no class to give away) are left out of both.
 
     ``body`` is the camera the views are rendered with (default ``AgentConfig()``).
 
     Returns ``box_top1``, ``box_colour_top1``, ``majority_top1`` (always the most common
     class of ``fit``), their per-category top-1, and the sizes.
     """
+    fit, score = ([e for e in episodes if e.target_category_index != UNKNOWN_CLASS]
+                  for episodes in (fit, score))
     if not fit or not score:
-        raise ConfigError("the audit needs episodes to fit on and to score on")
+        raise ConfigError("the audit needs episodes with known targets to fit on and to "
+                          "score on")
     a = first_view_features(fit, height, width, body=body, progress=progress)
     b = first_view_features(score, height, width, body=body, progress=progress)
     box = _top1(knn_predict(a["box"], a["labels"], b["box"], k), b["labels"])

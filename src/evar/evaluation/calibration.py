@@ -3,7 +3,8 @@ that carries them to ``evar eval``.
 
 ``ds_discount`` scales each view's evidence by ``w`` before ``ds``; ``w`` is the grid value
 whose fused top projected probability (``b + u / K``) at t = T has the lowest ECE on an
-agent's rollouts of validation episodes. Test episodes are refused. The result is a small JSON
+agent's rollouts of validation episodes (known targets only). Test episodes (``test``,
+``test-open``) are refused. The result is a small JSON
 file tied to the recognizer checkpoint by its sha256, by default next to it
 (``CHECKPOINT.fusion.json``).
 """
@@ -25,7 +26,7 @@ from evar.evaluation.rollout import Records, recognise
 from evar.fileio import file_sha256
 from evar.recognition.checkpoint import check_task_classes, load_recognizer
 from evar.recognition.inference import Predictor
-from evar.task import NUM_CLASSES
+from evar.task import NUM_CLASSES, UNKNOWN_CLASS
 from evar.world.episodes.records import load_episodes
 
 FORMAT = "evar-fusion-calibration-1"
@@ -33,6 +34,7 @@ RULE = "ds_discount"
 W_GRID: tuple[float, ...] = tuple(round(0.05 * i, 2) for i in range(1, 21))
 """The discount factors tried: 0.05, 0.10, ..., 1.0."""
 CHUNK = 30
+TEST_SPLITS = ("test", "test-open")
 
 
 def calibration_path(checkpoint: str | Path) -> Path:
@@ -41,10 +43,12 @@ def calibration_path(checkpoint: str | Path) -> Path:
 
 
 def fused_ece(records: Records, w: float) -> float:
-    """ECE (15 bins) of the ``ds_discount`` fused top projected probability at t = T."""
+    """ECE (15 bins) of the ``ds_discount`` fused top projected probability at t = T, on the
+    known-target episodes."""
     belief, unc = fused_by_step(records, RULE, params={"w": w})
-    probability = belief[:, -1] + unc[:, -1, None] / belief.shape[-1]
-    correct = belief[:, -1].argmax(-1) == records.labels
+    known = records.labels != UNKNOWN_CLASS
+    probability = belief[known, -1] + unc[known, -1, None] / belief.shape[-1]
+    correct = belief[known, -1].argmax(-1) == records.labels[known]
     return expected_calibration_error(probability.max(-1), correct)
 
 
@@ -68,7 +72,7 @@ def validation_records(episodes_path: Path, agent_name: str, checkpoint: Path, *
     episodes = load_episodes(episodes_path)[:limit] if limit else load_episodes(episodes_path)
     if not episodes:
         raise DataFileError(f"{episodes_path}: holds no episodes")
-    if any(e.split == "test" for e in episodes):
+    if any(e.split in TEST_SPLITS for e in episodes):
         raise ConfigError(f"{episodes_path}: holds test episodes; fusion parameters are "
                           "chosen on validation episodes only")
     agent = make_agent(agent_name)

@@ -75,7 +75,8 @@ def _bars(draw: ImageDraw.ImageDraw, x0: int, y0: int, width: int, belief: np.nd
 
 
 def filmstrip_image(replayed: dict[str, Any], truth: int) -> Image.Image:
-    """One PIL image: frames on top, per-step and fused bars under each."""
+    """One PIL image: frames on top, per-step and fused bars under each; the bar of class
+    ``truth`` is green (none for an unknown target, ``UNKNOWN_CLASS``)."""
     frames = replayed["frames"]
     height, width = frames[0].shape[:2]
     sheet = Image.new("RGB", (width * len(frames), height + 2 * BLOCK + 4), (255, 255, 255))

@@ -1,9 +1,16 @@
 """Metrics of rollouts, computed from :class:`Records` only (the ``evar eval`` JSON rows):
-accuracy by difficulty and step, and the calibration and selective prediction of the fused
-opinion (pure numpy functions on confidences, uncertainties and errors)."""
+accuracy by difficulty and step, the calibration and selective prediction of the fused
+opinion, and, where targets of open-set categories (label ``UNKNOWN_CLASS``) are among the
+episodes, how well uncertainty rejects them (pure numpy functions on confidences,
+uncertainties and errors).
+
+On episodes with unknown targets every closed-set measure (accuracy, uncertainty by level
+and step, per category, ``selective``) is measured on the known-target episodes only; the
+agent's trace (distance, visibility, actions) on all of them."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -13,7 +20,7 @@ import torch
 from evar.evaluation.rollout import Records
 from evar.evidence import RunningFusion
 from evar.recognition.metrics import auroc, calibration
-from evar.task import ACTIONS, CATEGORIES, LEVELS
+from evar.task import ACTIONS, CATEGORIES, LEVELS, UNKNOWN_CLASS
 
 GROUPS = (*LEVELS, "all")
 
@@ -23,6 +30,9 @@ MEASURES = ("top1", "top3", "top1_by_step", "top3_by_step", "change", "uncertain
 """The numeric fields of a results row (JSON ``null`` in them: not measured, e.g. a
 difficulty level without episodes)."""
 
+OPTIONAL_MEASURES = ("open_set",)
+"""Numeric fields only some rows have: ``open_set`` where unknown targets were evaluated."""
+
 ADDED_ROW_KEYS = ("fusion_params", "selective")
 """Fields :func:`summarize` writes that rows of older evar versions lack (the report shows
 them where present)."""
@@ -30,6 +40,11 @@ them where present)."""
 ECE_BINS = 15
 SELECTIVE_KEYS = ("ece", "ece_belief", "auroc_u_error", "aurc", "augrc")
 """The ``selective`` measures of a row, each at t = T and ``*_by_step``."""
+
+OPEN_SET_TPR = 0.95
+"""The share of unknown targets rejected at the threshold where ``fpr95`` is measured."""
+RISK_COVERAGE_POINTS = 21
+"""Coverages at which the open-set risk-coverage curve of a row is kept."""
 
 ROW_KEYS = ("recognizer", "agent", "passive", "fusion", "episodes", "seeds", *MEASURES,
             "action_names")
@@ -77,11 +92,46 @@ def expected_calibration_error(confidence: np.ndarray, correct: np.ndarray,
     return calibration(confidence, np.asarray(correct, bool), bins)[0]
 
 
+def detection_auroc(score: np.ndarray, positives: np.ndarray) -> float:
+    """AUROC of ``score`` for detecting ``positives``: the chance that a random positive
+    scores higher than a random negative, ties counting half. NaN without both."""
+    _finite("AUROC", score)
+    return auroc(score, np.asarray(positives, bool))
+
+
 def auroc_uncertainty_error(uncertainty: np.ndarray, errors: np.ndarray) -> float:
-    """AUROC of ``uncertainty`` for detecting ``errors`` (ties count half): the chance that a
-    random error is more uncertain than a random correct answer. NaN without both."""
-    _finite("AUROC", uncertainty)
-    return auroc(uncertainty, np.asarray(errors, bool))
+    """AUROC of ``uncertainty`` for detecting ``errors`` (:func:`detection_auroc`): the chance
+    that a random error is more uncertain than a random correct answer."""
+    return detection_auroc(uncertainty, errors)
+
+
+def fpr_at_tpr(score: np.ndarray, positives: np.ndarray, tpr: float = OPEN_SET_TPR) -> float:
+    """The false positive rate when rejecting every sample with ``score >= tau``, where
+    ``tau`` is the highest threshold that rejects at least ``tpr`` of the positives: the
+    ``ceil(tpr P)``-th highest positive score (P positives). Samples tied at ``tau`` are all
+    rejected, so the FPR counts every negative scoring ``>= tau``. NaN without both.
+
+    Raises:
+        ValueError: for NaN or infinite scores, or ``tpr`` outside (0, 1].
+    """
+    _finite("FPR@TPR", score)
+    if not 0 < tpr <= 1:
+        raise ValueError(f"FPR@TPR: tpr must be in (0, 1], got {tpr}")
+    positives = np.asarray(positives, bool)
+    pos, neg = score[positives], score[~positives]
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    needed = math.ceil(round(tpr * len(pos), 9))  # 0.55 * 100 is 55.00000000000001: 55
+    threshold = np.sort(pos)[::-1][needed - 1]
+    return float((neg >= threshold).mean())
+
+
+def entropy(probability: np.ndarray) -> np.ndarray:
+    """Shannon entropy (nats) over the last axis, ``0 log 0 = 0``."""
+    _finite("entropy", probability)
+    positive = probability > 0
+    return -np.where(positive, probability * np.log(np.where(positive, probability, 1)),
+                     0.0).sum(-1)
 
 
 def expected_errors_accepted(uncertainty: np.ndarray, errors: np.ndarray) -> np.ndarray:
@@ -109,6 +159,20 @@ def aurc(uncertainty: np.ndarray, errors: np.ndarray) -> float:
     return float(np.mean(accepted[1:] / np.arange(1, len(accepted))))
 
 
+def risk_coverage_curve(uncertainty: np.ndarray, errors: np.ndarray,
+                        points: int = RISK_COVERAGE_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """The risk-coverage curve rejecting the most uncertain first, at up to ``points``
+    coverages: ``k / N`` for ``k = round(c N)`` (at least 1) with ``c`` evenly spaced in
+    [0, 1], and the selective risk ``f[k] / k`` there (ties in expectation,
+    :func:`expected_errors_accepted`). Empty for no samples."""
+    count = len(uncertainty)
+    if count == 0:
+        return np.zeros(0), np.zeros(0)
+    accepted = expected_errors_accepted(uncertainty, errors)
+    k = np.unique(np.clip(np.rint(np.linspace(0, 1, points) * count), 1, count).astype(int))
+    return k / count, accepted[k] / k
+
+
 def augrc(uncertainty: np.ndarray, errors: np.ndarray) -> float:
     """Area under the generalized risk-coverage curve (Traub et al., NeurIPS 2024): the
     generalized risk ``f[k] / N`` (accepted and wrong, as a fraction of all samples)
@@ -121,6 +185,14 @@ def augrc(uncertainty: np.ndarray, errors: np.ndarray) -> float:
     return float((accepted[1:] + accepted[:-1]).sum() / (2 * count * count))
 
 
+def _rejection_score(belief: np.ndarray, uncertainty: np.ndarray, has_uncertainty: bool
+                     ) -> np.ndarray:
+    """What ranks opinions for rejection: the fused u, or (softmax) 1 - the top probability."""
+    if has_uncertainty:
+        return uncertainty
+    return 1 - (belief + uncertainty[..., None] / belief.shape[-1]).max(-1)
+
+
 def selective_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.ndarray, *,
                       has_uncertainty: bool = True) -> dict[str, Any]:
     """Calibration and selective prediction of fused opinions, at the last step and by step.
@@ -130,16 +202,19 @@ def selective_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.nd
     rank by the fused u, or (``has_uncertainty=False``, softmax) by 1 - the top probability.
 
     Args:
-        belief: [E, T, K], uncertainty: [E, T] fused opinions; labels: [E].
+        belief: [E, T, K], uncertainty: [E, T] fused opinions; labels: [E], known classes.
 
     Raises:
-        ValueError: for NaN or infinite opinions.
+        ValueError: for NaN or infinite opinions, or unknown targets among the labels.
     """
     _finite("selective metrics", belief, uncertainty)
+    if (labels == UNKNOWN_CLASS).any():
+        raise ValueError("selective metrics: labels hold unknown targets (-1); measure the "
+                         "known-target episodes")
     probability = belief + uncertainty[..., None] / belief.shape[-1]
     errors = belief.argmax(-1) != labels[:, None]  # the first of tied beliefs, as top-1
     confidence = probability.max(-1)
-    score = uncertainty if has_uncertainty else 1 - confidence
+    score = _rejection_score(belief, uncertainty, has_uncertainty)
     by_step: dict[str, list[float]] = {key: [] for key in SELECTIVE_KEYS}
     for t in range(belief.shape[1]):
         by_step["ece"].append(expected_calibration_error(confidence[:, t], ~errors[:, t]))
@@ -150,6 +225,55 @@ def selective_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.nd
         by_step["augrc"].append(augrc(score[:, t], errors[:, t]))
     return ({key: values[-1] for key, values in by_step.items()}
             | {f"{key}_by_step": values for key, values in by_step.items()})
+
+
+def open_set_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.ndarray, *,
+                     has_uncertainty: bool = True) -> dict[str, Any]:
+    """How well the fused opinion rejects unknown targets (label ``UNKNOWN_CLASS``, the
+    positives), ranked by the fused u, or (``has_uncertainty=False``, softmax) by 1 - the top
+    probability.
+
+    Returns ``auroc`` (at t = T), ``auroc_by_step``, ``auroc_single_view`` (t = 1),
+    ``auroc_entropy`` (ranked by the entropy of the projected probability ``b + u / K``, a
+    softmax's own probability), ``fpr95`` (:func:`fpr_at_tpr` of the known targets at 95 %
+    of the unknown ones rejected), ``known_top1`` (percent, known targets), and the open-set
+    ``risk_coverage`` curve (``coverage``, ``risk``: accepting the least uncertain share of
+    all episodes, the share of accepted that are unknown or misclassified) with its area
+    ``aurc_open`` (:func:`aurc`). NaN where undefined (e.g. AUROC without unknown targets).
+
+    Args:
+        belief: [E, T, K], uncertainty: [E, T] fused opinions; labels: [E].
+
+    Raises:
+        ValueError: for NaN or infinite opinions.
+    """
+    _finite("open-set metrics", belief, uncertainty)
+    unknown = labels == UNKNOWN_CLASS
+    known = ~unknown
+    score = _rejection_score(belief, uncertainty, has_uncertainty)
+    spread = entropy(belief + uncertainty[..., None] / belief.shape[-1])
+    answer = belief[:, -1].argmax(-1)  # the first of tied beliefs, as top-1
+    errors = unknown | (answer != labels)
+    by_step = [detection_auroc(score[:, t], unknown) for t in range(belief.shape[1])]
+    coverage, risk = risk_coverage_curve(score[:, -1], errors)
+    return {
+        "known_top1": float((answer[known] == labels[known]).mean() * 100) if known.any()
+        else float("nan"),
+        "auroc": by_step[-1],
+        "auroc_entropy": detection_auroc(spread[:, -1], unknown),
+        "fpr95": fpr_at_tpr(score[:, -1], unknown),
+        "auroc_single_view": by_step[0],
+        "auroc_by_step": by_step,
+        "risk_coverage": {"coverage": coverage.tolist(), "risk": risk.tolist()},
+        "aurc_open": aurc(score[:, -1], errors),
+    }
+
+
+def _mean_over_seeds(values: Sequence[Any]) -> Any:
+    """The mean of per-seed measures, key by key (numbers and lists of them element-wise)."""
+    if isinstance(values[0], dict):
+        return {key: _mean_over_seeds([v[key] for v in values]) for key in values[0]}
+    return np.mean(values, 0).tolist()
 
 
 def _correct(belief: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
@@ -183,35 +307,44 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
     top-1 (all) at t = T over seeds (0 with one seed). A ``passive`` agent's first view is
     its only observation: it is not fused with its repeats, and it has no action shares.
     ``selective`` holds :func:`selective_metrics` (means over seeds); ``has_uncertainty`` is
-    False for a softmax recognizer. ``fusion_params`` are the rule's parameters.
+    False for a softmax recognizer. ``fusion_params`` are the rule's parameters. Where some
+    targets are unknown (label ``UNKNOWN_CLASS``), the closed-set measures are those of the
+    known-target episodes and ``open_set`` holds :func:`open_set_metrics` (means over seeds)
+    with ``known_episodes`` and ``unknown_episodes``; otherwise the row has no ``open_set``.
     """
-    top1, top3, fused_u, final_hits, final_u, selective = [], [], [], [], [], []
+    top1, top3, fused_u, final_hits, final_u, selective, open_set = [], [], [], [], [], [], []
+    first = runs[0]
+    known = first.labels != UNKNOWN_CLASS  # the same episodes in every seed's records
+    labels, difficulty = first.labels[known], first.difficulty[known]
     for records in runs:
         belief, unc = fused_by_step(records, fusion, observed=1 if passive else None,
                                     params=fusion_params)
-        selective.append(selective_metrics(belief, unc, records.labels,
+        if not known.all():
+            open_set.append(open_set_metrics(belief, unc, records.labels,
+                                             has_uncertainty=has_uncertainty))
+        belief, unc = belief[known], unc[known]
+        selective.append(selective_metrics(belief, unc, labels,
                                            has_uncertainty=has_uncertainty))
-        final_u.append(_by_group(unc[:, -1], records.difficulty))
-        hits = _correct(belief, records.labels, 1)
+        final_u.append(_by_group(unc[:, -1], difficulty))
+        hits = _correct(belief, labels, 1)
         final_hits.append(hits[:, -1])
-        top1.append(_by_group(hits * 100.0, records.difficulty))
-        top3.append(_by_group(_correct(belief, records.labels, 3) * 100.0, records.difficulty))
-        fused_u.append(unc.mean(0))
-    first = runs[0]
+        top1.append(_by_group(hits * 100.0, difficulty))
+        top3.append(_by_group(_correct(belief, labels, 3) * 100.0, difficulty))
+        fused_u.append(_by_group(unc, difficulty)["all"])  # NaN without known targets
     mean = {g: np.mean([r[g] for r in top1], 0) for g in GROUPS}
     mean3 = {g: np.mean([r[g] for r in top3], 0) for g in GROUPS}
     final_all = np.array([r["all"][-1] for r in top1])
     stderr = standard_error(final_all)
     by_category = {}
     for k, name in enumerate(CATEGORIES[:first.belief.shape[-1]]):
-        members = first.labels == k
+        members = labels == k
         if members.any():
             by_category[name] = {"count": int(members.sum()), "top1": float(
                 np.mean([h[members].mean() for h in final_hits]) * 100)}
     actions = np.concatenate([r.actions for r in runs])
     shares = [[float((actions[:, t] == a).mean()) for a in range(len(ACTIONS))]
               for t in range(actions.shape[1])] if not passive else []
-    return {
+    row = {
         "recognizer": recognizer,
         "agent": agent,
         "passive": passive,
@@ -225,8 +358,9 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
         "top3_by_step": {g: mean3[g].tolist() for g in GROUPS},
         "change": {g: float(mean[g][-1] - mean[g][0]) for g in GROUPS},
         "uncertainty_by_step": {"fused": np.mean(fused_u, 0).tolist(),
-                                "per_step": np.mean([r.uncertainty.mean(0) for r in runs],
-                                                    0).tolist()},
+                                "per_step": np.mean([_by_group(r.uncertainty[known],
+                                                               difficulty)["all"]
+                                                     for r in runs], 0).tolist()},
         "stderr_top1_all": stderr,
         "uncertainty_by_level": {g: float(np.mean([u[g] for u in final_u])) for g in GROUPS},
         "by_category": by_category,
@@ -237,3 +371,7 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
         "selective": {key: np.mean([s[key] for s in selective], 0).tolist()
                       for key in selective[0]},
     }
+    if open_set:
+        row["open_set"] = {"known_episodes": int(known.sum()),
+                           "unknown_episodes": int((~known).sum())} | _mean_over_seeds(open_set)
+    return row

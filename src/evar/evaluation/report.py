@@ -13,10 +13,14 @@ from evar.evaluation.filmstrip import replay, safe_name, write_filmstrip
 from evar.evaluation.html import write_report
 from evar.evaluation.rollout import Records
 from evar.evaluation.tables import (
+    OPEN_SET_NOTE,
     SELECTIVE_NOTE,
     fusion_table_agent,
     method_name,
+    open_set_recognizers,
+    open_set_table,
     primary_rows,
+    recognizer_title,
     report_markdown,
     selective_agents,
     selective_table,
@@ -25,8 +29,8 @@ from evar.evaluation.tables import (
 )
 from evar.fileio import atomic_write_bytes
 from evar.recognition.checkpoint import read_checkpoint
-from evar.task import LEVELS
-from evar.world.episodes.records import load_episodes
+from evar.task import LEVELS, UNKNOWN_CLASS
+from evar.world.episodes.records import Episode, load_episodes
 
 FIGURE_CAPTIONS = {
     "success_by_step.png": "Top-1 success by step for each agent, ds fusion (paper Fig. 4).",
@@ -39,6 +43,13 @@ FIGURE_CAPTIONS = {
     "distance_and_actions.png": "Mean distance to the target and the share of each action by "
                                 "step (supplementary Figs. 4-5).",
 }
+
+
+def _unknown_note(episode: Episode) -> str:
+    """A caption's note on a target of an open-set category (no class of it to show)."""
+    if episode.target_category_index == UNKNOWN_CLASS:
+        return " (open set: not a class of the recognizer)"
+    return ""
 
 
 def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
@@ -73,8 +84,8 @@ def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
                                    out / "episodes" / safe_name(episode_id))
         strips.append((str(png.relative_to(out)), str(gif.relative_to(out)),
                        f"{episode_id}: a {LEVELS[episode.difficulty]} "
-                       f"{episode.target_category}, {episode.euclidean_distance:.1f} m away, "
-                       f"{method_name(row)}"))
+                       f"{episode.target_category}{_unknown_note(episode)}, "
+                       f"{episode.euclidean_distance:.1f} m away, {method_name(row)}"))
     return strips
 
 
@@ -94,6 +105,8 @@ def build_report(rows: Sequence[dict[str, Any]], out: Path, *, filmstrips_per_le
          f"The same rollouts of {fusion_agent} fused by each rule.", table2(rows, fusion_agent)),
         *((f"Calibration and selective prediction: {agent}", SELECTIVE_NOTE,
            selective_table(rows, agent)) for agent in selective_agents(rows)),
+        *((f"Open set: {recognizer_title(recognizer)}", OPEN_SET_NOTE,
+           open_set_table(rows, recognizer)) for recognizer in open_set_recognizers(rows)),
     ]
     written.append(write_report(out, tables=tables,
                                 figures=[(p.name, FIGURE_CAPTIONS.get(p.name, p.name))

@@ -39,7 +39,8 @@ class Records:
         belief: float32[E, T, K], uncertainty: float32[E, T], the recognizer's opinion on
             each step's view (a passive agent's first view stands for every step).
         visible: bool[E, T]; pixels: int32[E, T] (target pixels at the agent's resolution);
-        distance: float32[E, T] (m); actions: int8[E, T - 1]; labels, difficulty: int64[E].
+        distance: float32[E, T] (m); actions: int8[E, T - 1]; labels, difficulty: int64[E]
+            (label ``evar.task.UNKNOWN_CLASS``, -1, for a target of an open-set category).
     """
 
     episode_ids: np.ndarray

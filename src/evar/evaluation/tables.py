@@ -51,6 +51,14 @@ def _fmt(value: float, signed: bool = False) -> str:
     return f"{value:+.1f}" if signed else f"{value:.1f}"
 
 
+def _episodes_label(row: dict[str, Any]) -> str:
+    """How many episodes a row's closed-set measures count: all, or the known-target ones."""
+    open_set = row.get("open_set")
+    if open_set:
+        return f"{open_set['known_episodes']} known-target of {row['episodes']} episodes"
+    return f"{row['episodes']} episodes"
+
+
 def _seeds_label(row: dict[str, Any]) -> str:
     if row["seeds"] > 1 and row.get("seeds_share_rollout"):
         return "deterministic: 1 rollout"
@@ -59,7 +67,7 @@ def _seeds_label(row: dict[str, Any]) -> str:
 
 def method_name(row: dict[str, Any]) -> str:
     """Paper-style method name: recognizer (+ policy)."""
-    recognizer = RECOGNIZER_TITLES.get(row["recognizer"], row["recognizer"])
+    recognizer = recognizer_title(row["recognizer"])
     policy = agent_title(row["agent"])
     return f"{recognizer} + {policy}" if policy else recognizer
 
@@ -79,7 +87,7 @@ def table1(rows: Sequence[dict[str, Any]]) -> str:
                          f"{_fmt(row['top3']['all'])}")
         change = ["-"] * 4 if row["passive"] else [
             _fmt(row["change"][g], signed=True) for g in LEVEL_COLUMNS]
-        lines.append(f"| {method_name(row)} (ours, {row['episodes']} episodes, "
+        lines.append(f"| {method_name(row)} (ours, {_episodes_label(row)}, "
                      f"{_seeds_label(row)}) | "
                      + " | ".join(cells) + " | " + " | ".join(change) + " |")
     for name, values in PAPER_TABLE1.items():
@@ -144,6 +152,42 @@ SELECTIVE_NOTE = (
     "in for u.")
 
 
+def open_set_table(rows: Sequence[dict[str, Any]], recognizer: str) -> str:
+    """Rejection of unknown targets by one recognizer, one line per (agent, fusion) of the
+    rows with ``open_set``: known-target top-1 (%), then fractions."""
+    lines = ["| Agent | Fusion | Known top-1 | AUROC (u) | AUROC (entropy) | FPR@95 | "
+             "Single-view AUROC |", "|" + "---|" * 7]
+    for row in rows:
+        measures = row.get("open_set")
+        if row["recognizer"] != recognizer or not measures:
+            continue
+        lines.append(f"| {row['agent']} | {_fusion_label(row)} | "
+                     f"{_fmt(measures['known_top1'])} | "
+                     + " | ".join(_fmt3(measures[k]) for k in ("auroc", "auroc_entropy", "fpr95",
+                                                               "auroc_single_view")) + " |")
+    return "\n".join(lines)
+
+
+def open_set_recognizers(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """The recognizers with open-set measures in ``rows``, in row order."""
+    return list(dict.fromkeys(r["recognizer"] for r in rows if r.get("open_set")))
+
+
+def recognizer_title(recognizer: str) -> str:
+    """A recognizer's name in tables (``Ours`` for the evidential one)."""
+    return RECOGNIZER_TITLES.get(recognizer, recognizer)
+
+
+OPEN_SET_NOTE = (
+    "Rejecting targets of categories outside the task (piano, bicycle, guitar, ladder, "
+    "suitcase, globe) by the fused opinion at t = 10: AUROC of the fused u (softmax: 1 - max "
+    "probability) and of the entropy of the projected probability b + u/K for telling unknown "
+    "targets from known ones (ties count half; 0.5 is chance); FPR@95: the share of known "
+    "targets rejected at the threshold that rejects 95 % of unknown ones (lower is better); "
+    "single-view AUROC: the same AUROC at t = 1. Known top-1 (%) is measured on the "
+    "known-target episodes, as every top-1 of this split.")
+
+
 def primary_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """The rows of the recognizer that per-agent figures and filmstrips show: the evidential
     one when present (its uncertainty is what they are about), else the last row's."""
@@ -173,4 +217,7 @@ def report_markdown(rows: Sequence[dict[str, Any]]) -> str:
           if selective_agents(rows) else []),
         *(part for agent in selective_agents(rows)
           for part in (f"### `{agent}`", selective_table(rows, agent))),
+        *([f"## Open set\n\n{OPEN_SET_NOTE}"] if open_set_recognizers(rows) else []),
+        *(part for recognizer in open_set_recognizers(rows)
+          for part in (f"### {recognizer_title(recognizer)}", open_set_table(rows, recognizer))),
     ]) + "\n"
