@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
-# benchmark table, in order. Stages (default: all but train):
-#   train     collect the frames, train both recognizers (110 min each, one core each, side by
-#             side; resumable: rerun to continue)                                   ~2 h
+# benchmark table, in order. Stages (default: all but train and continue):
+#   train     collect the frames; on one core the softmax recognizer to its 3000 iterations,
+#             on the other the four EDL losses to 800 iterations each (equal budget, same
+#             frames and seed), one after another; resumable: rerun to continue    ~2 h
+#   continue  the two best losses by val top-1 at 800 continue to 3000 iterations side by
+#             side; the better at 3000 on val becomes runs/recognizer-evidential    ~1.5 h
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   eval      the full test split: fixation alone (timed), then every agent x 5 seeds
@@ -13,6 +16,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 EVAR=${EVAR:-.venv/bin/evar}
+PYTHON=${PYTHON:-.venv/bin/python}
+LOSSES=(default edl-no-kl edl-zero-evidence redl)  # configs/recognizer/*.yaml
 stages=("$@")
 [ ${#stages[@]} -gt 0 ] || stages=(export bench eval report)
 
@@ -21,11 +26,32 @@ for stage in "${stages[@]}"; do
   case $stage in
     train)
       $EVAR recognizer collect --out runs/frames-256x320
-      OMP_NUM_THREADS=1 $EVAR recognizer train --config configs/recognizer/default.yaml \
-        --out runs/recognizer-evidential --resume > runs/train-evidential.log 2>&1 &
       OMP_NUM_THREADS=1 $EVAR recognizer train --config configs/recognizer/softmax.yaml \
         --out runs/recognizer-softmax --resume > runs/train-softmax.log 2>&1 &
-      wait ;;
+      (for loss in "${LOSSES[@]}"; do
+         OMP_NUM_THREADS=1 $EVAR recognizer train --config configs/recognizer/$loss.yaml \
+           --out runs/compare-$loss --iterations 800 --resume
+       done) > runs/compare-losses.log 2>&1 &
+      wait
+      $PYTHON benchmarks/loss_comparison.py --at 800 --json docs/results/loss-comparison.json \
+        "${LOSSES[@]/#/runs/compare-}" ;;
+    continue)
+      best=$($PYTHON -c "import json; print(' '.join(json.load(open(
+        'docs/results/loss-comparison.json'))['best_two']))")
+      for run in $best; do
+        OMP_NUM_THREADS=1 $EVAR recognizer train --config configs/recognizer/${run#compare-}.yaml \
+          --out runs/$run --resume > runs/continue-$run.log 2>&1 &
+      done
+      wait
+      finals=(runs/recognizer-softmax)
+      for run in $best; do finals+=("runs/$run"); done
+      $PYTHON benchmarks/loss_comparison.py --at 3000 --json docs/results/loss-comparison-3000.json \
+        "${finals[@]}"
+      winner=$($PYTHON -c "import json; print(json.load(open(
+        'docs/results/loss-comparison-3000.json'))['best_two'][0])")
+      [ "$winner" != recognizer-softmax ] || winner=$($PYTHON -c "import json; print(json.load(
+        open('docs/results/loss-comparison-3000.json'))['best_two'][1])")
+      ln -sfn "$winner" runs/recognizer-evidential ;;
     export)
       for name in evidential softmax; do
         $EVAR recognizer export --checkpoint runs/recognizer-$name/last.safetensors \
@@ -47,6 +73,6 @@ for stage in "${stages[@]}"; do
       $EVAR report docs/results/test-full.json --out docs/results/test-full-report \
         --filmstrips 1 ;;
     *)
-      echo "unknown stage $stage (train, export, bench, eval, report)" >&2; exit 2 ;;
+      echo "unknown stage $stage (train, continue, export, bench, eval, report)" >&2; exit 2 ;;
   esac
 done

@@ -17,7 +17,7 @@ from gymnasium import spaces
 
 from evar.data import split_file
 from evar.errors import ConfigError, DataFileError, EvarError
-from evar.task import ACTIONS, CATEGORIES, EPISODE_STEPS, SPLITS
+from evar.task import ACTIONS, EPISODE_STEPS, SPLITS
 from evar.world.episodes.records import Episode, load_episodes
 from evar.world.episodes.sampling import EpisodeSampler, target_distance
 from evar.world.scene.apartment import Apartment, build_apartment
@@ -106,7 +106,8 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         returns ``terminated=True`` (the answer is due; there is nothing to bootstrap past
         T). ``truncated`` is always False.
 
-    ``info`` holds ``episode_id``, ``target_category``, ``target_category_index``,
+    ``info`` holds ``episode_id``, ``target_category``, ``target_category_index`` (-1 for
+    an open-set target),
     ``difficulty``, ``distance`` (m, agent floor position to target centre), ``pose``
     (x, y, yaw, tilt), ``step`` and ``collided``; with ``measure=True`` also the target's
     ``visible_pixels``, ``amodal_pixels`` and ``visibility`` at the agent's resolution.
@@ -286,7 +287,7 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         info: dict[str, Any] = {
             "episode_id": self.episode.episode_id,
             "target_category": self.episode.target_category,
-            "target_category_index": CATEGORIES.index(self.episode.target_category),
+            "target_category_index": self.episode.target_category_index,
             "difficulty": self.episode.difficulty,
             "distance": target_distance(self._pose.x, self._pose.y, target.center),
             "pose": (self._pose.x, self._pose.y, self._pose.yaw, self._pose.tilt),

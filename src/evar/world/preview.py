@@ -10,7 +10,7 @@ from PIL import Image, ImageDraw
 from tqdm import tqdm
 
 from evar.fileio import atomic_write_bytes
-from evar.task import CATEGORIES
+from evar.task import CATEGORIES, OPEN_SET_CATEGORIES
 from evar.world.scene.apartment import Apartment, build_apartment
 from evar.world.scene.studio import build_studio
 from evar.world.sim.kinematics import AgentPose
@@ -97,7 +97,7 @@ def apartment_map(apartment: Apartment) -> Image.Image:
         if placed.category is None:
             ax.plot(x, y, ".", color="0.5", markersize=3)
             continue
-        k = CATEGORIES.index(placed.category)
+        k = (CATEGORIES + OPEN_SET_CATEGORIES).index(placed.category)
         ax.plot(x, y, "o", color=palette(k % 20), markersize=4)
         ax.text(x, y + 0.08, placed.category, fontsize=6, ha="center")
     ax.set_title(f"{apartment.apartment_id}: {len(plan.rooms)} rooms, {plan.area:.0f} m², "
