@@ -168,17 +168,20 @@ def test_cli_make_and_stats(tmp_path, capsys):
 
 
 def test_shipped_splits_are_reproducible_from_their_seeds():
+    from collections import Counter
     from pathlib import Path
 
     from evar.world.episodes.sampling import sample_apartment_episodes
 
     root = Path(__file__).resolve().parents[2] / "data" / "episodes"
-    for split, per_apartment, total in (("test", 30, 2700), ("val", 20, 1000)):
+    for split, per_apartment, natural in (("test", 30, 2700), ("val", 20, 1000)):
         shipped = load_episodes(root / f"{split}.json.gz")
-        assert len(shipped) == total
+        assert sum("-t" not in e.episode_id for e in shipped) == natural
         again = sample_apartment_episodes(split, 1, per_apartment, seed=0)
-        first = [e for e in shipped if e.apartment_seed == 1]
+        first = [e for e in shipped if e.apartment_seed == 1 and "-t" not in e.episode_id]
         assert [e.to_record() for e in again] == [e.to_record() for e in first]
+    counts = Counter(e.target_category for e in load_episodes(root / "test.json.gz"))
+    assert min(counts.values()) >= 40 and len(counts) == 27  # the test split's floor
 
 
 def test_category_floor_tops_up_short_categories_only():
