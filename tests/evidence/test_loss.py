@@ -101,6 +101,20 @@ def test_zero_evidence_correction_hand_computed():
     assert float(x.grad[0, 0]) == -1.0  # nu = K / S = 1 at zero evidence
 
 
+def test_zero_evidence_correction_stops_at_the_exp_clamp():
+    # past the clamp the evidence is flat: the correction must not keep raising the logit
+    z = torch.tensor([[12.0, 0.0, 0.0]], dtype=torch.float64, requires_grad=True)
+    edl_loss(z, Y, 0, kl_weight=0.0, zero_evidence_correction=True).backward()
+    assert float(z.grad[0, 0]) == 0.0
+    below = edl_loss(torch.tensor([[12.0, 0.0, 0.0]], dtype=torch.float64), Y, 0,
+                     kl_weight=0.0, zero_evidence_correction=True)
+    at = edl_loss(torch.tensor([[10.0, 0.0, 0.0]], dtype=torch.float64), Y, 0,
+                  kl_weight=0.0, zero_evidence_correction=True)
+    assert float(below) == float(at)  # bounded below: the same loss past the clamp
+    with pytest.raises(ValueError, match="before the activation"):
+        edl_loss(E, Y, 0, activation="none", zero_evidence_correction=True)
+
+
 def test_redl_fit_and_prior_weight_hand_computed():
     # lambda = 1: alpha (3, 1, 2), S = 6, p = (1/2, 1/6, 1/3): (1/2)^2 + (1/6)^2 + (1/3)^2
     one = edl_loss(E, Y, 0, activation="none", fit="redl")

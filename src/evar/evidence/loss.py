@@ -90,9 +90,10 @@ def edl_loss(
       paper's Eq. 7-8 with ``lambda = 1``); ``kl_weight = 0`` turns it off. ``step`` may count
       epochs (as Sensoy et al.) or iterations.
     - ``zero_evidence_correction`` adds ``-nu * z_y`` with ``z_y`` the true class's output
-      before the activation and ``nu = lambda K / S`` (the vacuity, ``K / S`` for
+      before the activation (for ``exp``, clamped like the evidence, so nothing pushes a
+      logit past the clamp) and ``nu = lambda K / S`` (the vacuity, ``K / S`` for
       ``lambda = 1``) detached (Pandey & Yu, ICML 2023): a gradient for samples whose
-      evidence sits where the activation is flat.
+      evidence sits where the activation is flat. Undefined for ``activation="none"``.
 
     Args:
         outputs: Tensor[B, K] logits (or evidence with ``activation="none"``).
@@ -136,8 +137,13 @@ def edl_loss(
         alpha_tilde = prior_weight * one_hot + (1 - one_hot) * alpha
         loss = loss + weight * kl_to_prior(alpha_tilde, prior_weight)
     if zero_evidence_correction:
+        if activation == "none":
+            raise ValueError("the zero-evidence correction needs the outputs before the "
+                             "activation; activation='none' gives evidence")
+        # past exp's clamp the evidence is flat: the logit is not pushed beyond it
+        logits = outputs.clamp(max=clamp) if activation == "exp" else outputs
         vacuity = (prior_weight * alpha.shape[-1] / strength).detach()
-        loss = loss - vacuity * (outputs * one_hot).sum(dim=-1)
+        loss = loss - vacuity * (logits * one_hot).sum(dim=-1)
     if reduction == "mean":
         return loss.mean()
     if reduction == "sum":
