@@ -22,8 +22,8 @@ from evar.bench.machine import cpu_model
 from evar.bench.world import fixation_motion
 from evar.evaluation.audit import shortcut_audit
 from evar.fileio import atomic_write_json
-from evar.world.episodes.sampling import make_episodes
 from evar.task import GENERATOR_VERSION
+from evar.world.episodes.sampling import make_episodes
 from evar.world.episodes.stats import episode_stats
 from evar.world.sim.kinematics import AgentConfig
 from evar.world.sim.render import vertical_fov

@@ -9,8 +9,8 @@ rounding (|diff| <= 2^-7 of the largest belief).
 batched agent contract, with the old per-episode API (``make_agent(name, agent_rng(name, 0,
 episode_id))``, ``agent.reset(obs)``, ``agent.act(obs)`` on one environment) and eager
 inference; it steps a passive agent on (its actions are not compared: neither the
-old evaluator nor the loop makes them). ``--write PATH`` captures the same arrays with today's code, e.g. to start a new
-reference after a deliberate change of the world.
+old evaluator nor the loop makes them). ``--write PATH`` captures the same arrays with
+today's code, e.g. to start a new reference after a deliberate change of the world.
 
 Usage: python benchmarks/compare_rollouts.py [--episodes 300] [--write PATH]
 """

@@ -51,6 +51,10 @@ for stage in "${stages[@]}"; do
         'docs/results/loss-comparison-3000.json'))['best_two'][0])")
       [ "$winner" != recognizer-softmax ] || winner=$($PYTHON -c "import json; print(json.load(
         open('docs/results/loss-comparison-3000.json'))['best_two'][1])")
+      if [ -e runs/recognizer-evidential ] && [ ! -L runs/recognizer-evidential ]; then
+        echo "runs/recognizer-evidential is a directory of an earlier run: move it aside" >&2
+        exit 1
+      fi
       ln -sfn "$winner" runs/recognizer-evidential ;;
     export)
       for name in evidential softmax; do

@@ -41,7 +41,7 @@ class CollectConfig:
         fixation_tolerance: the fixation policy's centring tolerance (horizontal, vertical
             image fractions). The shipped recognizers' frames used (0.12, 0.12), which makes
             the policy tilt up and down around small vertical offsets (more varied views);
-            :class:`FixationAgent`'s evaluation default is (0.13, 0.16).
+            :class:`FixationAgent`'s evaluation default is (0.129, 0.162).
         seed: collection seed; shard k depends only on (seed, k).
     """
 

@@ -103,12 +103,13 @@ def batch_indices(seed: int, iteration: int, size: int, batch: int) -> np.ndarra
 
 def loss_fn(model: QueryBoxRecognizer, logits: torch.Tensor, labels: torch.Tensor,
             iteration: int, config: TrainConfig) -> torch.Tensor:
-    """The config's EDL loss for the evidential head, cross-entropy for softmax."""
+    """The config's EDL loss for the evidential head (with the model's own clamp and prior
+    weight, so loss and opinions agree), cross-entropy for softmax."""
     if model.config.head == "softmax":
         return F.cross_entropy(logits, labels)
     return edl_loss(logits, labels, iteration, annealing_steps=config.kl_annealing_steps,
-                    clamp=config.evidence_clamp, fit=config.edl_fit,
-                    kl_weight=config.kl_weight, prior_weight=config.prior_weight,
+                    clamp=model.config.evidence_clamp, fit=config.edl_fit,
+                    kl_weight=config.kl_weight, prior_weight=model.config.prior_weight,
                     zero_evidence_correction=config.zero_evidence_correction)
 
 

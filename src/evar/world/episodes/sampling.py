@@ -303,6 +303,9 @@ def make_episodes(split: str, *, count: int | None = None, apartments: int | Non
     floor = CATEGORY_FLOORS[split] if category_floor is None else category_floor
     if floor < 0:
         raise ConfigError(f"category_floor must be >= 0, got {floor}")
+    if floor and split == "test-open":
+        raise ConfigError("test-open takes no category floor: top-ups would upset its equal "
+                          "numbers of known and open-set targets")
     jobs: list[Job] = [(split, i, n, seed, agent) for i, n in enumerate(shares) if n > 0]
     results = _run_jobs(jobs, workers, f"episodes ({split})", count, progress)
     episodes = [e for index in sorted(results) for e in results[index]]

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from evar.task import CATEGORIES, LEVELS
+from evar.task import CATEGORIES, LEVELS, OPEN_SET_CATEGORIES
 from evar.world.episodes.records import Episode
 
 PAPER_CATEGORY_COUNTS: dict[str, int] = {
@@ -35,7 +35,8 @@ def episode_stats(episodes: Sequence[Episode]) -> dict[str, Any]:
     paper's shares beside ours."""
     by_category = Counter(e.target_category for e in episodes)
     by_level = Counter(LEVELS[e.difficulty] for e in episodes)
-    per_category_level = {c: [0, 0, 0] for c in CATEGORIES}
+    names = CATEGORIES + tuple(c for c in OPEN_SET_CATEGORIES if c in by_category)
+    per_category_level = {c: [0, 0, 0] for c in names}
     for e in episodes:
         per_category_level[e.target_category][e.difficulty] += 1
     distance = np.histogram([e.euclidean_distance for e in episodes],
@@ -44,7 +45,7 @@ def episode_stats(episodes: Sequence[Episode]) -> dict[str, Any]:
                        bins=np.linspace(0, 1, 11))[0].tolist()
     unocc = np.histogram(np.clip([e.unocc_percent for e in episodes], 0, 1 - 1e-9),
                          bins=np.linspace(0, 1, 11))[0].tolist()
-    counts = [by_category.get(c, 0) for c in CATEGORIES]
+    counts = [by_category.get(c, 0) for c in names]
     present = [n for n in counts if n]
     return {
         "episodes": len(episodes),
@@ -54,8 +55,9 @@ def episode_stats(episodes: Sequence[Episode]) -> dict[str, Any]:
         "by_category": {c: {"count": by_category.get(c, 0), "easy": per_category_level[c][0],
                             "moderate": per_category_level[c][1],
                             "hard": per_category_level[c][2],
-                            "paper_share": PAPER_CATEGORY_COUNTS[c] / 13200}
-                        for c in CATEGORIES},
+                            "paper_share": PAPER_CATEGORY_COUNTS[c] / 13200
+                            if c in PAPER_CATEGORY_COUNTS else None}
+                        for c in names},
         "by_difficulty": {level: by_level.get(level, 0) for level in LEVELS},
         "difficulty_share": dict(zip(LEVELS, _shares([by_level.get(lv, 0) for lv in LEVELS]),
                                      strict=True)),
@@ -77,14 +79,14 @@ def format_stats(stats: dict[str, Any]) -> str:
     """A terminal report of :func:`episode_stats`, ours beside the paper's shares."""
     n = max(stats["episodes"], 1)
     lines = [f"{stats['episodes']} episodes in {stats['apartments']} apartments; "
-             f"{stats['categories_present']}/27 categories; most/least common = "
+             f"{stats['categories_present']} categories; most/least common = "
              f"{stats['long_tail_ratio']:.1f}x; mean distance {stats['mean_distance']:.2f} m "
              "(paper 4.30 m)", "",
              f"{'category':<18}{'count':>7}{'ours %':>8}{'paper %':>9}   E / M / H"]
     for name, row in sorted(stats["by_category"].items(), key=lambda kv: -kv[1]["count"]):
+        paper = "open set" if row["paper_share"] is None else f"{100 * row['paper_share']:.1f}"
         lines.append(f"{name:<18}{row['count']:>7}{100 * row['count'] / n:>8.1f}"
-                     f"{100 * row['paper_share']:>9.1f}   {row['easy']} / {row['moderate']} / "
-                     f"{row['hard']}")
+                     f"{paper:>9}   {row['easy']} / {row['moderate']} / {row['hard']}")
     lines += ["", f"{'difficulty':<18}{'count':>7}{'ours %':>8}{'paper %':>9}"]
     for level in LEVELS:
         lines.append(f"{level:<18}{stats['by_difficulty'][level]:>7}"

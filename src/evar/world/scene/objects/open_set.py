@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from evar.task import OPEN_SET_CATEGORIES
 from evar.world.scene.objects.parts import Parts, Shape, quat_axis_angle
 
 
@@ -170,6 +171,7 @@ def build_globe(p: Parts) -> Shape:
 OPEN_SET_BUILDERS = {"piano": build_piano, "bicycle": build_bicycle, "guitar": build_guitar,
                      "ladder": build_ladder, "suitcase": build_suitcase, "globe": build_globe}
 """The open-set categories, none of them a task category."""
+assert tuple(OPEN_SET_BUILDERS) == OPEN_SET_CATEGORIES, "builders must follow the task's list"
 
 OPEN_SET_PRIORS: dict[str, dict[str, float]] = {
     "piano": {"living_room": 0.35, "office": 0.15, "hallway": 0.1},

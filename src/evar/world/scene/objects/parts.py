@@ -112,7 +112,8 @@ class Parts:
 
     def _add(self, kind: mujoco.mjtGeom, pos: Vec3, size: list[float], material: str,
              quat: list[float] | None, rgba: tuple[float, float, float, float] | None) -> None:
-        self.geoms.append(GeomSpec(kind, tuple(pos), (size[0], size[1], size[2]), material,
+        self.geoms.append(GeomSpec(kind, (pos[0], pos[1], pos[2]), (size[0], size[1], size[2]),
+                                   material,
                                    None if quat is None else (quat[0], quat[1], quat[2], quat[3]),
                                    rgba))
 
