@@ -6,9 +6,15 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import torch
 
 from evar.cli.main import main
-from evar.evaluation.calibration import W_GRID, choose_discount, fused_ece
+from evar.evaluation.calibration import W_GRID, calibration_path, choose_discount, fused_ece
+from evar.evaluation.metrics import summarize
+from evar.fileio import file_sha256
+from evar.recognition.checkpoint import save_checkpoint
+from evar.recognition.model import build_recognizer
+from evar.task import UNKNOWN_CLASS
 from evar.world.episodes.records import load_episodes, save_episodes
 from evar.world.episodes.sampling import make_episodes
 from tests.evaluation.test_metrics import T, _records
@@ -33,6 +39,16 @@ def test_fused_ece_hand_computed():
     assert fused_ece(records, 0.3) == pytest.approx(0.5)
 
 
+@pytest.mark.parametrize("unknown", [False, True])
+def test_fused_ece_is_the_ece_evar_eval_reports(unknown):
+    records = _records()
+    if unknown:
+        records.labels = np.array([0, UNKNOWN_CLASS])  # measured on the known target only
+    row = summarize([records], agent="fixation", recognizer="evidential",
+                    fusion="ds_discount", fusion_params={"w": 0.4})
+    assert fused_ece(records, 0.4) == row["selective"]["ece"]
+
+
 def test_calibrate_then_eval_uses_w(tiny, tmp_path, capsys):
     _, checkpoint, episodes = tiny
     own = shutil.copy(checkpoint, tmp_path / "rec.safetensors")
@@ -43,18 +59,44 @@ def test_calibrate_then_eval_uses_w(tiny, tmp_path, capsys):
     w = calibration["params"]["w"]
     assert w in W_GRID and calibration["ece_by_w"][W_GRID.index(w)] == min(
         calibration["ece_by_w"])
+    assert calibration["ece_ds"] == calibration["ece_by_w"][-1]  # w = 1 is ds
     assert calibration["episodes_evaluated"] == 4 and calibration["agent"] == "fixation"
     assert f"wrote {written}" in capsys.readouterr().out
+    # a chosen w < 1 (whatever the tiny model's best is) must reach the rows and change them
+    written.write_text(json.dumps(calibration | {"params": {"w": 0.25}}))
     out = tmp_path / "results.json"
     assert main(["eval", "--episodes", str(episodes), "--agents", "fixation",
                  "--recognizer-checkpoint", str(own), "--fusions", "ds,ds_discount",
                  "--json", str(out)]) == 0
     rows = {r["fusion"]: r for r in json.loads(out.read_text())}
-    assert rows["ds_discount"]["fusion_params"] == {"w": w}
+    assert rows["ds_discount"]["fusion_params"] == {"w": 0.25}
     assert rows["ds_discount"]["fusion_calibration"] == str(written)
     assert rows["ds"]["fusion_params"] == {} and rows["ds"]["fusion_calibration"] is None
-    if w == 1.0:
-        assert rows["ds_discount"]["top1"] == rows["ds"]["top1"]
+    fused = {rule: np.array(row["uncertainty_by_step"]["fused"]) for rule, row in rows.items()}
+    assert np.all(fused["ds_discount"] > fused["ds"])  # less evidence per view: more u
+
+
+def test_eval_notes_each_uncalibrated_checkpoint(tiny, tmp_path, capsys):
+    """Of two recognizers only one is calibrated: its ds_discount rows are there, and the
+    other's absence is noted by name."""
+    _, checkpoint, episodes = tiny
+    calibrated = shutil.copy(checkpoint, tmp_path / "calibrated.safetensors")
+    torch.manual_seed(3)
+    plain = save_checkpoint(tmp_path / "plain.safetensors", build_recognizer().eval(),
+                            resolution=(64, 80))
+    calibration_path(calibrated).write_text(json.dumps(
+        {"format": "evar-fusion-calibration-1", "rule": "ds_discount", "params": {"w": 0.5},
+         "checkpoint_sha256": file_sha256(calibrated)}))
+    out = tmp_path / "results.json"
+    capsys.readouterr()
+    assert main(["eval", "--episodes", str(episodes), "--agents", "fixation",
+                 "--recognizer-checkpoint", f"{calibrated},{plain}", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert f"ds_discount left out for {plain}: no fusion calibration" in printed
+    assert printed.count("left out") == 1
+    discounted = [r["checkpoint"] for r in json.loads(out.read_text())
+                  if r["fusion"] == "ds_discount"]
+    assert discounted == [str(calibrated)]
 
 
 def test_calibration_refusals_are_one_line(tiny, tmp_path, capsys):
@@ -73,6 +115,9 @@ def test_calibration_refusals_are_one_line(tiny, tmp_path, capsys):
           str(other), "--out", str(tmp_path / "c.json")], "validation episodes only"),
         (["fusion", "calibrate", "--episodes", str(open_split), "--recognizer-checkpoint",
           str(other), "--out", str(tmp_path / "c.json")], "test-open.json.gz: holds test"),
+        (["fusion", "calibrate", "--episodes", str(episodes), "--agent", "single-view",
+          "--recognizer-checkpoint", str(other), "--out", str(tmp_path / "c.json")],
+         "single-view is passive: its single view is never fused"),
         (["fusion", "calibrate", "--episodes", str(episodes), "--agent", "nope",
           "--recognizer-checkpoint", str(other), "--out", str(tmp_path / "c.json")],
          "unknown agent 'nope'"),

@@ -5,6 +5,7 @@ import pytest
 import torch
 
 from evar.cli.main import main
+from evar.evaluation.metrics import ADDED_ROW_KEYS
 from evar.evaluation.rollout import Records
 from evar.recognition.checkpoint import save_checkpoint
 from evar.recognition.model import build_recognizer
@@ -208,6 +209,13 @@ def test_results_are_strict_json_and_report_refuses_bad_rows(tiny, tmp_path, cap
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err
     assert (report / "tables.md").read_bytes() == before  # the old report is intact
+    older = tmp_path / "older.json"  # a row of an evar before selective and fusion parameters
+    older.write_text(json.dumps([{k: v for k, v in rows[0].items()
+                                  if k not in (*ADDED_ROW_KEYS, "fusion_calibration")}]))
+    assert main(["report", str(older), "--out", str(tmp_path / "older"),
+                 "--filmstrips", "0"]) == 0
+    tables = (tmp_path / "older" / "tables.md").read_text()
+    assert "| Ours + Fixation (ours, 4 episodes" in tables and "Calibration" not in tables
     ids = tmp_path / "ids.json"
     ids.write_text(json.dumps([rows[0] | {"episode_ids": ["nowhere-1"]}]))
     assert main(["report", str(ids), "--out", str(tmp_path / "r3")]) == 2

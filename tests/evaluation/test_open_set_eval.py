@@ -1,53 +1,35 @@
-"""`evar eval` and `evar report` on a tiny split with targets of open-set categories.
-
-The world does not place open-set objects yet, so the episode loop renders each episode with
-its original (known) target and the rollout carries the open-set episodes' labels.
-"""
+"""`evar eval` and `evar report` on a tiny ``test-open`` split: the world places its open-set
+targets (piano, bicycle, ...) and the rollouts record them with label ``UNKNOWN_CLASS``."""
 
 import json
-from dataclasses import replace
 
 import numpy as np
 import pytest
 import torch
 
-import evar.evaluation.filmstrip as filmstrip
-import evar.evaluation.runner as runner
 from evar.cli.main import main
 from evar.recognition.checkpoint import save_checkpoint
 from evar.recognition.model import build_recognizer
 from evar.task import UNKNOWN_CLASS
-from evar.world.episodes.records import load_episodes, save_episodes
+from evar.world.episodes.records import save_episodes
+from evar.world.episodes.sampling import make_episodes
 
 OPEN_SET_KEYS = {"known_episodes", "unknown_episodes", "known_top1", "auroc", "auroc_entropy",
                  "fpr95", "auroc_single_view", "auroc_by_step", "risk_coverage", "aurc_open"}
 
 
 @pytest.fixture
-def open_split(tiny, tmp_path, monkeypatch):
-    """An episodes file whose first (hard) and last (easy) targets are a piano and a globe,
-    its known-target half, the evidential and a softmax checkpoint."""
-    _, checkpoint, episodes = tiny
-    originals = load_episodes(episodes)
-    unknown = {originals[0].episode_id: "piano", originals[-1].episode_id: "globe"}
-    relabelled = [replace(e, target_category=unknown.get(e.episode_id, e.target_category))
-                  for e in originals]
-    by_id = {e.episode_id: e for e in originals}
-    real = runner.run_episodes
-
-    def run_known_targets(chosen, agent, **kwargs):
-        rollout = real([by_id[e.episode_id] for e in chosen], agent, **kwargs)
-        rollout.labels = np.array([e.target_category_index for e in chosen], np.int64)
-        return rollout
-
-    monkeypatch.setattr(runner, "run_episodes", run_known_targets)
-    monkeypatch.setattr(filmstrip, "run_episodes", run_known_targets)
+def open_split(tiny, tmp_path):
+    """Four sampled ``test-open`` episodes (two open-set targets, two known: the split is
+    balanced), their known-target half, the evidential and a softmax checkpoint."""
+    _, checkpoint, _ = tiny
+    episodes = make_episodes("test-open", count=4, apartments=1, seed=2, progress=False)
     torch.manual_seed(1)
     softmax = save_checkpoint(tmp_path / "softmax.safetensors",
                               build_recognizer(head="softmax").eval(), resolution=(64, 80))
-    mixed = save_episodes(tmp_path / "open.json.gz", relabelled)
+    mixed = save_episodes(tmp_path / "open.json.gz", episodes)
     known = save_episodes(tmp_path / "known.json.gz",
-                          [e for e in relabelled if e.target_category_index != UNKNOWN_CLASS])
+                          [e for e in episodes if e.target_category_index != UNKNOWN_CLASS])
     return mixed, known, [checkpoint, softmax]
 
 
@@ -111,5 +93,5 @@ def test_eval_and_report_of_a_split_with_unknown_targets(open_split, tmp_path, c
     assert tables.count("| fixation | vote |") == 2
     page = (report / "index.html").read_text()
     assert "Open set: Ours" in page and "Open set: Softmax" in page
-    # the hard filmstrip is the piano's: no class of it to mark as the truth
-    assert "a hard piano (open set: not a class of the recognizer)" in page
+    # a filmstrip of an open-set target has no class of it to mark as the truth
+    assert "(open set: not a class of the recognizer)" in page

@@ -1,4 +1,10 @@
-from evar.evaluation.tables import primary_rows, report_markdown, selective_table, table1
+import json
+
+from evar.cli.main import main
+from evar.evaluation.metrics import ADDED_ROW_KEYS, summarize
+from evar.evaluation.tables import primary_rows, table1
+from evar.fileio import strict_json
+from tests.evaluation.test_metrics import _records
 
 LEVELS = ("easy", "moderate", "hard", "all")
 
@@ -28,15 +34,25 @@ def test_primary_rows_prefer_the_evidential_recognizer():
     assert primary_rows([]) == []
 
 
-def test_selective_table_beside_accuracy_and_older_rows_left_out():
-    selective = {"ece": 0.0512, "ece_belief": 0.25, "auroc_u_error": float("nan"),
-                 "aurc": 0.1, "augrc": 0.0625}
-    rows = [_row("evidential", "fixation") | {"fusion": "ds_discount", "fusion_params": {"w": 0.6},
-                                              "selective": selective},
-            _row("softmax", "fixation") | {"fusion": "vote"}]  # an older row: no selective
-    text = selective_table(rows, "fixation")
-    assert ("| Ours + Fixation | ds_discount (w = 0.60) | 50.0 | 0.051 | 0.250 | - | 0.100 | "
+def test_report_shows_selective_beside_accuracy_and_leaves_older_rows_out(tmp_path):
+    """Through `evar report`: a row of an older evar (without the added keys) is accepted, in
+    Tables 1-2 but not in the calibration/selective table."""
+    new = summarize([_records()], agent="fixation", recognizer="evidential",
+                    fusion="ds_discount", fusion_params={"w": 0.6})
+    new["selective"] |= {"ece": 0.0512, "ece_belief": 0.25, "auroc_u_error": float("nan"),
+                         "aurc": 0.1, "augrc": 0.0625}
+    old = {key: value for key, value in summarize(
+        [_records()], agent="fixation", recognizer="softmax", fusion="vote").items()
+        if key not in ADDED_ROW_KEYS}
+    for name, rows in (("both", [new, old]), ("old", [old])):
+        results = tmp_path / f"{name}.json"
+        results.write_text(json.dumps(strict_json(rows), allow_nan=False))
+        assert main(["report", str(results), "--out", str(tmp_path / name),
+                     "--filmstrips", "0"]) == 0
+    text = (tmp_path / "both" / "tables.md").read_text()
+    assert ("| Ours + Fixation | ds_discount (w = 0.60) | 100.0 | 0.051 | 0.250 | - | 0.100 | "
             "0.062 |") in text
-    assert "Softmax" not in text and selective_table(rows, "random").count("\n") == 1
-    assert "### `fixation`" in report_markdown(rows)
-    assert "Calibration" not in report_markdown(rows[1:])
+    assert "| vote (Softmax + Fixation, ours) |" in text  # the older row is in Table 2 ...
+    assert "| Softmax + Fixation | vote |" not in text  # ... not in the selective table
+    assert "### `fixation`" in text
+    assert "Calibration" not in (tmp_path / "old" / "tables.md").read_text()

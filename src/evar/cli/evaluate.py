@@ -83,27 +83,24 @@ def recognizer_checkpoints(names: str, files: str | None) -> list[Path]:
     return checkpoints
 
 
-def _number(value: float) -> str:
-    """Three decimals, or ``-`` for NaN (not measured)."""
-    return "-" if value != value else f"{value:.3f}"
-
-
 def run_eval(args: argparse.Namespace) -> int:
     """Evaluate and print a summary table."""
     from evar.data import episodes_path
+    from evar.evaluation.calibration import RULE, find_calibrations
     from evar.evaluation.runner import evaluate
+    from evar.evaluation.tables import three_decimals
     from evar.evidence import DEFAULT_FUSIONS
     from evar.fileio import atomic_write_json, check_output_file
 
     mode = compile_mode(args)
     check_output_file(args.json)  # before any rollout
     checkpoints = recognizer_checkpoints(args.recognizer, args.recognizer_checkpoint)
+    calibration_files = [Path(p) for p in args.fusion_calibration.split(",") if p]
     rows = evaluate(episodes_path(args.episodes), [a for a in args.agents.split(",") if a],
                     checkpoints, seeds=args.seeds,
                     fusions=([f for f in args.fusions.split(",") if f]
                              if args.fusions is not None else list(DEFAULT_FUSIONS)),
-                    calibration_files=[Path(p) for p in args.fusion_calibration.split(",")
-                                       if p],
+                    calibration_files=calibration_files,
                     require_calibration=args.fusions is not None,
                     policy_checkpoints=args.policy_checkpoint,
                     limit=args.limit, workers=args.workers, compile=mode,
@@ -126,12 +123,15 @@ def run_eval(args: argparse.Namespace) -> int:
     for row in open_rows:
         o = row["open_set"]
         print(f"{row['recognizer']:<12}{row['agent']:<12}{row['fusion']:<12}"
-              + "".join(f"{_number(o[key]):>{width}}" for key, width in
+              + "".join(f"{three_decimals(o[key]):>{width}}" for key, width in
                         (("auroc", 9), ("auroc_entropy", 9), ("fpr95", 8),
                          ("auroc_single_view", 7))))
-    fusions = {row["fusion"] for row in rows}
-    if args.fusions is None and "ds_discount" not in fusions:
-        print("ds_discount left out: no fusion calibration for the recognizer (evar fusion "
-              "calibrate)")
+    if args.fusions is None and RULE in DEFAULT_FUSIONS:
+        for checkpoint, found in zip(checkpoints, find_calibrations(checkpoints,
+                                                                    calibration_files),
+                                     strict=True):
+            if found is None:
+                print(f"{RULE} left out for {checkpoint}: no fusion calibration (evar fusion "
+                      f"calibrate --recognizer-checkpoint {checkpoint})")
     print(f"wrote {args.json}")
     return 0

@@ -17,17 +17,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     calibrate = actions.add_parser(
         "calibrate", help="choose ds_discount's evidence factor w on val rollouts",
         description=(
-            "Roll an agent over validation episodes (never test: test episodes are refused), "
-            "recognise every view, and choose the factor w (0.05, 0.10, ..., 1) by which "
-            "ds_discount scales each view's evidence before ds: the w whose fused top "
-            "projected probability b + u/K at t = 10 has the lowest ECE (15 bins). Writes a "
+            "Roll a moving agent over validation episodes (never test: test episodes are "
+            "refused; a passive agent has nothing to fuse), recognise every view, and choose "
+            "the factor w (0.05, 0.10, ..., 1) by which ds_discount scales each view's "
+            "evidence before ds: the w whose fused top projected probability b + u/K at "
+            "t = 10 has the lowest ECE (15 bins). Writes a "
             "small JSON tied to the recognizer checkpoint's sha256 (atomically), which "
             "`evar eval` reads."),
     )
     calibrate.add_argument("--episodes", default="val",
                            help="a shipped split (val) or an episodes file (default val)")
     calibrate.add_argument("--agent", default="fixation",
-                           help="the agent whose rollouts are fused (default fixation)")
+                           help="the moving agent whose rollouts are fused (default "
+                                "fixation)")
     calibrate.add_argument("--recognizer", default="evidential",
                            help="a shipped recognizer: evidential, softmax (default evidential)")
     calibrate.add_argument("--recognizer-checkpoint", type=Path,
@@ -44,14 +46,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run_calibrate(args: argparse.Namespace) -> int:
     """Choose w and write the calibration file."""
-    from evar.agents.base import make_agent
     from evar.cli.evaluate import recognizer_checkpoints
     from evar.data import episodes_path
-    from evar.evaluation.calibration import calibrate, calibration_path
+    from evar.evaluation.calibration import calibrate, calibration_path, fusing_agent
     from evar.fileio import atomic_write_json, check_output_file
 
     mode = compile_mode(args)
-    make_agent(args.agent)  # an unknown name, before any rollout
+    fusing_agent(args.agent)  # an unknown or passive agent, before any rollout
     checkpoint = args.recognizer_checkpoint or recognizer_checkpoints(args.recognizer, None)[0]
     out = args.out or calibration_path(checkpoint)
     check_output_file(out)

@@ -35,7 +35,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run_report(args: argparse.Namespace) -> int:
     """Write and print the tables."""
     from evar.errors import DataFileError
-    from evar.evaluation.metrics import MEASURES, OPTIONAL_MEASURES, ROW_KEYS
+    from evar.evaluation.metrics import MEASURES, OPTIONAL_MEASURES, REQUIRED_ROW_KEYS
     from evar.evaluation.tables import report_markdown
     from evar.fileio import check_writable, nan_for_null
 
@@ -53,7 +53,7 @@ def run_report(args: argparse.Namespace) -> int:
         if not part:
             raise DataFileError(f"{path}: holds no results rows")
         for index, row in enumerate(part):
-            missing = [k for k in ROW_KEYS if k not in row]
+            missing = [k for k in REQUIRED_ROW_KEYS if k not in row]
             if missing:
                 raise DataFileError(f"{path}: row {index} lacks {', '.join(missing)} (written "
                                     "by another evar version? rerun evar eval)")

@@ -4,9 +4,9 @@ that carries them to ``evar eval``.
 ``ds_discount`` scales each view's evidence by ``w`` before ``ds``; ``w`` is the grid value
 whose fused top projected probability (``b + u / K``) at t = T has the lowest ECE on an
 agent's rollouts of validation episodes (known targets only). Test episodes (``test``,
-``test-open``) are refused. The result is a small JSON
-file tied to the recognizer checkpoint by its sha256, by default next to it
-(``CHECKPOINT.fusion.json``).
+``test-open``) are refused, and so are passive agents (one view: nothing to fuse). The
+result is a small JSON file tied to the recognizer checkpoint by its sha256, by default next
+to it (``CHECKPOINT.fusion.json``).
 """
 
 from __future__ import annotations
@@ -18,10 +18,10 @@ from typing import Any
 
 from tqdm import tqdm
 
-from evar.agents.base import make_agent
+from evar.agents.base import Agent, make_agent
 from evar.agents.loop import run_episodes
 from evar.errors import ConfigError, DataFileError
-from evar.evaluation.metrics import expected_calibration_error, fused_by_step
+from evar.evaluation.metrics import fused_by_step, selective_metrics
 from evar.evaluation.rollout import Records, recognise
 from evar.fileio import file_sha256
 from evar.recognition.checkpoint import check_task_classes, load_recognizer
@@ -43,13 +43,12 @@ def calibration_path(checkpoint: str | Path) -> Path:
 
 
 def fused_ece(records: Records, w: float) -> float:
-    """ECE (15 bins) of the ``ds_discount`` fused top projected probability at t = T, on the
-    known-target episodes."""
+    """ECE (15 bins) of the ``ds_discount`` fused top projected probability at t = T on the
+    known-target episodes: ``selective_metrics``' ``ece``, as ``evar eval`` reports it.
+    Every step of ``records`` is fused (records of a moving agent)."""
     belief, unc = fused_by_step(records, RULE, params={"w": w})
     known = records.labels != UNKNOWN_CLASS
-    probability = belief[known, -1] + unc[known, -1, None] / belief.shape[-1]
-    correct = belief[known, -1].argmax(-1) == records.labels[known]
-    return expected_calibration_error(probability.max(-1), correct)
+    return selective_metrics(belief[known], unc[known], records.labels[known])["ece"]
 
 
 def choose_discount(records: Records, grid: Sequence[float] = W_GRID
@@ -61,21 +60,35 @@ def choose_discount(records: Records, grid: Sequence[float] = W_GRID
     return float(grid[best]), eces
 
 
+def fusing_agent(name: str) -> Agent:
+    """The agent ``name``, whose views are fused.
+
+    Raises:
+        UnknownNameError: for an unknown agent; ConfigError: for a passive agent (its one
+            view is not fused, so there is no parameter to choose).
+    """
+    agent = make_agent(name)
+    if agent.passive:
+        raise ConfigError(f"{name} is passive: its single view is never fused, so it cannot "
+                          "calibrate a fusion rule (use a moving agent, e.g. fixation)")
+    return agent
+
+
 def validation_records(episodes_path: Path, agent_name: str, checkpoint: Path, *,
                        limit: int | None = None, seed: int = 0, compile: str = "off",
                        progress: bool = True) -> Records:
     """Roll ``agent_name`` over validation episodes and recognise every view.
 
     Raises:
-        ConfigError: for test episodes; DataFileError: for bad files.
+        ConfigError: for test episodes or a passive agent; DataFileError: for bad files.
     """
+    agent = fusing_agent(agent_name)
     episodes = load_episodes(episodes_path)[:limit] if limit else load_episodes(episodes_path)
     if not episodes:
         raise DataFileError(f"{episodes_path}: holds no episodes")
     if any(e.split in TEST_SPLITS for e in episodes):
         raise ConfigError(f"{episodes_path}: holds test episodes; fusion parameters are "
                           "chosen on validation episodes only")
-    agent = make_agent(agent_name)
     model, meta = load_recognizer(checkpoint, num_classes=NUM_CLASSES)
     check_task_classes(checkpoint, meta)
     predictor = Predictor(model, compile=compile)

@@ -34,8 +34,8 @@ OPTIONAL_MEASURES = ("open_set",)
 """Numeric fields only some rows have: ``open_set`` where unknown targets were evaluated."""
 
 ADDED_ROW_KEYS = ("fusion_params", "selective")
-"""Fields :func:`summarize` writes that rows of older evar versions lack (the report shows
-them where present)."""
+"""Fields :func:`summarize` writes that rows of older evar versions lack (the report accepts
+such rows and shows these fields where present)."""
 
 ECE_BINS = 15
 SELECTIVE_KEYS = ("ece", "ece_belief", "auroc_u_error", "aurc", "augrc")
@@ -46,9 +46,13 @@ OPEN_SET_TPR = 0.95
 RISK_COVERAGE_POINTS = 21
 """Coverages at which the open-set risk-coverage curve of a row is kept."""
 
-ROW_KEYS = ("recognizer", "agent", "passive", "fusion", "episodes", "seeds", *MEASURES,
-            "action_names")
-"""The fields every results row has (:func:`summarize`)."""
+ROW_KEYS = ("recognizer", "agent", "passive", "fusion", "fusion_params", "episodes", "seeds",
+            *MEASURES, "action_names")
+"""The fields every row :func:`summarize` writes has."""
+
+REQUIRED_ROW_KEYS = tuple(key for key in ROW_KEYS if key not in ADDED_ROW_KEYS)
+"""The fields a results row needs to be reported: :data:`ROW_KEYS` less
+:data:`ADDED_ROW_KEYS` (rows of older evar versions lack those)."""
 
 
 def fused_by_step(records: Records, rule: str, *, observed: int | None = None,
@@ -185,12 +189,18 @@ def augrc(uncertainty: np.ndarray, errors: np.ndarray) -> float:
     return float((accepted[1:] + accepted[:-1]).sum() / (2 * count * count))
 
 
+def projected_probability(belief: np.ndarray, uncertainty: np.ndarray) -> np.ndarray:
+    """The projected probability ``b + u / K`` of opinions: beliefs [..., K], uncertainty
+    [...] (a softmax's own probability, u = 0)."""
+    return belief + uncertainty[..., None] / belief.shape[-1]
+
+
 def _rejection_score(belief: np.ndarray, uncertainty: np.ndarray, has_uncertainty: bool
                      ) -> np.ndarray:
     """What ranks opinions for rejection: the fused u, or (softmax) 1 - the top probability."""
     if has_uncertainty:
         return uncertainty
-    return 1 - (belief + uncertainty[..., None] / belief.shape[-1]).max(-1)
+    return 1 - projected_probability(belief, uncertainty).max(-1)
 
 
 def selective_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.ndarray, *,
@@ -211,7 +221,7 @@ def selective_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.nd
     if (labels == UNKNOWN_CLASS).any():
         raise ValueError("selective metrics: labels hold unknown targets (-1); measure the "
                          "known-target episodes")
-    probability = belief + uncertainty[..., None] / belief.shape[-1]
+    probability = projected_probability(belief, uncertainty)
     errors = belief.argmax(-1) != labels[:, None]  # the first of tied beliefs, as top-1
     confidence = probability.max(-1)
     score = _rejection_score(belief, uncertainty, has_uncertainty)
@@ -251,7 +261,7 @@ def open_set_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.nda
     unknown = labels == UNKNOWN_CLASS
     known = ~unknown
     score = _rejection_score(belief, uncertainty, has_uncertainty)
-    spread = entropy(belief + uncertainty[..., None] / belief.shape[-1])
+    spread = entropy(projected_probability(belief, uncertainty))
     answer = belief[:, -1].argmax(-1)  # the first of tied beliefs, as top-1
     errors = unknown | (answer != labels)
     by_step = [detection_auroc(score[:, t], unknown) for t in range(belief.shape[1])]

@@ -119,7 +119,8 @@ def _fusion_label(row: dict[str, Any]) -> str:
     return f"{row['fusion']} ({values})" if values else row["fusion"]
 
 
-def _fmt3(value: float) -> str:
+def three_decimals(value: float) -> str:
+    """A fraction to three decimals, or ``-`` for NaN (not measured)."""
     return "-" if value != value else f"{value:.3f}"
 
 
@@ -134,8 +135,8 @@ def selective_table(rows: Sequence[dict[str, Any]], agent: str) -> str:
         if row["agent"] != agent or not sel:
             continue
         lines.append(f"| {method_name(row)} | {_fusion_label(row)} | {_fmt(row['top1']['all'])} | "
-                     + " | ".join(_fmt3(sel[k]) for k in ("ece", "ece_belief", "auroc_u_error",
-                                                          "aurc", "augrc")) + " |")
+                     + " | ".join(three_decimals(sel[k]) for k in (
+                         "ece", "ece_belief", "auroc_u_error", "aurc", "augrc")) + " |")
     return "\n".join(lines)
 
 
@@ -163,8 +164,8 @@ def open_set_table(rows: Sequence[dict[str, Any]], recognizer: str) -> str:
             continue
         lines.append(f"| {row['agent']} | {_fusion_label(row)} | "
                      f"{_fmt(measures['known_top1'])} | "
-                     + " | ".join(_fmt3(measures[k]) for k in ("auroc", "auroc_entropy", "fpr95",
-                                                               "auroc_single_view")) + " |")
+                     + " | ".join(three_decimals(measures[k]) for k in (
+                         "auroc", "auroc_entropy", "fpr95", "auroc_single_view")) + " |")
     return "\n".join(lines)
 
 
