@@ -1,7 +1,23 @@
-"""Shared test settings."""
+"""Shared test settings and fixtures."""
 
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 # torch.compile costs ~30 s per process; the suite tests it explicitly (tests/recognition)
 os.environ.setdefault("EVAR_COMPILE", "off")
+
+# imported after the settings above, which the libraries read on import
+import pytest
+import torch
+
+from evar.recognition.checkpoint import save_checkpoint
+from evar.recognition.model import build_recognizer
+
+
+@pytest.fixture(scope="session")
+def tiny_recognizer(tmp_path_factory):
+    """An untrained recognizer checkpoint (seed 0) for 64x80 frames, ``tiny.safetensors`` in
+    a folder of its own, shared by the whole session: copy it before writing beside it."""
+    torch.manual_seed(0)
+    return save_checkpoint(tmp_path_factory.mktemp("recognizer") / "tiny.safetensors",
+                           build_recognizer().eval(), resolution=(64, 80))

@@ -11,11 +11,9 @@ from evar.agents.imitation import (
     imitation_metrics,
     training_episodes,
 )
-from evar.agents.policy_net import PolicyNetwork
+from evar.agents.policy_net import PolicyNetwork, make_optimizer
 from evar.agents.ppo import PPOConfig, read_policy
 from evar.errors import ConfigError
-from evar.recognition.checkpoint import save_checkpoint
-from evar.recognition.model import build_recognizer
 
 TINY = {"height": 64, "width": 80, "policy_height": 16, "policy_width": 16, "channels": 4,
         "hidden": 16}
@@ -47,7 +45,7 @@ def test_demonstrations_are_the_fixation_episodes(demos):
 def test_cloning_imitates_fixation(demos):
     net, data = demos
     before = imitation_metrics(net, data)
-    behaviour_clone(net, data, epochs=30, batch_episodes=5, lr=3e-3, seed=0)
+    behaviour_clone(net, data, epochs=30, batch_episodes=5, lr=3e-3, eps=5e-5, seed=0)
     after = imitation_metrics(net, data)
     assert after["cross_entropy"] < 0.7 * before["cross_entropy"]
     assert after["agreement"] > 0.5
@@ -55,13 +53,10 @@ def test_cloning_imitates_fixation(demos):
 
 
 @pytest.fixture(scope="module")
-def tiny_config(tmp_path_factory):
+def tiny_config(tmp_path_factory, tiny_recognizer):
     root = tmp_path_factory.mktemp("bc")
-    torch.manual_seed(0)
-    recognizer = save_checkpoint(root / "rec.safetensors", build_recognizer().eval(),
-                                 resolution=(64, 80))
     config = PPOConfig(total_env_steps=18, num_envs=2, vector="sync", episodes_per_rollout=1,
-                       epochs=1, minibatches=1, recognizer=str(recognizer), compile="off",
+                       epochs=1, minibatches=1, recognizer=str(tiny_recognizer), compile="off",
                        val_limit=2, eval_every=1, checkpoint_every=1, bc_episodes=10,
                        bc_epochs=2, bc_batch_episodes=5, **TINY)
     path = root / "c.yaml"
@@ -74,8 +69,17 @@ def test_cli_bc_then_ppo_and_resume_skips_bc(tiny_config, monkeypatch, capsys):
 
     root, path = tiny_config
     out = root / "run"
+    adams = []
+
+    def recorded_adam(net, lr, eps):
+        adams.append((lr, eps))
+        return make_optimizer(net, lr, eps)
+
+    monkeypatch.setattr(imitation, "make_optimizer", recorded_adam)
     assert main(["policy", "train", "--config", str(path), "--init", "bc-fixation",
                  "--out", str(out)]) == 0
+    config = PPOConfig(**yaml.safe_load(path.read_text()))
+    assert adams == [(config.bc_lr, config.adam_eps)]  # BC's lr, the run's Adam eps
     meta = read_policy(out / "last.safetensors")[1]
     record = meta["init"]
     assert record["kind"] == "bc-fixation" and record["episodes"] == 10

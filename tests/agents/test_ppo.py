@@ -11,10 +11,9 @@ import torch
 import evar.agents.ppo as ppo
 from evar.agents.policy_net import PolicyConfig, PolicyNetwork, policy_inputs
 from evar.agents.ppo import PPOConfig, compute_gae, read_policy, train_policy, validation
-from evar.agents.rewards import step_reward
+from evar.agents.rewards import known_targets, step_reward
 from evar.errors import ConfigError, UnknownNameError
-from evar.recognition.checkpoint import save_checkpoint
-from evar.recognition.model import build_recognizer
+from evar.fileio import file_sha256
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -41,6 +40,30 @@ def test_rewards_on_hand_made_opinions():
     np.testing.assert_array_equal(step_reward(belief, labels, "binary"), [1.0, 1.0, 0.0])
     with pytest.raises(UnknownNameError):
         step_reward(belief, labels, "accuracy")
+
+
+@pytest.mark.parametrize("kind", ["uncertainty", "binary"])
+def test_rewards_refuse_an_open_set_target(kind):
+    belief = np.array([[0.6, 0.1, 0.1], [0.1, 0.1, 0.7]])
+    with pytest.raises(ConfigError, match=r"open-set target.*known target class.*test-open "
+                                          r"is for evaluation"):
+        step_reward(belief, np.array([0, -1]), kind)  # -1 would read the last class's 0.7
+    assert known_targets([0, 2]).dtype == np.int64
+
+
+def test_collect_refuses_an_open_set_target(tiny_run):
+    """The first opinion's b_y is read at reset, before any reward: it refuses too."""
+
+    class OpenSetEnv:
+        num_envs = 2
+
+        def reset(self, **kwargs):
+            return {}, {"target_category_index": np.array([3, -1]),
+                        "belief": np.full((2, 27), 1 / 27)}
+
+    _, config = tiny_run
+    with pytest.raises(ConfigError, match="open-set target"):
+        ppo.collect(OpenSetEnv(), PolicyNetwork(config.policy_config()), config, 0)
 
 
 def test_policy_inputs_pool_and_rasterise():
@@ -87,14 +110,11 @@ def test_encoder_runs_channels_last_and_bf16_where_asked():
 
 
 @pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
+def tiny_run(tmp_path_factory, tiny_recognizer):
     root = tmp_path_factory.mktemp("ppo")
-    torch.manual_seed(0)
-    recognizer = save_checkpoint(root / "rec.safetensors", build_recognizer().eval(),
-                                 resolution=(64, 80))
     config = PPOConfig(total_env_steps=54, num_envs=2, vector="sync", episodes_per_rollout=1,
                        epochs=2, minibatches=2, height=64, width=80, policy_height=16,
-                       policy_width=16, channels=4, hidden=16, recognizer=str(recognizer),
+                       policy_width=16, channels=4, hidden=16, recognizer=str(tiny_recognizer),
                        compile="off", val_limit=2, eval_every=2, checkpoint_every=1,
                        lr=1e-3)
     return root, config
@@ -131,10 +151,40 @@ def test_training_resumes_identically_after_a_kill(tiny_run, monkeypatch):
     b, meta_b = read_policy(killed / "last.safetensors")
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)  # Adam's too
     assert meta_a["history"] == meta_b["history"] and meta_b["env_steps"] == 54
+    assert meta_a["precision"] == PolicyNetwork(config.policy_config()).precision
     import dataclasses
 
     with pytest.raises(ConfigError, match="differs in lr"):
         train_policy(dataclasses.replace(config, lr=0.5), killed, resume=True, progress=False)
+
+
+def test_validation_refuses_open_set_targets(tiny_run, episodes, tmp_path):
+    import dataclasses
+
+    from evar.world.episodes.records import save_episodes
+
+    _, config = tiny_run
+    path = save_episodes(tmp_path / "open.json.gz",
+                         [episodes[0], dataclasses.replace(episodes[1], target_category="piano")])
+    with pytest.raises(ConfigError, match="open-set target"):
+        validation(dataclasses.replace(config, val_episodes=str(path)))
+
+
+@pytest.mark.parametrize("trained,resumed", [("on", "off"), ("off", "on")])
+def test_resume_refuses_another_precision(tiny_run, tmp_path, monkeypatch, trained, resumed):
+    """A run checkpointed with the encoder in one precision (forced with EVAR_BF16) is not
+    resumed in the other: the continuation would not be identical."""
+    _, config = tiny_run
+    monkeypatch.setenv("EVAR_BF16", trained)
+    net = PolicyNetwork(config.policy_config())
+    assert net.precision == ("bf16" if trained == "on" else "fp32")
+    ppo.save_policy(tmp_path / ppo.LAST, net, config=config, update=1, env_steps=18,
+                    history=[], recognizer_sha256=file_sha256(config.recognizer))
+    assert read_policy(tmp_path / ppo.LAST)[1]["precision"] == net.precision
+    monkeypatch.setenv("EVAR_BF16", resumed)
+    with pytest.raises(ConfigError, match=f"policy encoder in {net.precision}.*resume with "
+                                          f"EVAR_BF16={trained} to continue identically"):
+        train_policy(config, tmp_path, resume=True, progress=False)
 
 
 def test_walk_continues_and_fast_forwards(tiny_run):

@@ -21,10 +21,18 @@ from tqdm import tqdm
 
 from evar.agents.heuristics import FixationAgent
 from evar.agents.loop import run_episodes
-from evar.agents.policy_net import START_ACTION, PolicyNetwork, pool_views, query_masks
+from evar.agents.policy_net import (
+    START_ACTION,
+    PolicyNetwork,
+    make_optimizer,
+    pool_views,
+    query_masks,
+)
+from evar.data import split_file
 from evar.errors import ConfigError, DataFileError
 from evar.task import EPISODE_STEPS
-from evar.world.episodes.records import Episode
+from evar.world.env import make_env
+from evar.world.episodes.records import Episode, load_episodes
 
 if TYPE_CHECKING:
     from evar.agents.ppo import PPOConfig
@@ -63,9 +71,6 @@ class Demonstrations:
 def training_episodes(count: int, seed: int) -> list[Episode]:
     """``count`` training-pool episodes, whole apartments in an order seeded by ``seed`` (the
     last apartment's cut short)."""
-    from evar.data import split_file
-    from evar.world.episodes.records import load_episodes
-
     try:
         pool = load_episodes(split_file("train"))
     except DataFileError as error:
@@ -87,8 +92,6 @@ def demonstrations(episodes: list[Episode], net: PolicyNetwork, *, height: int, 
                    progress: bool = False) -> Demonstrations:
     """Roll the fixation heuristic over ``episodes`` (frames of ``height`` x ``width``) and keep
     what the policy sees of them."""
-    from evar.world.env import make_env
-
     agent, config = FixationAgent(), net.config
     steps = EPISODE_STEPS - 1
     env = make_env(episodes, height=height, width=width, cache_apartments=1)
@@ -137,13 +140,12 @@ def imitation_metrics(net: PolicyNetwork, demos: Demonstrations, batch: int = 64
 
 
 def behaviour_clone(net: PolicyNetwork, demos: Demonstrations, *, epochs: int,
-                    batch_episodes: int, lr: float, seed: int, progress: bool = False
-                    ) -> None:
+                    batch_episodes: int, lr: float, eps: float, seed: int,
+                    progress: bool = False) -> None:
     """Train ``net``'s encoder, memory and actor with cross-entropy on the heuristic's actions
-    (Adam, minibatches of whole episodes in an order seeded by ``seed``)."""
-    from evar.agents.ppo import make_optimizer
-
-    optimizer = make_optimizer(net, lr, 1e-8)
+    (Adam at ``lr`` and ``eps``, minibatches of whole episodes in an order seeded by
+    ``seed``)."""
+    optimizer = make_optimizer(net, lr, eps)
     rng = np.random.default_rng(np.random.SeedSequence([zlib.crc32(b"bc-epochs"), seed]))
     count = len(demos)
     parts = max(1, -(-count // batch_episodes))
@@ -163,8 +165,9 @@ def behaviour_clone(net: PolicyNetwork, demos: Demonstrations, *, epochs: int,
 def clone_fixation(net: PolicyNetwork, config: PPOConfig, *, progress: bool = False
                    ) -> dict[str, Any]:
     """The BC stage of ``--init bc-fixation``: demonstrations from ``config.bc_episodes``
-    training episodes, ``config.bc_epochs`` epochs of cloning; returns its record for the
-    checkpoint (sizes, the imitation metrics before and after, seconds)."""
+    training episodes, ``config.bc_epochs`` epochs of cloning (Adam at ``config.bc_lr`` with
+    the run's ``config.adam_eps``); returns its record for the checkpoint (sizes, the
+    imitation metrics before and after, seconds)."""
     began = time.perf_counter()
     episodes = training_episodes(config.bc_episodes, config.seed)
     demos = demonstrations(episodes, net, height=config.height, width=config.width,
@@ -172,7 +175,7 @@ def clone_fixation(net: PolicyNetwork, config: PPOConfig, *, progress: bool = Fa
     before = imitation_metrics(net, demos)
     behaviour_clone(net, demos, epochs=config.bc_epochs,
                     batch_episodes=config.bc_batch_episodes, lr=config.bc_lr,
-                    seed=config.seed, progress=progress)
+                    eps=config.adam_eps, seed=config.seed, progress=progress)
     return {"kind": "bc-fixation", "episodes": len(demos), "epochs": config.bc_epochs,
             "before": before, "after": imitation_metrics(net, demos),
             "seconds": round(time.perf_counter() - began, 1)}

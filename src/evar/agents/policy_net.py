@@ -11,6 +11,8 @@ critic (supplementary, "Policy").
 BatchNorm runs on its running statistics whenever actions or losses are computed, so that
 the acting policy and the learner's policy are the same function; the trainer refreshes the
 statistics from each minibatch in a separate no-grad pass (:meth:`refresh_batchnorm`).
+
+:func:`make_optimizer` is the one Adam that PPO and behaviour cloning both train it with.
 """
 
 from __future__ import annotations
@@ -155,6 +157,11 @@ class PolicyNetwork(nn.Module):
         y = torch.cat(outputs)
         return self.actor(y), self.critic(y).squeeze(-1), h[0]
 
+    @property
+    def precision(self) -> str:
+        """The encoder's precision, as checkpoints record it: ``bf16`` or ``fp32``."""
+        return "bf16" if self.bf16 else "fp32"
+
     @torch.no_grad()
     def refresh_batchnorm(self, images: Tensor) -> None:
         """Update the encoder's BatchNorm running statistics from images [N, 7, h, w] (no
@@ -163,3 +170,8 @@ class PolicyNetwork(nn.Module):
         self.encoder.train()
         self.encode(images)
         self.train(mode)
+
+
+def make_optimizer(net: PolicyNetwork, lr: float, eps: float) -> torch.optim.Adam:
+    """Adam over every parameter (multi-tensor: one kernel per step for all of them)."""
+    return torch.optim.Adam(net.parameters(), lr=lr, eps=eps, foreach=True)

@@ -14,7 +14,9 @@ terminates at T, so nothing is bootstrapped past it. The environments' episode w
 seeded once, at the start of a run (a resumed run fast-forwards them past the episodes
 already trained on); each update seeds the action sampler and the minibatch order from
 (seed, rank, update). That is what makes a resumed run continue exactly as the
-uninterrupted one.
+uninterrupted one, on a machine whose policy encoder runs at the same precision: the
+checkpoint records it (``bf16`` or ``fp32``, :attr:`PolicyNetwork.precision`) and a resume
+at the other one is refused (``$EVAR_BF16`` chooses it).
 """
 
 from __future__ import annotations
@@ -39,10 +41,11 @@ from evar.agents.policy_net import (
     START_ACTION,
     PolicyConfig,
     PolicyNetwork,
+    make_optimizer,
     policy_inputs,
     pool_views,
 )
-from evar.agents.rewards import REWARDS, RecognitionReward
+from evar.agents.rewards import REWARDS, RecognitionReward, known_targets
 from evar.configfile import load_yaml_config
 from evar.distributed import rank_and_world
 from evar.errors import (
@@ -96,8 +99,8 @@ class PPOConfig:
             seeded by ``seed``) rolled out by the fixation heuristic for behaviour cloning.
         bc_epochs: passes of behaviour cloning over those episodes.
         bc_batch_episodes: episodes per behaviour-cloning minibatch.
-        bc_lr: behaviour cloning's Adam learning rate (PPO then starts a fresh Adam at
-            ``lr``).
+        bc_lr: behaviour cloning's Adam learning rate (its eps is ``adam_eps``; PPO then
+            starts a fresh Adam at ``lr``).
     """
 
     total_env_steps: int = 500_000
@@ -167,11 +170,6 @@ class PPOConfig:
     def steps_per_update(self) -> int:
         """Environment steps one rank collects per update."""
         return self.num_envs * self.episodes_per_rollout * (EPISODE_STEPS - 1)
-
-
-def make_optimizer(net: PolicyNetwork, lr: float, eps: float) -> torch.optim.Adam:
-    """Adam over every parameter (multi-tensor: one kernel per step for all of them)."""
-    return torch.optim.Adam(net.parameters(), lr=lr, eps=eps, foreach=True)
 
 
 def load_ppo_config(path: str | Path, **overrides: Any) -> PPOConfig:
@@ -252,7 +250,7 @@ def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed:
             obs, info = env.reset(seed=restart[0], options={"skip_episodes": restart[1]})
         else:
             obs, info = env.reset()
-        labels = np.asarray(info["target_category_index"])
+        labels = known_targets(info["target_category_index"])
         columns = slice(k * n, (k + 1) * n)
         belief_true[0, columns] = info["belief"][np.arange(n), labels]
         first = pool_views(obs["rgb"], policy)
@@ -363,8 +361,9 @@ def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: in
                 optimizer: torch.optim.Optimizer | None = None, half: bool = False,
                 init: dict[str, Any] | None = None) -> Path:
     """One ``.safetensors`` file: the network (``model.``), Adam's state (``optim.``) and
-    JSON metadata (config, recognizer sha256, versions, progress, history, and how the
-    policy was initialised: ``init``, e.g. the behaviour-cloning stage's record); atomic."""
+    JSON metadata (config, recognizer sha256, versions, progress, history, the encoder's
+    ``precision``, and how the policy was initialised: ``init``, e.g. the behaviour-cloning
+    stage's record); atomic."""
     tensors = {f"model.{k}": (v.half() if half and v.is_floating_point() else v).contiguous()
                for k, v in net.state_dict().items()}
     steps = {}
@@ -381,7 +380,7 @@ def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: in
                 "policy_config": json.dumps(asdict(net.config)),
                 "recognizer_sha256": recognizer_sha256, "update": str(update),
                 "env_steps": str(env_steps), "history": json.dumps(history),
-                "optimizer_steps": json.dumps(steps),
+                "optimizer_steps": json.dumps(steps), "precision": net.precision,
                 "init": json.dumps(init or {"kind": "none"}),
                 "versions": json.dumps({"evar": __version__, "torch": torch.__version__,
                                         "world": GENERATOR_VERSION})}
@@ -390,7 +389,7 @@ def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: in
 
 def read_policy(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
     """Tensors and decoded metadata of a policy checkpoint; one :class:`DataFileError` for a
-    file that is not one."""
+    file that is not one. ``precision`` is None in a file written before it was recorded."""
     path = Path(path)
     tensors, meta = read_safetensors(path, "policy checkpoint")
     try:
@@ -401,14 +400,17 @@ def read_policy(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, An
                             "versions", "init")}
         decoded.setdefault("init", {"kind": "none"})
         decoded |= {"update": int(meta["update"]), "env_steps": int(meta["env_steps"]),
-                    "recognizer_sha256": meta["recognizer_sha256"]}
+                    "recognizer_sha256": meta["recognizer_sha256"],
+                    "precision": meta.get("precision")}
     except Exception as error:  # any unreadable file is the user's input
         raise DataFileError(f"{path}: not an evar policy checkpoint ({error})") from None
     return tensors, decoded
 
 
 def load_policy(path: str | Path) -> tuple[PolicyNetwork, dict[str, Any]]:
-    """The network a policy checkpoint holds (fp32, eval mode) and its metadata."""
+    """The network a policy checkpoint holds (fp32 weights, eval mode) and its metadata. Its
+    encoder runs at this machine's precision (:func:`~evar.recognition.precision.default_bf16`,
+    as the recognizer's does), which may differ from the recorded ``meta["precision"]``."""
     tensors, meta = read_policy(path)
     try:
         net = PolicyNetwork(PolicyConfig(**meta["policy_config"]))
@@ -424,7 +426,9 @@ def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
              optimizer: torch.optim.Optimizer, recognizer_sha256: str, resume: bool
              ) -> tuple[int, int, list[dict[str, Any]], dict[str, Any] | None]:
     """(update, env steps, history, init record) of the run in ``out`` (zeros and None for
-    a new run), its network and Adam state loaded."""
+    a new run), its network and Adam state loaded. Refuses another config (except
+    ``total_env_steps``), another recognizer, or an encoder precision other than the
+    recorded one."""
     if not (out / LAST).exists():
         return 0, 0, [], None
     if not resume:
@@ -440,6 +444,12 @@ def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
     if meta["recognizer_sha256"] != recognizer_sha256:
         raise ConfigError(f"{out / LAST} was trained with another recognizer; resume needs "
                           "the same checkpoint contents")
+    saved_precision = meta["precision"]
+    if saved_precision not in (None, net.precision):
+        switch = "on" if saved_precision == "bf16" else "off"
+        raise ConfigError(f"{out / LAST} was trained with the policy encoder in "
+                          f"{saved_precision}, this process runs it in {net.precision}; resume "
+                          f"with EVAR_BF16={switch} to continue identically, or use a new --out")
     net.load_state_dict({k.removeprefix("model."): v for k, v in tensors.items()
                          if k.startswith("model.")})
     params = [p for group in optimizer.param_groups for p in group["params"]]
@@ -472,6 +482,7 @@ def validation(config: PPOConfig) -> Validate:
     from evar.world.episodes.records import load_episodes
 
     episodes = load_episodes(episodes_path(config.val_episodes))[:config.val_limit]
+    known_targets([episode.target_category_index for episode in episodes])
     predictor = Predictor(load_recognizer(config.recognizer)[0], compile=config.compile)
 
     def validate(net: PolicyNetwork) -> dict[str, Any]:

@@ -5,6 +5,9 @@
 the view shows another class and when the view shows nothing recognisable (high u).
 ``binary`` is 1 when step t's top class is the true one (the paper's "w/o u-aware reward"
 ablation).
+
+Both need the target's class: an open-set target (label ``UNKNOWN_CLASS``, -1, of split
+``test-open``) is refused by :func:`known_targets` rather than read as the last class.
 """
 
 from __future__ import annotations
@@ -14,18 +17,31 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from evar.errors import UnknownNameError
+from evar.errors import ConfigError, UnknownNameError
 from evar.recognition.inference import Predictor
+from evar.task import UNKNOWN_CLASS
 
 REWARDS: tuple[str, ...] = ("uncertainty", "binary")
 
 
+def known_targets(labels: Any) -> np.ndarray:
+    """``labels`` as int64, or one :class:`~evar.errors.ConfigError` where any is an open-set
+    target's (< 0), which indexing would silently read as the last class."""
+    labels = np.asarray(labels, np.int64)
+    if (labels < 0).any():
+        raise ConfigError(f"target class index {UNKNOWN_CLASS} (an open-set target): policy "
+                          "rewards and their validation need a known target class; test-open "
+                          "is for evaluation (evar eval), train on the training pool")
+    return labels
+
+
 def step_reward(belief: np.ndarray, labels: np.ndarray, kind: str) -> np.ndarray:
-    """Rewards float32[B] of opinions' beliefs [B, K] for the true classes ``labels`` [B]."""
+    """Rewards float32[B] of opinions' beliefs [B, K] for the true classes ``labels`` [B]
+    (known ones: see :func:`known_targets`)."""
     if kind not in REWARDS:
         raise UnknownNameError("reward", kind, REWARDS)
     belief = np.asarray(belief)
-    labels = np.asarray(labels, np.int64)
+    labels = known_targets(labels)
     if kind == "uncertainty":
         return belief[np.arange(len(labels)), labels].astype(np.float32)
     return (belief.argmax(axis=-1) == labels).astype(np.float32)

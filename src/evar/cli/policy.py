@@ -23,7 +23,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "frozen recognizer: 'uncertainty' gives r = b_y (the belief in the true class of "
             "each new view), 'binary' 1 when its top class is right. The budget is the "
             "config's total_env_steps. Checkpoints OUT/last.safetensors atomically every "
-            "checkpoint_every updates; --resume continues a killed run exactly. Logs to "
+            "checkpoint_every updates; --resume continues a killed run exactly (at the "
+            "policy encoder's recorded precision: bf16 or fp32, EVAR_BF16). Logs to "
             "OUT/tensorboard and validates on a fixed val subset into OUT/history.json. "
             "Under torchrun each process collects its own rollouts and gradients are "
             "averaged (DD-PPO)."),
@@ -34,7 +35,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                        help="override the config's reward")
     train.add_argument("--out", required=True, type=Path, help="run directory")
     train.add_argument("--resume", action="store_true",
-                       help="continue the run in OUT (same config, except total_env_steps)")
+                       help="continue the run in OUT (same config, except total_env_steps, "
+                            "and the same encoder precision)")
     train.add_argument("--total-env-steps", type=positive_int,
                        help="override the config's budget")
     train.add_argument(
