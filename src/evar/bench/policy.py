@@ -20,11 +20,10 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from evar.agents.policy_net import policy_inputs
+from evar.agents.policy_net import make_optimizer, policy_inputs
 from evar.agents.ppo import (
     PPOConfig,
     collect,
-    make_optimizer,
     make_training_env,
     ppo_update,
     walk_seeds,
