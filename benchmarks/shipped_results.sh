@@ -8,9 +8,10 @@
 #             side; the better at 3000 on val becomes runs/recognizer-evidential    ~1.5 h
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
+#   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
 #   eval      the full test split: fixation alone (timed), then every agent x 5 seeds
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
-#             parts of other checkpoints are discarded)                             ~45 min
+#             parts of other checkpoints are discarded), then the open-set split   ~55 min
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -19,7 +20,7 @@ EVAR=${EVAR:-.venv/bin/evar}
 PYTHON=${PYTHON:-.venv/bin/python}
 LOSSES=(default edl-no-kl edl-zero-evidence redl)  # configs/recognizer/*.yaml
 stages=("$@")
-[ ${#stages[@]} -gt 0 ] || stages=(export bench eval report)
+[ ${#stages[@]} -gt 0 ] || stages=(export bench calibrate eval report)
 
 for stage in "${stages[@]}"; do
   echo "== $stage =="
@@ -66,17 +67,26 @@ for stage in "${stages[@]}"; do
     bench)
       $EVAR bench recognizer --profiles default --compile on \
         --json benchmarks/results/recognizer.json ;;
+    calibrate)
+      for name in evidential softmax; do
+        $EVAR fusion calibrate --episodes val --agent fixation --recognizer $name
+      done ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-full.json \
         --discard-stale-parts
       time $EVAR eval --episodes data/episodes/test.json.gz \
         --agents single-view,random,fixation --recognizer evidential,softmax \
-        --seeds 0,1,2,3,4 --workers 2 --json docs/results/test-full.json ;;
+        --seeds 0,1,2,3,4 --workers 2 --json docs/results/test-full.json
+      $EVAR eval --episodes test-open --agents single-view,random,fixation \
+        --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json ;;
     report)
       $EVAR report docs/results/test-full.json --out docs/results/test-full-report \
+        --filmstrips 1
+      $EVAR report docs/results/test-open.json --out docs/results/test-open-report \
         --filmstrips 1 ;;
     *)
-      echo "unknown stage $stage (train, continue, export, bench, eval, report)" >&2; exit 2 ;;
+      echo "unknown stage $stage (train, continue, export, bench, calibrate, eval, report)" >&2
+      exit 2 ;;
   esac
 done
