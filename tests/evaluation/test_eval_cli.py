@@ -220,6 +220,15 @@ def test_results_are_strict_json_and_report_refuses_bad_rows(tiny, tmp_path, cap
     ids.write_text(json.dumps([rows[0] | {"episode_ids": ["nowhere-1"]}]))
     assert main(["report", str(ids), "--out", str(tmp_path / "r3")]) == 2
     assert "lacks 1 of the evaluated episodes" in capsys.readouterr().err
+    # records gone (e.g. results copied without their parts): filmstrips cannot be made, and
+    # nothing of the existing report is replaced before that is known
+    gone = tmp_path / "gone.json"
+    gone.write_text(json.dumps([rows[0] | {"records_files": [str(tmp_path / "none.npz")]}]))
+    (report / "tables.md").write_text("an earlier report")
+    assert main(["report", str(gone), "--out", str(report)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--filmstrips 0" in err
+    assert (report / "tables.md").read_text() == "an earlier report"
 
 
 def test_output_failures_are_one_line(tiny, tmp_path, capsys, monkeypatch):

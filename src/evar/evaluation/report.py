@@ -64,8 +64,8 @@ def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
         meta = read_checkpoint(row["checkpoint"])[1]
         records = Records.concatenate([Records.load(Path(p)) for p in row["records_files"]])
     except DataFileError as error:
-        raise DataFileError(f"filmstrips need the evaluation's inputs and records: {error}"
-                            ) from None
+        raise DataFileError(f"filmstrips need the evaluation's inputs and records: {error} "
+                            "(--filmstrips 0 reports without them)") from None
     missing = [i for i in row["episode_ids"] if i not in episodes]
     if missing:
         raise DataFileError(f"{row['episodes_file']} lacks {len(missing)} of the evaluated "
@@ -91,11 +91,15 @@ def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
 
 def build_report(rows: Sequence[dict[str, Any]], out: Path, *, filmstrips_per_level: int = 2
                  ) -> list[Path]:
-    """Write tables.md, the figures, filmstrips and index.html under ``out``."""
+    """Write tables.md, the figures, filmstrips and index.html under ``out``.
+
+    The filmstrips come first: when their inputs (episodes, checkpoint, records) are missing
+    the error is raised before anything in ``out`` is replaced.
+    """
+    strips = _filmstrips(rows, out, filmstrips_per_level)
     written = [atomic_write_bytes(out / "tables.md", report_markdown(rows).encode())]
     figures = write_figures(rows, out)
     written += figures
-    strips = _filmstrips(rows, out, filmstrips_per_level)
     fusion_agent = fusion_table_agent(rows)
     tables = [
         ("Table 1: recognition by difficulty",
