@@ -1,17 +1,17 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
 # benchmark table, in order. Stages (default: all but train and continue):
-#   train     collect the frames; on one core the softmax recognizer to its 3000 iterations,
-#             on the other the four EDL losses to 800 iterations each (equal budget, same
-#             frames and seed), one after another; resumable: rerun to continue    ~2 h
-#   continue  the two best losses by val top-1 at 800 continue to 3000 iterations side by
-#             side; the better at 3000 on val becomes runs/recognizer-evidential    ~1.5 h
+#   train     collect the frames (~9 min); on one core the softmax recognizer to its 1200
+#             iterations, on the other the four EDL losses to 300 iterations each (equal
+#             budget, same frames and seed), one after another; resumable           ~45 min
+#   continue  the two best losses by val top-1 at 300 continue to 1200 iterations side by
+#             side; the better at 1200 on val becomes runs/recognizer-evidential    ~35 min
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
-#   eval      the full test split: fixation alone (timed), then every agent x 5 seeds
+#   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
-#             parts of other checkpoints are discarded), then the open-set split   ~55 min
+#             parts of other checkpoints are discarded), then the open-set split   ~45 min
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -31,10 +31,10 @@ for stage in "${stages[@]}"; do
         --out runs/recognizer-softmax --resume > runs/train-softmax.log 2>&1 &
       (for loss in "${LOSSES[@]}"; do
          OMP_NUM_THREADS=1 $EVAR recognizer train --config configs/recognizer/$loss.yaml \
-           --out runs/compare-$loss --iterations 800 --resume
+           --out runs/compare-$loss --iterations 300 --resume
        done) > runs/compare-losses.log 2>&1 &
       wait
-      $PYTHON benchmarks/loss_comparison.py --at 800 --json docs/results/loss-comparison.json \
+      $PYTHON benchmarks/loss_comparison.py --at 300 --json docs/results/loss-comparison.json \
         "${LOSSES[@]/#/runs/compare-}" ;;
     continue)
       best=$($PYTHON -c "import json; print(' '.join(json.load(open(
@@ -46,12 +46,12 @@ for stage in "${stages[@]}"; do
       wait
       finals=(runs/recognizer-softmax)
       for run in $best; do finals+=("runs/$run"); done
-      $PYTHON benchmarks/loss_comparison.py --at 3000 --json docs/results/loss-comparison-3000.json \
+      $PYTHON benchmarks/loss_comparison.py --at 1200 --json docs/results/loss-comparison-1200.json \
         "${finals[@]}"
       winner=$($PYTHON -c "import json; print(json.load(open(
-        'docs/results/loss-comparison-3000.json'))['best_two'][0])")
+        'docs/results/loss-comparison-1200.json'))['best_two'][0])")
       [ "$winner" != recognizer-softmax ] || winner=$($PYTHON -c "import json; print(json.load(
-        open('docs/results/loss-comparison-3000.json'))['best_two'][1])")
+        open('docs/results/loss-comparison-1200.json'))['best_two'][1])")
       if [ -e runs/recognizer-evidential ] && [ ! -L runs/recognizer-evidential ]; then
         echo "runs/recognizer-evidential is a directory of an earlier run: move it aside" >&2
         exit 1
@@ -77,7 +77,7 @@ for stage in "${stages[@]}"; do
         --discard-stale-parts
       time $EVAR eval --episodes data/episodes/test.json.gz \
         --agents single-view,random,fixation --recognizer evidential,softmax \
-        --seeds 0,1,2,3,4 --workers 2 --json docs/results/test-full.json
+        --seeds 0,1,2 --workers 2 --json docs/results/test-full.json
       $EVAR eval --episodes test-open --agents single-view,random,fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json ;;
     report)

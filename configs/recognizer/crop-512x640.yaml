@@ -18,7 +18,7 @@ weight_decay: 0.0005
 lr_step: 5000           # StepLR 5000 / 0.9 as the paper
 lr_gamma: 0.9
 kl_annealing_steps: 20000 # as default.yaml
-eval_every: 400         # the loss comparison reads val top-1 at 800
+eval_every: 400
 checkpoint_every: 250
 channels_last: true
 bf16: true

@@ -7,7 +7,9 @@ val_episodes: data/episodes/val.json.gz
 backbone: resnet18
 head: softmax
 input: full
-iterations: 3000        # the budget in optimiser steps (about 110 min on one core of an AMX Xeon)
+iterations: 1200        # the budget in optimiser steps (~45 min on one core of an AMX Xeon; sized so that
+                        # frames, the loss comparison, both recognizers and the evaluation fit one
+                        # 3-hour session on 2 cores)
 batch_size: 30          # the paper's
 lr: 0.005               # the paper's SGD
 momentum: 0.9
@@ -15,7 +17,7 @@ weight_decay: 0.0005
 lr_step: 5000           # StepLR 5000 / 0.9 as the paper
 lr_gamma: 0.9
 kl_annealing_steps: 4000  # unused by the softmax head (cross-entropy)
-eval_every: 400         # the loss comparison reads val top-1 at 800
+eval_every: 300         # the loss comparison reads val top-1 at 300
 checkpoint_every: 250
 channels_last: true
 bf16: true
