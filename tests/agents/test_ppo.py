@@ -151,6 +151,11 @@ def test_training_resumes_identically_after_a_kill(tiny_run, monkeypatch):
     b, meta_b = read_policy(killed / "last.safetensors")
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)  # Adam's too
     assert meta_a["history"] == meta_b["history"] and meta_b["env_steps"] == 54
+    # one [env steps, mean episode return] per update, kept across the kill; b_y is in [0, 1]
+    # and an episode has T - 1 = 9 rewarded steps
+    assert meta_a["returns"] == meta_b["returns"] == result["returns"]
+    assert [steps for steps, _ in meta_a["returns"]] == [18, 36, 54]
+    assert all(0 <= ret <= 9 for _, ret in meta_a["returns"])
     assert meta_a["precision"] == PolicyNetwork(config.policy_config()).precision
     import dataclasses
 
@@ -253,3 +258,22 @@ def test_two_ranks_end_identical(tiny_run, tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     meta = read_policy(tmp_path / "run" / "last.safetensors")[1]
     assert meta["update"] == 2 and meta["env_steps"] == 72  # 2 ranks x 2 envs x 9 steps x 2
+
+
+def test_curves_plots_runs_and_prints_their_last_validation(tiny_run, tmp_path, capsys):
+    from evar.cli.main import main
+
+    root, config = tiny_run
+    full = root / "full"
+    if not (full / "last.safetensors").exists():
+        train_policy(config, full, validate=validation(config), progress=False)
+    png = tmp_path / "curves.png"
+    assert main(["policy", "curves", str(full), str(full / "last.safetensors"),
+                 "--out", str(png)]) == 0
+    assert png.read_bytes().startswith(b"\x89PNG")
+    top1 = read_policy(full / "last.safetensors")[1]["history"][-1]["top1"]
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| full")]
+    assert len(rows) == 1 and f"| 54 | none | {top1:.1f} |" in rows[0]
+    assert main(["policy", "curves", str(tmp_path / "nothing"), "--out", str(png)]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nothing" in err[0]

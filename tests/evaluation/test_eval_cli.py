@@ -285,3 +285,36 @@ def test_an_empty_episodes_file_is_refused(tiny, tmp_path, capsys):
                  "--json", str(tmp_path / "e.json")])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "no episodes" in err
+
+
+def test_report_draws_the_learned_agents_curves(tiny, tmp_path, capsys):
+    """A row of a learned agent brings its policy's learning curves; a row whose policy
+    checkpoint is gone is refused before the existing report is touched."""
+    import torch
+
+    from evar.agents.policy_net import PolicyNetwork
+    from evar.agents.ppo import PPOConfig, save_policy
+
+    _root, checkpoint, episodes = tiny
+    torch.manual_seed(0)
+    config = PPOConfig(height=64, width=80, policy_height=16, policy_width=16, hidden=8,
+                       channels=4)
+    policy = save_policy(tmp_path / "policy.safetensors",
+                         PolicyNetwork(config.policy_config()).eval(), config=config,
+                         update=2, env_steps=36, recognizer_sha256="",
+                         history=[{"update": 2, "env_steps": 36, "top1": 25.0}],
+                         returns=[[18, 1.5], [36, 2.0]])
+    results = tmp_path / "ours.json"
+    assert main(["eval", "--episodes", str(episodes), "--agents", "ours", "--fusions", "ds",
+                 "--recognizer-checkpoint", str(checkpoint), "--policy-checkpoint",
+                 f"ours={policy}", "--json", str(results)]) == 0
+    report = tmp_path / "report"
+    assert main(["report", str(results), "--out", str(report), "--filmstrips", "0"]) == 0
+    assert (report / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
+    assert "learning_curves.png" in (report / "index.html").read_text()
+    policy.unlink()
+    (report / "tables.md").write_text("an earlier report")
+    capsys.readouterr()
+    assert main(["report", str(results), "--out", str(report), "--filmstrips", "0"]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    assert (report / "tables.md").read_text() == "an earlier report"

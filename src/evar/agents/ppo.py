@@ -359,11 +359,13 @@ def _average_buffers(net: torch.nn.Module, world: int) -> None:
 def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: int,
                 env_steps: int, history: list[dict[str, Any]], recognizer_sha256: str,
                 optimizer: torch.optim.Optimizer | None = None, half: bool = False,
-                init: dict[str, Any] | None = None) -> Path:
+                init: dict[str, Any] | None = None,
+                returns: list[list[float]] | None = None) -> Path:
     """One ``.safetensors`` file: the network (``model.``), Adam's state (``optim.``) and
-    JSON metadata (config, recognizer sha256, versions, progress, history, the encoder's
-    ``precision``, and how the policy was initialised: ``init``, e.g. the behaviour-cloning
-    stage's record); atomic."""
+    JSON metadata (config, recognizer sha256, versions, progress, the val history,
+    ``returns``: ``[env steps, mean episode return]`` of every update's rollouts so far, the
+    encoder's ``precision``, and how the policy was initialised: ``init``, e.g. the
+    behaviour-cloning stage's record); atomic."""
     tensors = {f"model.{k}": (v.half() if half and v.is_floating_point() else v).contiguous()
                for k, v in net.state_dict().items()}
     steps = {}
@@ -380,6 +382,7 @@ def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: in
                 "policy_config": json.dumps(asdict(net.config)),
                 "recognizer_sha256": recognizer_sha256, "update": str(update),
                 "env_steps": str(env_steps), "history": json.dumps(history),
+                "returns": json.dumps(returns or []),
                 "optimizer_steps": json.dumps(steps), "precision": net.precision,
                 "init": json.dumps(init or {"kind": "none"}),
                 "versions": json.dumps({"evar": __version__, "torch": torch.__version__,
@@ -397,8 +400,9 @@ def read_policy(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, An
             raise ValueError(f"format {meta.get('format')!r}")
         decoded = {k: json.loads(v) for k, v in meta.items()
                    if k in ("config", "policy_config", "history", "optimizer_steps",
-                            "versions", "init")}
+                            "versions", "init", "returns")}
         decoded.setdefault("init", {"kind": "none"})
+        decoded.setdefault("returns", [])
         decoded |= {"update": int(meta["update"]), "env_steps": int(meta["env_steps"]),
                     "recognizer_sha256": meta["recognizer_sha256"],
                     "precision": meta.get("precision")}
@@ -424,13 +428,14 @@ def load_policy(path: str | Path) -> tuple[PolicyNetwork, dict[str, Any]]:
 
 def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
              optimizer: torch.optim.Optimizer, recognizer_sha256: str, resume: bool
-             ) -> tuple[int, int, list[dict[str, Any]], dict[str, Any] | None]:
-    """(update, env steps, history, init record) of the run in ``out`` (zeros and None for
-    a new run), its network and Adam state loaded. Refuses another config (except
+             ) -> tuple[int, int, list[dict[str, Any]], list[list[float]],
+                        dict[str, Any] | None]:
+    """(update, env steps, history, returns, init record) of the run in ``out`` (zeros,
+    empty lists and None for a new run), its network and Adam state loaded. Refuses another config (except
     ``total_env_steps``), another recognizer, or an encoder precision other than the
     recorded one."""
     if not (out / LAST).exists():
-        return 0, 0, [], None
+        return 0, 0, [], [], None
     if not resume:
         raise ConfigError(f"{out} already holds a run; pass --resume or use a new --out")
     tensors, meta = read_policy(out / LAST)
@@ -459,7 +464,8 @@ def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
                 "step": torch.tensor(meta["optimizer_steps"][str(i)]),
                 "exp_avg": tensors[f"optim.{i}.exp_avg"].clone(),
                 "exp_avg_sq": tensors[f"optim.{i}.exp_avg_sq"].clone()}
-    return meta["update"], meta["env_steps"], list(meta["history"]), meta["init"]
+    return (meta["update"], meta["env_steps"], list(meta["history"]), list(meta["returns"]),
+            meta["init"])
 
 
 # -- the run ----------------------------------------------------------------------------------
@@ -567,7 +573,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     parameters), checkpointed with its record before PPO's first update, so a resumed run
     never repeats it.
 
-    Returns the updates, env steps, history and init record of the run.
+    Returns the updates, env steps, val history, returns (rank 0's rollouts: env steps and
+    mean episode return per update) and init record of the run.
     """
     if init not in INITS:
         raise ConfigError(f"init must be one of {', '.join(INITS)}, got {init!r}")
@@ -580,8 +587,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
         else ""
     net = PolicyNetwork(config.policy_config())
     optimizer = make_optimizer(net, config.lr, config.adam_eps)
-    update, env_steps, history, record = _restore(out, config, net, optimizer,
-                                                  recognizer_sha256, resume)
+    update, env_steps, history, returns, record = _restore(out, config, net, optimizer,
+                                                           recognizer_sha256, resume)
     record = _initialise(init, record, out, config, net, optimizer, recognizer_sha256,
                          rank == 0, progress)
     if world > 1:  # every rank starts from rank 0's parameters
@@ -605,6 +612,7 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
             stats = ppo_update(net, optimizer, rollout, config, seed, world)
             update += 1
             env_steps += per_update
+            returns.append([env_steps, float(rollout.rewards.sum(0).mean())])
             bar.update(per_update)
             if rank == 0 and writer is not None:
                 rate = (env_steps - first_steps) / max(time.perf_counter() - began, 1e-9)
@@ -622,7 +630,7 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
                     save_policy(out / LAST, net, config=config, update=update,
                                 env_steps=env_steps, history=history,
                                 recognizer_sha256=recognizer_sha256, optimizer=optimizer,
-                                init=record)
+                                init=record, returns=returns)
     finally:
         bar.close()
         env.close()
@@ -630,7 +638,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
             writer.close()
     if world > 1:
         _check_ranks_agree(net)
-    return {"updates": update, "env_steps": env_steps, "history": history, "init": record}
+    return {"updates": update, "env_steps": env_steps, "history": history, "returns": returns,
+            "init": record}
 
 
 def _check_ranks_agree(net: PolicyNetwork) -> None:

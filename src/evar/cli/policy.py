@@ -1,4 +1,5 @@
-"""``evar policy train``: train the paper's agent with PPO on a frozen recognizer's reward."""
+"""``evar policy train|curves``: train the paper's agent with PPO on a frozen recognizer's
+reward, and plot runs' learning curves."""
 
 from __future__ import annotations
 
@@ -47,6 +48,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
              "actions; a few minutes at the default config), checkpoint that with its "
              "record, then continue with PPO. A resumed run never repeats it")
     train.set_defaults(func=run_train)
+    curves = actions.add_parser(
+        "curves", help="plot and tabulate the learning curves of policy runs",
+        description=(
+            "Read each run's checkpoint (a run directory's last.safetensors, or a policy "
+            ".safetensors file), plot the mean training return and val top-1 against env "
+            "steps into one PNG, and print each run's last validation."))
+    curves.add_argument("runs", nargs="+", type=Path, metavar="RUN",
+                        help="run directory or policy checkpoint; its name labels the line")
+    curves.add_argument("--out", required=True, type=Path, help="PNG to write")
+    curves.set_defaults(func=run_curves)
 
 
 def run_train(args: argparse.Namespace) -> int:
@@ -62,4 +73,26 @@ def run_train(args: argparse.Namespace) -> int:
         print(f"{result['env_steps']} env steps in {result['updates']} updates; val top-1 "
               f"{last.get('top1', float('nan')):.1f} %; checkpoint "
               f"{args.out / 'last.safetensors'}")
+    return 0
+
+
+def run_curves(args: argparse.Namespace) -> int:
+    """Plot the learning curves of several runs and print their last validations."""
+    from evar.agents.ppo import LAST, read_policy
+    from evar.evaluation.figures import learning_curves
+
+    runs = []
+    for run in args.runs:
+        path = run / LAST if run.is_dir() else run
+        runs.append((run.name if run.is_dir() else run.stem, read_policy(path)[1]))
+    learning_curves(runs, args.out)
+    print("| run | env steps | init | val top-1 (last) | first view | b_y at T |\n"
+          "|---|---|---|---|---|---|")
+    for label, meta in runs:
+        last = meta["history"][-1] if meta["history"] else {}
+        cells = [f"{last[key]:{spec}}" if key in last else "-" for key, spec in
+                 (("top1", ".1f"), ("top1_first_view", ".1f"), ("b_y_final", ".3f"))]
+        print(f"| {label} | {meta['env_steps']} | {meta['init']['kind']} | "
+              + " | ".join(cells) + " |")
+    print(f"wrote {args.out}")
     return 0

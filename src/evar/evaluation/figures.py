@@ -118,16 +118,54 @@ def distance_and_actions(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     return _save(fig, path)
 
 
-def write_figures(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
+def learning_curves(runs: Sequence[tuple[str, dict[str, Any]]], path: Path) -> Path:
+    """PPO learning curves, one line per (label, policy-checkpoint metadata): the mean
+    episode return of the training rollouts (a moving average over ~2 % of the updates)
+    and val top-1 of the fused answer, against env steps."""
+    plt = _pyplot()
+    fig, (returns_ax, top1_ax) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for label, meta in runs:
+        if meta["returns"]:
+            steps, values = np.array(meta["returns"], dtype=float).T
+            window = max(1, len(values) // 50)
+            smooth = np.convolve(values, np.ones(window) / window, mode="valid")
+            returns_ax.plot(steps[window - 1:], smooth, label=label)
+        if meta["history"]:
+            top1_ax.plot([h["env_steps"] for h in meta["history"]],
+                         [h["top1"] for h in meta["history"]], marker="o", label=label)
+    returns_ax.set_ylabel("training return (mean per episode)")
+    top1_ax.set_ylabel("val top-1 (%), ds fusion at T")
+    for ax in (returns_ax, top1_ax):
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def policy_runs(rows: Sequence[dict[str, Any]]) -> list[tuple[str, dict[str, Any]]]:
+    """(agent, checkpoint metadata) of each learned agent's policy checkpoint in ``rows``,
+    once per agent."""
+    from evar.agents.ppo import read_policy
+
+    checkpoints = {r["agent"]: r["policy_checkpoint"] for r in rows
+                   if r.get("policy_checkpoint")}
+    return [(agent, read_policy(path)[1]) for agent, path in checkpoints.items()]
+
+
+def write_figures(rows: Sequence[dict[str, Any]], out: Path,
+                  runs: Sequence[tuple[str, dict[str, Any]]] = ()) -> list[Path]:
     """Every figure under ``out``; per-agent figures use the last ``ds`` row of the
-    :func:`~evar.evaluation.tables.primary_rows` recognizer."""
+    :func:`~evar.evaluation.tables.primary_rows` recognizer; ``runs`` (see
+    :func:`policy_runs`) adds the learning curves."""
     primary = primary_rows(rows)
     ds_rows = [r for r in primary if r["fusion"] == "ds"]
     if not ds_rows:
         return []
     main_row = ds_rows[-1]
+    curves = [learning_curves(runs, out / "learning_curves.png")] if runs else []
     return [success_by_step(rows, out / "success_by_step.png"),
             uncertainty_by_difficulty(main_row, out / "uncertainty_by_difficulty.png"),
             uncertainty_by_step(main_row, out / "uncertainty_by_step.png"),
             success_by_category(main_row, out / "success_by_category.png"),
-            distance_and_actions(primary, out / "distance_and_actions.png")]
+            distance_and_actions(primary, out / "distance_and_actions.png"), *curves]

@@ -8,7 +8,7 @@ from typing import Any
 
 from evar.agents.base import make_agent
 from evar.errors import DataFileError
-from evar.evaluation.figures import write_figures
+from evar.evaluation.figures import policy_runs, write_figures
 from evar.evaluation.filmstrip import replay, safe_name, write_filmstrip
 from evar.evaluation.html import write_report
 from evar.evaluation.rollout import Records
@@ -42,6 +42,8 @@ FIGURE_CAPTIONS = {
                                "(supplementary Fig. 3).",
     "distance_and_actions.png": "Mean distance to the target and the share of each action by "
                                 "step (supplementary Figs. 4-5).",
+    "learning_curves.png": "PPO learning curves of the learned agents' policies: training "
+                           "return and val top-1 against env steps.",
 }
 
 
@@ -93,12 +95,14 @@ def build_report(rows: Sequence[dict[str, Any]], out: Path, *, filmstrips_per_le
                  ) -> list[Path]:
     """Write tables.md, the figures, filmstrips and index.html under ``out``.
 
-    The filmstrips come first: when their inputs (episodes, checkpoint, records) are missing
-    the error is raised before anything in ``out`` is replaced.
+    The filmstrips and the learned agents' policy checkpoints (their learning curves) come
+    first: when an input (episodes, checkpoints, records) is missing the error is raised
+    before anything in ``out`` is replaced.
     """
     strips = _filmstrips(rows, out, filmstrips_per_level)
+    runs = policy_runs(rows)
     written = [atomic_write_bytes(out / "tables.md", report_markdown(rows).encode())]
-    figures = write_figures(rows, out)
+    figures = write_figures(rows, out, runs)
     written += figures
     fusion_agent = fusion_table_agent(rows)
     tables = [
