@@ -431,9 +431,9 @@ def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
              ) -> tuple[int, int, list[dict[str, Any]], list[list[float]],
                         dict[str, Any] | None]:
     """(update, env steps, history, returns, init record) of the run in ``out`` (zeros,
-    empty lists and None for a new run), its network and Adam state loaded. Refuses another config (except
-    ``total_env_steps``), another recognizer, or an encoder precision other than the
-    recorded one."""
+    empty lists and None for a new run), its network and Adam state loaded. Refuses another
+    config (except ``total_env_steps``), another recognizer, or an encoder precision other
+    than the recorded one."""
     if not (out / LAST).exists():
         return 0, 0, [], [], None
     if not resume:
