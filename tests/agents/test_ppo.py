@@ -277,3 +277,43 @@ def test_curves_plots_runs_and_prints_their_last_validation(tiny_run, tmp_path, 
     assert main(["policy", "curves", str(tmp_path / "nothing"), "--out", str(png)]) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "nothing" in err[0]
+
+
+def test_export_keeps_the_policy_and_its_record_without_adam(tiny_run, tmp_path, capsys):
+    from evar.agents.ppo import load_policy
+    from evar.cli.main import main
+
+    root, config = tiny_run
+    full = root / "full"
+    if not (full / "last.safetensors").exists():
+        train_policy(config, full, validate=validation(config), progress=False)
+    source, meta = read_policy(full / "last.safetensors")
+    half, exact = tmp_path / "half.safetensors", tmp_path / "fp32.safetensors"
+    assert main(["policy", "export", "--checkpoint", str(full / "last.safetensors"),
+                 "--out", str(half)]) == 0
+    assert main(["policy", "export", "--checkpoint", str(full / "last.safetensors"),
+                 "--out", str(exact), "--fp32"]) == 0
+    for path in (half, exact):
+        tensors, exported = read_policy(path)
+        assert not any(k.startswith("optim.") for k in tensors)
+        assert {k: exported[k] for k in ("config", "history", "returns", "init", "update",
+                                         "env_steps", "recognizer_sha256", "precision")} \
+            == {k: meta[k] for k in ("config", "history", "returns", "init", "update",
+                                     "env_steps", "recognizer_sha256", "precision")}
+    weights = {k: v for k, v in source.items() if k.startswith("model.")}
+    exact_tensors = read_policy(exact)[0]
+    assert all(torch.equal(exact_tensors[k], v) for k, v in weights.items())
+    half_tensors = read_policy(half)[0]
+    assert all(half_tensors[k].dtype == torch.float16 for k, v in weights.items()
+               if v.is_floating_point())
+    assert half.stat().st_size < exact.stat().st_size
+    net = load_policy(half)[0]  # loads back as fp32 weights within fp16 rounding
+    for name, value in net.state_dict().items():
+        expected = weights[f"model.{name}"]
+        torch.testing.assert_close(value, expected.float() if value.is_floating_point()
+                                   else expected, atol=1e-2, rtol=1e-3)
+    capsys.readouterr()
+    assert main(["policy", "export", "--checkpoint", str(tmp_path / "none.safetensors"),
+                 "--out", str(tmp_path / "x.safetensors")]) != 0
+    assert capsys.readouterr().err.count("\n") == 1
+    assert not (tmp_path / "x.safetensors").exists()

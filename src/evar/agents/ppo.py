@@ -426,6 +426,20 @@ def load_policy(path: str | Path) -> tuple[PolicyNetwork, dict[str, Any]]:
     return net.eval(), meta
 
 
+def export_policy(source: str | Path, out: str | Path, *, half: bool = True) -> Path:
+    """A shippable copy of a policy checkpoint: the network (fp16 unless ``half`` is false)
+    and every piece of metadata (config, recognizer sha256, progress, history, returns, init,
+    precision), without Adam's state; atomic."""
+    net, meta = load_policy(source)
+    config = PPOConfig(**meta["config"])
+    if meta["precision"] is not None:  # the training precision, not this machine's
+        net.bf16 = meta["precision"] == "bf16"
+    return save_policy(Path(out), net, config=config, update=meta["update"],
+                       env_steps=meta["env_steps"], history=meta["history"],
+                       recognizer_sha256=meta["recognizer_sha256"], half=half,
+                       init=meta["init"], returns=meta["returns"])
+
+
 def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
              optimizer: torch.optim.Optimizer, recognizer_sha256: str, resume: bool
              ) -> tuple[int, int, list[dict[str, Any]], list[list[float]],

@@ -1,5 +1,5 @@
-"""``evar policy train|curves``: train the paper's agent with PPO on a frozen recognizer's
-reward, and plot runs' learning curves."""
+"""``evar policy train|curves|export``: train the paper's agent with PPO on a frozen
+recognizer's reward, plot runs' learning curves, and export a policy for shipping."""
 
 from __future__ import annotations
 
@@ -58,6 +58,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="run directory or policy checkpoint; its name labels the line")
     curves.add_argument("--out", required=True, type=Path, help="PNG to write")
     curves.set_defaults(func=run_curves)
+    export = actions.add_parser(
+        "export", help="write a shippable policy checkpoint (no optimiser state, fp16)",
+        description=(
+            "Copy a training checkpoint's network and metadata (config, recognizer sha256, "
+            "progress, history, returns, init) without Adam's state, as fp16 unless --fp32; "
+            "`evar eval --agents ours --policy-checkpoint ours=OUT` evaluates it."))
+    export.add_argument("--checkpoint", required=True, type=Path,
+                        help="training checkpoint (a run's last.safetensors)")
+    export.add_argument("--out", required=True, type=Path, help="output .safetensors")
+    export.add_argument("--fp32", action="store_true", help="keep fp32 weights")
+    export.set_defaults(func=run_export)
 
 
 def run_train(args: argparse.Namespace) -> int:
@@ -95,4 +106,14 @@ def run_curves(args: argparse.Namespace) -> int:
         print(f"| {label} | {meta['env_steps']} | {meta['init']['kind']} | "
               + " | ".join(cells) + " |")
     print(f"wrote {args.out}")
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    """Export a policy checkpoint for shipping."""
+    from evar.agents.ppo import export_policy
+
+    path = export_policy(args.checkpoint, args.out, half=not args.fp32)
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB, "
+          f"{'fp32' if args.fp32 else 'fp16'})")
     return 0
