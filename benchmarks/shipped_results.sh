@@ -5,7 +5,8 @@
 #             iterations, on the other the four EDL losses to 300 iterations each (equal
 #             budget, same frames and seed), one after another; resumable           ~45 min
 #   continue  the two best losses by val top-1 at 300 continue to 1200 iterations side by
-#             side; the better at 1200 on val becomes runs/recognizer-evidential    ~35 min
+#             side; the better at 1200 on val becomes runs/recognizer-evidential; the
+#             runs' validation histories are copied to docs/results/history-*.json  ~35 min
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
@@ -56,7 +57,10 @@ for stage in "${stages[@]}"; do
         echo "runs/recognizer-evidential is a directory of an earlier run: move it aside" >&2
         exit 1
       fi
-      ln -sfn "$winner" runs/recognizer-evidential ;;
+      ln -sfn "$winner" runs/recognizer-evidential
+      for run in recognizer-softmax "${LOSSES[@]/#/compare-}"; do  # the curves RESULTS.md quotes
+        cp runs/$run/history.json docs/results/history-$run.json
+      done ;;
     export)
       for name in evidential softmax; do
         $EVAR recognizer export --checkpoint runs/recognizer-$name/last.safetensors \

@@ -31,8 +31,10 @@ from evar.world.episodes.records import load_episodes
 
 FORMAT = "evar-fusion-calibration-1"
 RULE = "ds_discount"
-W_GRID: tuple[float, ...] = tuple(round(0.05 * i, 2) for i in range(1, 21))
-"""The discount factors tried: 0.05, 0.10, ..., 1.0."""
+W_GRID: tuple[float, ...] = tuple(float(f"{10 ** ((i - 30) / 10):.3g}") for i in range(31))
+"""The discount factors tried: 31 log-spaced values from 0.001 to 1 (ten per decade), since a
+recognizer trained without the KL term gives evidence hundreds of times larger than one
+trained with it, and the best factor scales with it."""
 CHUNK = 30
 TEST_SPLITS = ("test", "test-open")
 
