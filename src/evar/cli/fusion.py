@@ -59,7 +59,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     result = calibrate(episodes_path(args.episodes), args.agent, checkpoint, limit=args.limit,
                        seed=args.seed, compile=mode)
     atomic_write_json(out, result)
-    print(f"w = {result['params']['w']:.2f}: ECE {min(result['ece_by_w']):.4f} "
+    print(f"w = {result['params']['w']:.3g}: ECE {min(result['ece_by_w']):.4f} "
           f"(ds, w = 1: {result['ece_ds']:.4f}) on {result['episodes_evaluated']} "
           f"{args.agent} rollouts")
     print(f"wrote {out}")
