@@ -12,7 +12,8 @@
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
-#             parts of other checkpoints are discarded), then the open-set split   ~45 min
+#             parts of other checkpoints are discarded), then the open-set split with
+#             single-view and fixation                                        ~50 min
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -82,7 +83,7 @@ for stage in "${stages[@]}"; do
       time $EVAR eval --episodes data/episodes/test.json.gz \
         --agents single-view,random,fixation --recognizer evidential,softmax \
         --seeds 0,1,2 --workers 2 --json docs/results/test-full.json
-      $EVAR eval --episodes test-open --agents single-view,random,fixation \
+      $EVAR eval --episodes test-open --agents single-view,fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json ;;
     report)
       $EVAR report docs/results/test-full.json --out docs/results/test-full-report \

@@ -1,5 +1,7 @@
-# The CPU default, chosen by measurement (docs/RESULTS.md): ResNet-18 from scratch on the whole
-# 256x320 frame (the paper's layout at a CPU resolution), evidential head.
+# The CPU profile, chosen by measurement (docs/RESULTS.md): ResNet-18 from scratch on the whole
+# 256x320 frame (the paper's layout at a CPU resolution), evidential head with the paper's
+# loss. The shipped evidential recognizer drops its KL term (edl-no-kl.yaml), which the loss
+# comparison chose on val.
 # evar recognizer train --config configs/recognizer/default.yaml --out runs/recognizer-evidential
 data: runs/frames-256x320
 val_episodes: data/episodes/val.json.gz

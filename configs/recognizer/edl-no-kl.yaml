@@ -1,6 +1,6 @@
 # default.yaml without the KL term (kl_weight 0): the log-form EDL fit alone. One of the
 # "prudent uncertainty" loss variants, compared with default.yaml at equal iterations.
-# evar recognizer train --config configs/recognizer/edl-no-kl.yaml --out runs/recognizer-edl-no-kl
+# evar recognizer train --config configs/recognizer/edl-no-kl.yaml --out runs/recognizer-evidential
 data: runs/frames-256x320
 val_episodes: data/episodes/val.json.gz
 backbone: resnet18
