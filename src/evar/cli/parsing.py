@@ -107,3 +107,10 @@ def compile_mode(args: argparse.Namespace) -> str:
     mode = args.compile or compile_mode_default()
     resolve_compile(mode)  # validates
     return mode
+
+
+def add_export_arguments(parser: argparse.ArgumentParser, checkpoint_help: str) -> None:
+    """``--checkpoint``, ``--out`` and ``--fp32`` of an ``export`` subcommand."""
+    parser.add_argument("--checkpoint", required=True, type=Path, help=checkpoint_help)
+    parser.add_argument("--out", required=True, type=Path, help="output .safetensors")
+    parser.add_argument("--fp32", action="store_true", help="keep fp32 weights")

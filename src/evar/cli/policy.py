@@ -7,7 +7,7 @@ import argparse
 import os
 from pathlib import Path
 
-from evar.cli.parsing import positive_int
+from evar.cli.parsing import add_export_arguments, positive_int
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -64,10 +64,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "Copy a training checkpoint's network and metadata (config, recognizer sha256, "
             "progress, history, returns, init) without Adam's state, as fp16 unless --fp32; "
             "`evar eval --agents ours --policy-checkpoint ours=OUT` evaluates it."))
-    export.add_argument("--checkpoint", required=True, type=Path,
-                        help="training checkpoint (a run's last.safetensors)")
-    export.add_argument("--out", required=True, type=Path, help="output .safetensors")
-    export.add_argument("--fp32", action="store_true", help="keep fp32 weights")
+    add_export_arguments(export, "training checkpoint (a run's last.safetensors)")
     export.set_defaults(func=run_export)
 
 

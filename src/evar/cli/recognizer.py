@@ -6,7 +6,7 @@ import argparse
 import os
 from pathlib import Path
 
-from evar.cli.parsing import nonnegative_int, positive_int
+from evar.cli.parsing import add_export_arguments, nonnegative_int, positive_int
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -77,9 +77,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "Copy a training checkpoint's weights, config and history without the optimiser "
             "state, as fp16 unless --fp32; check the result with `evar recognizer eval`."),
     )
-    export.add_argument("--checkpoint", required=True, type=Path, help="training checkpoint")
-    export.add_argument("--out", required=True, type=Path, help="output .safetensors")
-    export.add_argument("--fp32", action="store_true", help="keep fp32 weights")
+    add_export_arguments(export, "training checkpoint")
     export.set_defaults(func=run_export)
 
 
