@@ -630,8 +630,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
             bar.update(per_update)
             if rank == 0 and writer is not None:
                 rate = (env_steps - first_steps) / max(time.perf_counter() - began, 1e-9)
-                _log(writer, rollout, stats | {"env_steps_per_s": rate}, env_steps, update,
-                     config)
+                _log(writer, rollout, returns[-1][1], stats | {"env_steps_per_s": rate},
+                     env_steps, update, config)
                 if validate is not None and (update % config.eval_every == 0
                                              or update == total_updates):
                     metrics = validate(net) | {"update": update, "env_steps": env_steps}
@@ -666,12 +666,12 @@ def _check_ranks_agree(net: PolicyNetwork) -> None:
                         "averaged alike)")
 
 
-def _log(writer: SummaryWriter, rollout: Rollout, stats: dict[str, float], env_steps: int,
-         update: int, config: PPOConfig) -> None:
+def _log(writer: SummaryWriter, rollout: Rollout, episode_return: float,
+         stats: dict[str, float], env_steps: int, update: int, config: PPOConfig) -> None:
     """Return, b_y by step, the losses, entropy, approx-KL, clip fraction and speed."""
     if update % config.log_every:
         return
-    writer.add_scalar("train/return", float(rollout.rewards.sum(0).mean()), env_steps)
+    writer.add_scalar("train/return", episode_return, env_steps)
     for t, value in enumerate(rollout.belief_true.mean(1), start=1):
         writer.add_scalar(f"train/b_y_step{t:02d}", float(value), env_steps)
     for key, value in stats.items():

@@ -19,11 +19,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Roll a moving agent over validation episodes (never test: test episodes are "
             "refused; a passive agent has nothing to fuse), recognise every view, and choose "
-            "the factor w (0.05, 0.10, ..., 1) by which ds_discount scales each view's "
-            "evidence before ds: the w whose fused top projected probability b + u/K at "
-            "t = 10 has the lowest ECE (15 bins). Writes a "
-            "small JSON tied to the recognizer checkpoint's sha256 (atomically), which "
-            "`evar eval` reads."),
+            "the factor w (31 log-spaced values from 0.001 to 1) by which ds_discount scales "
+            "each view's evidence before ds: the w whose fused top projected probability "
+            "b + u/K at t = 10 has the lowest ECE (15 bins). Writes a small JSON tied to the "
+            "recognizer checkpoint's sha256 (atomically), which `evar eval` reads."),
     )
     calibrate.add_argument("--episodes", default="val",
                            help="a shipped split (val) or an episodes file (default val)")

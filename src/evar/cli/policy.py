@@ -91,8 +91,8 @@ def run_curves(args: argparse.Namespace) -> int:
 
     runs = []
     for run in args.runs:
-        path = run / LAST if run.is_dir() else run
-        runs.append((run.name if run.is_dir() else run.stem, read_policy(path)[1]))
+        path, label = (run / LAST, run.name) if run.is_dir() else (run, run.stem)
+        runs.append((label, read_policy(path)[1]))
     learning_curves(runs, args.out)
     print("| run | env steps | init | val top-1 (last) | first view | b_y at T |\n"
           "|---|---|---|---|---|---|")
