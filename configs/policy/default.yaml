@@ -2,8 +2,11 @@
 #   --reward uncertainty --out runs/policy-uncertainty` (and --reward binary).
 # The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
 # 1 / 0.5 / 0.01, clip 0.2). The budget is in env-steps so that another CPU trains the same
-# amount.
-total_env_steps: 500000
+# amount: 40,000 env-steps (about 4,400 episodes, 556 updates) take about 35 minutes per run
+# when two runs share a 2-core AMX Xeon (about 42 env-steps/s for one run alone), so that
+# both initialisations and both rewards train within one working session; --resume with a
+# larger --total-env-steps continues a run.
+total_env_steps: 40000
 num_envs: 4
 vector: async
 episodes_per_rollout: 2
@@ -24,8 +27,8 @@ policy_width: 80
 recognizer: checkpoints/recognizer-evidential.safetensors
 reward: uncertainty
 val_episodes: val
-val_limit: 60
-eval_every: 20
+val_limit: 100
+eval_every: 50
 checkpoint_every: 5
 seed: 0
 # --init bc-fixation only: behaviour cloning of the fixation heuristic before PPO, on

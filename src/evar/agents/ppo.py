@@ -103,7 +103,7 @@ class PPOConfig:
             starts a fresh Adam at ``lr``).
     """
 
-    total_env_steps: int = 500_000
+    total_env_steps: int = 40_000
     num_envs: int = 4
     vector: str = "async"
     episodes_per_rollout: int = 2
@@ -129,8 +129,8 @@ class PPOConfig:
     reward: str = "uncertainty"
     compile: str = "auto"
     val_episodes: str = "val"
-    val_limit: int = 60
-    eval_every: int = 20
+    val_limit: int = 100
+    eval_every: int = 50
     checkpoint_every: int = 5
     log_every: int = 1
     seed: int = 0
@@ -553,7 +553,10 @@ def make_training_env(config: PPOConfig, rank: int) -> RecognitionReward:
                                     seed=seeds[i])
 
         vec = gym.vector.SyncVectorEnv([factory(i) for i in range(config.num_envs)])
-    return RecognitionReward(vec, Predictor(model, compile=config.compile), config.reward)
+    # one static batch of num_envs views per step: a compiled graph padded to a larger batch
+    # would spend its time on the padding (at 4 views, 20 img/s instead of 188 on AMX)
+    predictor = Predictor(model, compile=config.compile, batch_size=config.num_envs)
+    return RecognitionReward(vec, predictor, config.reward)
 
 
 def _initialise(init: str, record: dict[str, Any] | None, out: Path, config: PPOConfig,
