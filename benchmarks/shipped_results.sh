@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
-# benchmark table, in order. Stages (default: all but train and continue):
+# benchmark table, in order. Stages (default: all but train, continue and policy):
 #   train     collect the frames (~9 min); on one core the softmax recognizer to its 1200
 #             iterations, on the other the four EDL losses to 300 iterations each (equal
 #             budget, same frames and seed), one after another; resumable           ~45 min
@@ -10,10 +10,16 @@
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
+#   policy    PPO with the uncertainty reward from scratch and from behaviour cloning of the
+#             fixation heuristic, side by side at equal budget (one core each, ~35 min),
+#             each evaluated on the whole val split; the better arm on val is trained
+#             again with the binary reward (~20 min alone); both exported fp16 to
+#             checkpoints/policy-*.safetensors, curves to docs/results        ~65 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
 #             parts of other checkpoints are discarded), then the open-set split with
-#             single-view and fixation                                        ~50 min
+#             single-view and fixation; the policies (ours, ours-binary, 3 seeds) into
+#             docs/results/test-ours.json                                  ~100 min
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -76,6 +82,32 @@ for stage in "${stages[@]}"; do
       for name in evidential softmax; do
         $EVAR fusion calibrate --episodes val --agent fixation --recognizer $name
       done ;;
+    policy)
+      mkdir -p runs/policy
+      for arm in scratch bc; do
+        init=none; [ $arm = scratch ] || init=bc-fixation
+        OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/default.yaml \
+          --reward uncertainty --init $init --out runs/policy/$arm-uncertainty --resume \
+          > runs/policy/$arm-uncertainty.log 2>&1 &
+      done
+      wait
+      for arm in scratch bc; do
+        $EVAR eval --episodes val --agents ours --workers 2 \
+          --policy-checkpoint ours=runs/policy/$arm-uncertainty/last.safetensors \
+          --json runs/policy/val-$arm-uncertainty.json
+      done
+      $PYTHON benchmarks/policy_arms.py --json docs/results/policy-arms.json \
+        scratch=runs/policy/val-scratch-uncertainty.json bc=runs/policy/val-bc-uncertainty.json
+      arm=$($PYTHON -c "import json; print(json.load(open('docs/results/policy-arms.json'))['best'])")
+      init=none; [ $arm = scratch ] || init=bc-fixation
+      $EVAR policy train --config configs/policy/default.yaml --reward binary --init $init \
+        --out runs/policy/$arm-binary --resume
+      for reward in uncertainty binary; do
+        $EVAR policy export --checkpoint runs/policy/$arm-$reward/last.safetensors \
+          --out checkpoints/policy-$reward.safetensors
+      done
+      $EVAR policy curves runs/policy/scratch-uncertainty runs/policy/bc-uncertainty \
+        runs/policy/$arm-binary --out docs/results/policy-curves.png ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-full.json \
@@ -84,14 +116,18 @@ for stage in "${stages[@]}"; do
         --agents single-view,random,fixation --recognizer evidential,softmax \
         --seeds 0,1,2 --workers 2 --json docs/results/test-full.json
       $EVAR eval --episodes test-open --agents single-view,fixation \
-        --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json ;;
+        --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json
+      time $EVAR eval --episodes data/episodes/test.json.gz --agents ours,ours-binary \
+        --recognizer evidential,softmax --seeds 0,1,2 --workers 2 \
+        --json docs/results/test-ours.json --discard-stale-parts ;;
     report)
-      $EVAR report docs/results/test-full.json --out docs/results/test-full-report \
+      $EVAR report docs/results/test-full.json docs/results/test-ours.json \
+        --out docs/results/test-full-report \
         --filmstrips 1
       $EVAR report docs/results/test-open.json --out docs/results/test-open-report \
         --filmstrips 1 ;;
     *)
-      echo "unknown stage $stage (train, continue, export, bench, calibrate, eval, report)" >&2
+      echo "unknown stage $stage (train, continue, policy, export, bench, calibrate, eval, report)" >&2
       exit 2 ;;
   esac
 done

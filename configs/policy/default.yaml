@@ -33,8 +33,10 @@ checkpoint_every: 5
 seed: 0
 # --init bc-fixation only: behaviour cloning of the fixation heuristic before PPO, on
 # bc_episodes training-pool episodes (whole apartments), bc_epochs epochs of minibatches of
-# bc_batch_episodes episodes, Adam at bc_lr (PPO then starts a fresh Adam at lr).
-bc_episodes: 300
-bc_epochs: 5
+# bc_batch_episodes episodes, Adam at bc_lr (PPO then starts a fresh Adam at lr). Measured:
+# 300 episodes x 5 epochs agree with the heuristic on 81 % of its actions and score 59 % on
+# the first 100 val episodes (greedy) where fixation scores 67 %; hence more of both.
+bc_episodes: 1000
+bc_epochs: 10
 bc_batch_episodes: 16
 bc_lr: 3.0e-4

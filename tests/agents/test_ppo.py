@@ -216,16 +216,25 @@ def test_walk_continues_and_fast_forwards(tiny_run):
 
 def test_trained_policy_is_an_agent(tiny_run):
     from evar.agents import make_agent, run_episodes
+    from evar.agents.learned import OursAgent
     from evar.world.episodes.sampling import make_episodes
 
     root, _ = tiny_run
-    agent = make_agent("ours", checkpoint=root / "full" / "last.safetensors")
-    assert agent.stochastic
+    checkpoint = root / "full" / "last.safetensors"
+    agent = make_agent("ours", checkpoint=checkpoint)
+    assert not agent.stochastic  # greedy by default: one rollout stands for every seed
     episodes = make_episodes("val", count=2, apartments=1, seed=1, progress=False)
     rollout = run_episodes(episodes, agent, height=64, width=80, seed=3)
-    again = run_episodes(episodes, agent, height=64, width=80, seed=3)
-    assert np.array_equal(rollout.actions, again.actions)
+    other_seed = run_episodes(episodes, agent, height=64, width=80, seed=4)
+    assert np.array_equal(rollout.actions, other_seed.actions)
     assert ((rollout.actions >= 0) & (rollout.actions < 5)).all()
+    sampled = OursAgent(checkpoint, greedy=False)
+    assert sampled.stochastic
+    draws = run_episodes(episodes, sampled, height=64, width=80, seed=3)
+    again = run_episodes(episodes, sampled, height=64, width=80, seed=3)
+    assert np.array_equal(draws.actions, again.actions)
+    assert not np.array_equal(draws.actions, run_episodes(episodes, sampled, height=64,
+                                                          width=80, seed=4).actions)
 
 
 @pytest.mark.parametrize("change,message", [

@@ -17,15 +17,17 @@ class PolicyAgent(Agent):
     """A trained :class:`~evar.agents.policy_net.PolicyNetwork` acting on batches.
 
     Its memory per environment: the first view (pooled to the policy's input), the GRU's
-    hidden state and the previous action; ``done`` resets them. Actions are sampled from the
-    policy with each environment's generator (so the seed matters), or its most likely action
-    with ``greedy=True``.
+    hidden state and the previous action; ``done`` resets them. It takes the policy's most
+    likely action (``greedy=True``, the default: a deterministic agent, as SB3's
+    ``deterministic=True`` evaluation; chosen on val, where it beat sampling, see
+    docs/RESULTS.md), or with ``greedy=False`` samples from the policy with each
+    environment's generator (so the seed matters), as PPO's training rollouts do.
     """
 
     title = "PPO"
 
     def __init__(self, checkpoint: str | Path | None, *,
-                 rng: np.random.Generator | None = None, greedy: bool = False,
+                 rng: np.random.Generator | None = None, greedy: bool = True,
                  network: PolicyNetwork | None = None) -> None:
         from evar.agents.ppo import load_policy
 

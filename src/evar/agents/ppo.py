@@ -135,8 +135,8 @@ class PPOConfig:
     log_every: int = 1
     seed: int = 0
     threads: int = 0
-    bc_episodes: int = 300
-    bc_epochs: int = 5
+    bc_episodes: int = 1000
+    bc_epochs: int = 10
     bc_batch_episodes: int = 16
     bc_lr: float = 3e-4
 
