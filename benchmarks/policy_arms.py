@@ -2,11 +2,11 @@
 
 Reads one `evar eval` JSON per training arm, each evaluating that arm's policy as agent
 ``ours`` on the **val** split, and tabulates the evidential recognizer's ds-fused top-1 at
-T = 10 by difficulty (with the binomial standard error of All over the episodes); the arm with the higher val top-1 (All) is the one shipped. Writes the
-table and the choice as JSON.
+T = 10 by difficulty, with the binomial standard error of All over the episodes; the arm
+with the higher val top-1 (All) is the one shipped. Writes the table and the choice as JSON.
 
     python benchmarks/policy_arms.py --json docs/results/policy-arms.json \
-        scratch=runs/policy/val-scratch-uncertainty.json bc-fixation=runs/policy/val-bc-...
+        scratch=runs/policy/val-scratch-uncertainty.json bc=runs/policy/val-bc-uncertainty.json
 """
 
 from __future__ import annotations

@@ -1,9 +1,10 @@
 """``evar demo``: the main job on the embedded default.
 
 A worked fusion example; the procedural world (preview PNGs, the shipped test split's
-statistics); every agent with both shipped recognizers on the shipped test episodes, Tables 1
-and 2; one worked episode (its saved per-step and fused opinions and a filmstrip replayed
-through the episode loop); and the HTML report.
+statistics); the heuristic agents and the shipped PPO policy with both shipped recognizers
+on the shipped test episodes, Tables 1 and 2; one worked episode acted by the policy and by
+fixation (their saved per-step and fused opinions and filmstrips replayed through the
+episode loop); and the HTML report.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ CLASSES = ("chair", "stool", "seating")
 
 
 SHIPPED_RECOGNIZERS = ("evidential", "softmax")
+DEMO_AGENTS = ("single-view", "random", "fixation", "ours")
+"""The heuristics and the paper's agent (its shipped policy, checkpoints/policy-uncertainty)."""
 DEMO_EPISODES = 600  # the first 20 test apartments; --full runs all 2,700
 LIGHT_DEMO_EPISODES = 240
 """The first 8 test apartments: the demo's evaluation on a CPU without native bf16, where
@@ -43,11 +46,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "demo", help="run the main job on the embedded default world",
         description=(
             "The main job: a worked fusion example; previews of the procedural world; every "
-            f"agent (single-view, random, fixation) evaluated on the first {DEMO_EPISODES} "
+            f"agent ({', '.join(DEMO_AGENTS)}: the heuristics and the shipped PPO policy) "
+            f"evaluated on the first {DEMO_EPISODES} "
             "shipped test episodes (20 apartments; on a CPU without native bf16 the first "
             f"{LIGHT_DEMO_EPISODES}; --full: all 2,700) with the shipped "
             "evidential and softmax recognizers, Tables 1 and 2 printed; one hard episode "
-            "with the recognizer's per-step and fused opinions and its filmstrip; and the "
+            "acted by ours and by fixation, with the recognizer's per-step and fused "
+            "opinions and each one's filmstrip; and the "
             "HTML report written to OUT/report/index.html."),
     )
     demo.add_argument("--out", type=Path, default=Path("out/demo"),
@@ -110,17 +115,16 @@ def world_tour(out: Path) -> None:
 
 def evaluate_agents(out: Path, *, full: bool, workers: int, seeds: list[int],
                     compile: str) -> list[dict[str, Any]]:
-    """Every default agent with each shipped recognizer on the test split (or its first
-    DEMO_EPISODES), Tables 1 and 2; returns the rows."""
+    """Every agent of :data:`DEMO_AGENTS` with each shipped recognizer on the test split (or
+    its first DEMO_EPISODES), Tables 1 and 2; returns the rows."""
     import time
 
-    from evar.agents.base import agent_names
     from evar.data import recognizer_checkpoint, split_file
     from evar.evaluation.runner import evaluate
     from evar.evaluation.tables import report_markdown
     from evar.fileio import atomic_write_json
 
-    agents = agent_names(default_only=True)
+    agents = list(DEMO_AGENTS)
     count, why = demo_episodes()
     limit = None if full else count
     scope = "all 2,700 test episodes" if full else f"the first {count} test episodes ({why})"
@@ -138,27 +142,47 @@ def evaluate_agents(out: Path, *, full: bool, workers: int, seeds: list[int],
     return rows
 
 
-def worked_episode(rows: list[dict[str, Any]], out: Path, agent: str = "fixation") -> None:
-    """One hard episode of ``agent`` with the evidential recognizer: its saved per-step and
-    fused opinions, and its filmstrip from a replay through the episode loop."""
+WORKED_AGENTS = ("ours", "fixation")
+"""The agents the demo's worked episode compares, on the same episode."""
+
+
+def worked_episode(rows: list[dict[str, Any]], out: Path,
+                   agents: tuple[str, ...] = WORKED_AGENTS) -> None:
+    """One hard episode with the evidential recognizer, acted by each of ``agents`` (those
+    evaluated): each one's saved per-step and fused opinions, and its filmstrip from a
+    replay through the episode loop."""
+    from evar.world.episodes.records import load_episodes
+
+    by_agent = {r["agent"]: r for r in rows
+                if r["recognizer"] == "evidential" and r["fusion"] == "ds"}
+    agents = tuple(agent for agent in agents if agent in by_agent)
+    if not agents:
+        return
+    first = by_agent[agents[0]]
+    episodes = {e.episode_id: e for e in load_episodes(first["episodes_file"])}
+    episode = next(episodes[i] for i in first["episode_ids"] if episodes[i].difficulty == 2)
+    print(f"== A worked episode: {episode.episode_id}, a hard {episode.target_category} "
+          f"{episode.euclidean_distance:.1f} m away, evidential recognizer ==")
+    for agent in agents:
+        _replay_episode(by_agent[agent], episode, agent, out)
+
+
+def _replay_episode(row: dict[str, Any], episode: Any, agent: str, out: Path) -> None:
+    """Print ``agent``'s per-step and fused opinions on ``episode`` and write its
+    filmstrip."""
     from evar.agents.base import make_agent
     from evar.evaluation.filmstrip import replay, write_filmstrip
     from evar.evaluation.rollout import Records
     from evar.recognition.checkpoint import read_checkpoint
     from evar.task import CATEGORIES
-    from evar.world.episodes.records import load_episodes
 
-    row = next(r for r in rows if r["agent"] == agent and r["recognizer"] == "evidential"
-               and r["fusion"] == "ds")
-    episodes = {e.episode_id: e for e in load_episodes(row["episodes_file"])}
-    episode = next(episodes[i] for i in row["episode_ids"] if episodes[i].difficulty == 2)
     records = Records.concatenate([Records.load(Path(p)) for p in row["records_files"]])
     height, width = read_checkpoint(row["checkpoint"])[1]["resolution"]
     replayed = replay(episode, make_agent(agent), row["seed_values"][0], records, height,
                       width)
-    png, gif = write_filmstrip(replayed, episode.target_category_index, out / "episode")
-    print(f"== A worked episode: {episode.episode_id}, a hard {episode.target_category} "
-          f"{episode.euclidean_distance:.1f} m away, {agent} agent, evidential recognizer ==")
+    png, gif = write_filmstrip(replayed, episode.target_category_index,
+                               out / f"episode-{agent}")
+    print(f"-- {agent} --")
     print(f"{'step':>4}  {'this view':<18}{'u':>6}   {'fused (ds)':<18}{'u':>6}")
     for t in range(len(replayed["frames"])):
         belief, fused = replayed["belief"][t], replayed["fused_belief"][t]
