@@ -11,15 +11,16 @@
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
 #   policy    PPO with the uncertainty reward from scratch and from behaviour cloning of the
-#             fixation heuristic, side by side at equal budget (one core each, ~35 min),
-#             each evaluated on the whole val split; the better arm on val is trained
-#             again with the binary reward (~20 min alone); both exported fp16 to
-#             checkpoints/policy-*.safetensors, curves to docs/results        ~65 min
+#             fixation heuristic, side by side at equal PPO budget (one core each; the
+#             cloning stage adds ~10 min), each evaluated on the whole val split beside
+#             single-view and fixation; the better arm on val is trained again with the
+#             binary reward; both exported fp16 to checkpoints/policy-*.safetensors,
+#             curves to docs/results                                        ~100 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
 #             parts of other checkpoints are discarded), then the open-set split with
-#             single-view and fixation; the policies (ours, ours-binary, 3 seeds) into
-#             docs/results/test-ours.json                                  ~100 min
+#             single-view and fixation; the policies (ours, ours-binary; greedy, so one
+#             rollout stands for the 3 seeds) into docs/results/test-ours*.json   ~70 min
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -96,6 +97,8 @@ for stage in "${stages[@]}"; do
           --policy-checkpoint ours=runs/policy/$arm-uncertainty/last.safetensors \
           --json runs/policy/val-$arm-uncertainty.json
       done
+      $EVAR eval --episodes val --agents single-view,fixation --workers 2 \
+        --json runs/policy/val-heuristics.json  # the bar on val
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-arms.json \
         scratch=runs/policy/val-scratch-uncertainty.json bc=runs/policy/val-bc-uncertainty.json
       arm=$($PYTHON -c "import json; print(json.load(open('docs/results/policy-arms.json'))['best'])")
@@ -117,14 +120,20 @@ for stage in "${stages[@]}"; do
         --seeds 0,1,2 --workers 2 --json docs/results/test-full.json
       $EVAR eval --episodes test-open --agents single-view,fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json
-      time $EVAR eval --episodes data/episodes/test.json.gz --agents ours,ours-binary \
-        --recognizer evidential,softmax --seeds 0,1,2 --workers 2 \
-        --json docs/results/test-ours.json --discard-stale-parts ;;
+      for agent in ours ours-binary; do  # greedy policies: one rollout for the 3 seeds
+        time $EVAR eval --episodes data/episodes/test.json.gz --agents $agent \
+          --recognizer evidential,softmax --seeds 0,1,2 --workers 2 \
+          --json docs/results/test-$agent.json --discard-stale-parts
+      done
+      $EVAR eval --episodes test-open --agents ours --recognizer evidential,softmax \
+        --workers 2 --json docs/results/test-open-ours.json --discard-stale-parts ;;
     report)
       $EVAR report docs/results/test-full.json docs/results/test-ours.json \
+        docs/results/test-ours-binary.json \
         --out docs/results/test-full-report \
         --filmstrips 1
-      $EVAR report docs/results/test-open.json --out docs/results/test-open-report \
+      $EVAR report docs/results/test-open.json docs/results/test-open-ours.json \
+        --out docs/results/test-open-report \
         --filmstrips 1 ;;
     *)
       echo "unknown stage $stage (train, continue, policy, export, bench, calibrate, eval, report)" >&2

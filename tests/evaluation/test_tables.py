@@ -38,7 +38,7 @@ def test_report_shows_selective_beside_accuracy_and_leaves_older_rows_out(tmp_pa
     """Through `evar report`: a row of an older evar (without the added keys) is accepted, in
     Tables 1-2 but not in the calibration/selective table."""
     new = summarize([_records()], agent="fixation", recognizer="evidential",
-                    fusion="ds_discount", fusion_params={"w": 0.6})
+                    fusion="ds_discount", fusion_params={"w": 0.00316})
     new["selective"] |= {"ece": 0.0512, "ece_belief": 0.25, "auroc_u_error": float("nan"),
                          "aurc": 0.1, "augrc": 0.0625}
     old = {key: value for key, value in summarize(
@@ -50,7 +50,7 @@ def test_report_shows_selective_beside_accuracy_and_leaves_older_rows_out(tmp_pa
         assert main(["report", str(results), "--out", str(tmp_path / name),
                      "--filmstrips", "0"]) == 0
     text = (tmp_path / "both" / "tables.md").read_text()
-    assert ("| Ours + Fixation | ds_discount (w = 0.60) | 100.0 | 0.051 | 0.250 | - | 0.100 | "
+    assert ("| Ours + Fixation | ds_discount (w = 0.00316) | 100.0 | 0.051 | 0.250 | - | 0.100 | "
             "0.062 |") in text
     assert "| vote (Softmax + Fixation, ours) |" in text  # the older row is in Table 2 ...
     assert "| Softmax + Fixation | vote |" not in text  # ... not in the selective table

@@ -115,7 +115,7 @@ def table2(rows: Sequence[dict[str, Any]], agent: str) -> str:
 
 def _fusion_label(row: dict[str, Any]) -> str:
     params = row.get("fusion_params") or {}
-    values = ", ".join(f"{k} = {v:.2f}" for k, v in params.items())
+    values = ", ".join(f"{k} = {v:.3g}" for k, v in params.items())
     return f"{row['fusion']} ({values})" if values else row["fusion"]
 
 
