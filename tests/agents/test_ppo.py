@@ -326,3 +326,27 @@ def test_export_keeps_the_policy_and_its_record_without_adam(tiny_run, tmp_path,
                  "--out", str(tmp_path / "x.safetensors")]) != 0
     assert capsys.readouterr().err.count("\n") == 1
     assert not (tmp_path / "x.safetensors").exists()
+
+
+def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer():
+    from dataclasses import asdict
+
+    from evar.agents import make_agent, run_episodes
+    from evar.data import recognizer_checkpoint, shipped_file, split_file
+    from evar.world.episodes.records import load_episodes
+
+    committed = asdict(ppo.load_ppo_config(shipped_file("configs/policy/default.yaml")))
+    recognizer = file_sha256(recognizer_checkpoint("evidential"))
+    for agent, reward in (("ours", "uncertainty"), ("ours-binary", "binary")):
+        tensors, meta = read_policy(shipped_file(f"checkpoints/policy-{reward}.safetensors"))
+        assert meta["config"] | {"reward": committed["reward"]} == committed  # only --reward
+        assert meta["config"]["reward"] == reward
+        assert meta["recognizer_sha256"] == recognizer
+        assert meta["env_steps"] >= committed["total_env_steps"]
+        assert meta["init"]["kind"] == "bc-fixation"  # the arm chosen on val
+        assert all(t.dtype in (torch.float16, torch.int64) for t in tensors.values())
+        policy = make_agent(agent)
+        assert not policy.stochastic
+        episodes = load_episodes(split_file("val"))[:1]
+        rollout = run_episodes(episodes, policy, height=256, width=320, seed=0)
+        assert rollout.actions.shape == (1, 9)
