@@ -128,8 +128,9 @@ for stage in "${stages[@]}"; do
       $EVAR eval --episodes test-open --agents ours --recognizer evidential,softmax \
         --workers 2 --json docs/results/test-open-ours.json --discard-stale-parts ;;
     report)
-      $EVAR report docs/results/test-full.json docs/results/test-ours.json \
-        docs/results/test-ours-binary.json \
+      # the last moving agent's rollouts give the filmstrips: ours
+      $EVAR report docs/results/test-full.json docs/results/test-ours-binary.json \
+        docs/results/test-ours.json \
         --out docs/results/test-full-report \
         --filmstrips 1
       $EVAR report docs/results/test-open.json docs/results/test-open-ours.json \

@@ -1,5 +1,6 @@
 import json
 import shutil
+from pathlib import Path
 
 import pytest
 import torch
@@ -51,3 +52,19 @@ def test_parts_without_a_manifest_are_refused(tiny, tmp_path):
     with pytest.raises(ConfigError, match=r"parts without a manifest\.json"):
         _fixation(episodes, checkpoint, parts)
     assert (parts / "fixation-s0-c0000-r0.npz").read_bytes() == b"from an older evar"
+
+
+def test_shipped_policies_tie_the_parts_and_draw_the_curves():
+    from evar.agents import make_agent
+    from evar.data import shipped_file
+    from evar.evaluation.figures import policy_runs
+    from evar.evaluation.runner import shipped_policies
+
+    shipped = shipped_file("checkpoints/policy-uncertainty.safetensors")
+    built = {"fixation": make_agent("fixation"), "ours": make_agent("ours")}
+    assert shipped_policies(built, {}) == {"ours": shipped}
+    assert shipped_policies(built, {"ours": Path("mine.safetensors")}) == {}
+    runs = policy_runs([{"agent": "fixation", "policy_checkpoint": None},
+                        {"agent": "ours", "policy_checkpoint": None}])
+    assert [agent for agent, _ in runs] == ["ours"]
+    assert runs[0][1]["config"]["reward"] == "uncertainty"

@@ -145,11 +145,20 @@ def learning_curves(runs: Sequence[tuple[str, dict[str, Any]]], path: Path) -> P
 
 def policy_runs(rows: Sequence[dict[str, Any]]) -> list[tuple[str, dict[str, Any]]]:
     """(agent, checkpoint metadata) of each learned agent's policy checkpoint in ``rows``,
-    once per agent."""
+    once per agent: the row's ``policy_checkpoint``, or where that is None (the agent ran
+    with its shipped policy) the shipped one."""
+    from evar.agents.base import AGENTS, agent_names
     from evar.agents.ppo import read_policy
+    from evar.data import shipped_file
 
-    checkpoints = {r["agent"]: r["policy_checkpoint"] for r in rows
-                   if r.get("policy_checkpoint")}
+    agent_names()  # registers the built-in agents
+    checkpoints: dict[str, Any] = {}
+    for row in rows:
+        path, entry = row.get("policy_checkpoint"), AGENTS.get(row["agent"])
+        if path is None and entry is not None and entry.learned and entry.shipped_checkpoint:
+            path = shipped_file(entry.shipped_checkpoint)
+        if path is not None:
+            checkpoints[row["agent"]] = path
     return [(agent, read_policy(path)[1]) for agent, path in checkpoints.items()]
 
 

@@ -89,6 +89,15 @@ def build_agents(agents: Sequence[str], policy_checkpoints: Mapping[str, Path]
     return {name: make_agent(name, checkpoint=policy_checkpoints.get(name)) for name in agents}
 
 
+def shipped_policies(built: Mapping[str, Agent], given: Mapping[str, Path]
+                     ) -> dict[str, Path]:
+    """The shipped checkpoint of each learned agent in ``built`` that was not ``given`` one
+    (so that parts recorded with a shipped policy are not credited to its successor)."""
+    found = {name: getattr(agent, "checkpoint", None) for name, agent in built.items()
+             if name not in given}
+    return {name: Path(path) for name, path in found.items() if path is not None}
+
+
 def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoints: Sequence[Path],
                     fusions: Sequence[str], policy_checkpoints: Mapping[str, Path] | None = None
                     ) -> tuple[list[Episode], list[str], tuple[int, int], dict[str, Agent]]:
@@ -209,7 +218,8 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     episodes = episodes[:limit] if limit else episodes
     parts_dir.mkdir(parents=True, exist_ok=True)
     with exclusive_lock(parts_dir / LOCK, what=f"{parts_dir} (another evar eval is writing it)"):
-        _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints, policies,
+        _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints,
+                         policies | shipped_policies(built, policies),
                          discard_stale=discard_stale)
         return _evaluate_claimed(episodes, episodes_path, built, heads, resolution,
                                  checkpoints, policies, seeds, fusions, params, workers,
