@@ -24,7 +24,7 @@ CLASSES = ("chair", "stool", "seating")
 SHIPPED_RECOGNIZERS = ("evidential", "softmax")
 DEMO_AGENTS = ("single-view", "random", "fixation", "ours")
 """The heuristics and the paper's agent (its shipped policy, checkpoints/policy-uncertainty)."""
-DEMO_EPISODES = 600  # the first 20 test apartments; --full runs all 2,700
+DEMO_EPISODES = 600  # the first 20 test apartments; --full runs the whole split
 LIGHT_DEMO_EPISODES = 240
 """The first 8 test apartments: the demo's evaluation on a CPU without native bf16, where
 the recognizer runs in fp32 at about a seventh of the bf16 rate (docs/RESULTS.md)."""
@@ -37,7 +37,7 @@ def demo_episodes() -> tuple[int, str]:
     if default_bf16():
         return DEMO_EPISODES, "20 apartments"
     return LIGHT_DEMO_EPISODES, ("8 apartments: this CPU has no native bf16, so the "
-                                 "recognizer runs in fp32; --full evaluates all 2,700")
+                                 "recognizer runs in fp32; --full evaluates the whole split")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -49,7 +49,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             f"agent ({', '.join(DEMO_AGENTS)}: the heuristics and the shipped PPO policy) "
             f"evaluated on the first {DEMO_EPISODES} "
             "shipped test episodes (20 apartments; on a CPU without native bf16 the first "
-            f"{LIGHT_DEMO_EPISODES}; --full: all 2,700) with the shipped "
+            f"{LIGHT_DEMO_EPISODES}; --full: the whole test split, 2,907) with the shipped "
             "evidential and softmax recognizers, Tables 1 and 2 printed; one hard episode "
             "acted by ours and by fixation, with the recognizer's per-step and fused "
             "opinions and each one's filmstrip; and the "
@@ -127,7 +127,7 @@ def evaluate_agents(out: Path, *, full: bool, workers: int, seeds: list[int],
     agents = list(DEMO_AGENTS)
     count, why = demo_episodes()
     limit = None if full else count
-    scope = "all 2,700 test episodes" if full else f"the first {count} test episodes ({why})"
+    scope = "the whole test split" if full else f"the first {count} test episodes ({why})"
     print(f"== Evaluation: {scope}, agents {', '.join(agents)}, seeds "
           f"{','.join(map(str, seeds))} ==")
     start = time.perf_counter()
