@@ -28,6 +28,7 @@ cd "$(dirname "$0")/.."
 EVAR=${EVAR:-.venv/bin/evar}
 PYTHON=${PYTHON:-.venv/bin/python}
 LOSSES=(default edl-no-kl edl-zero-evidence redl)  # configs/recognizer/*.yaml
+init_of() { [ "$1" = scratch ] && echo none || echo bc-fixation; }  # a policy arm's --init
 stages=("$@")
 [ ${#stages[@]} -gt 0 ] || stages=(export bench calibrate eval report)
 
@@ -86,9 +87,9 @@ for stage in "${stages[@]}"; do
     policy)
       mkdir -p runs/policy
       for arm in scratch bc; do
-        init=none; [ $arm = scratch ] || init=bc-fixation
         OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/default.yaml \
-          --reward uncertainty --init $init --out runs/policy/$arm-uncertainty --resume \
+          --reward uncertainty --init "$(init_of $arm)" \
+          --out runs/policy/$arm-uncertainty --resume \
           > runs/policy/$arm-uncertainty.log 2>&1 &
       done
       wait
@@ -102,8 +103,8 @@ for stage in "${stages[@]}"; do
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-arms.json \
         scratch=runs/policy/val-scratch-uncertainty.json bc=runs/policy/val-bc-uncertainty.json
       arm=$($PYTHON -c "import json; print(json.load(open('docs/results/policy-arms.json'))['best'])")
-      init=none; [ $arm = scratch ] || init=bc-fixation
-      $EVAR policy train --config configs/policy/default.yaml --reward binary --init $init \
+      $EVAR policy train --config configs/policy/default.yaml --reward binary \
+        --init "$(init_of $arm)" \
         --out runs/policy/$arm-binary --resume
       for reward in uncertainty binary; do
         $EVAR policy export --checkpoint runs/policy/$arm-$reward/last.safetensors \

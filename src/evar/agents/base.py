@@ -149,10 +149,12 @@ def agent_entry(name: str) -> AgentEntry:
         raise UnknownNameError("agent", name, list(AGENTS)) from None
 
 
-def agent_names(*, default_only: bool = False) -> list[str]:
-    """Registered agent names (only those ``evar eval`` runs by default, if asked)."""
+def agent_names(*, default_only: bool = False, learned_only: bool = False) -> list[str]:
+    """Registered agent names (only those ``evar eval`` runs by default, or only the learned
+    ones, if asked)."""
     _load_builtin_agents()
-    return [name for name, entry in AGENTS.items() if entry.default or not default_only]
+    return [name for name, entry in AGENTS.items()
+            if (entry.default or not default_only) and (entry.learned or not learned_only)]
 
 
 def agent_title(name: str) -> str:
@@ -184,7 +186,7 @@ def make_agent(name: str, *, checkpoint: str | Path | None = None,
     factory: Any = entry.cls  # a learned agent's constructor takes its checkpoint first
     try:
         if entry.learned:
-            path = checkpoint if checkpoint is not None else _shipped(entry)
+            path = checkpoint if checkpoint is not None else shipped_checkpoint(name)
             return factory(path, rng=rng, **options)
         if checkpoint is not None:
             raise ConfigError(f"agent {name!r} is not learned; it takes no checkpoint")
@@ -193,9 +195,12 @@ def make_agent(name: str, *, checkpoint: str | Path | None = None,
         raise ConfigError(f"agent {name!r}: {error}") from None
 
 
-def _shipped(entry: AgentEntry) -> Path:
+def shipped_checkpoint(name: str) -> Path:
+    """The shipped checkpoint of agent ``name``; raises :class:`ConfigError` for an agent
+    that has none."""
     from evar.data import shipped_file
 
+    entry = agent_entry(name)
     if entry.shipped_checkpoint is None:
         raise ConfigError(f"agent {entry.cls.name!r} has no shipped checkpoint; give one")
     return shipped_file(entry.shipped_checkpoint)

@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
 from evar.cli.parsing import add_compile_argument, compile_mode, positive_int, seed_list
 from evar.evidence import DEFAULT_FUSIONS, fuse, fusion_rule, opinion
+
+if TYPE_CHECKING:
+    from evar.world.episodes.records import Episode
 
 CLASSES = ("chair", "stool", "seating")
 
@@ -167,7 +170,7 @@ def worked_episode(rows: list[dict[str, Any]], out: Path,
         _replay_episode(by_agent[agent], episode, agent, out)
 
 
-def _replay_episode(row: dict[str, Any], episode: Any, agent: str, out: Path) -> None:
+def _replay_episode(row: dict[str, Any], episode: Episode, agent: str, out: Path) -> None:
     """Print ``agent``'s per-step and fused opinions on ``episode`` and write its
     filmstrip."""
     from evar.agents.base import make_agent

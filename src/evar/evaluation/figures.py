@@ -147,16 +147,15 @@ def policy_runs(rows: Sequence[dict[str, Any]]) -> list[tuple[str, dict[str, Any
     """(agent, checkpoint metadata) of each learned agent's policy checkpoint in ``rows``,
     once per agent: the row's ``policy_checkpoint``, or where that is None (the agent ran
     with its shipped policy) the shipped one."""
-    from evar.agents.base import AGENTS, agent_names
+    from evar.agents.base import agent_names, shipped_checkpoint
     from evar.agents.ppo import read_policy
-    from evar.data import shipped_file
 
-    agent_names()  # registers the built-in agents
+    learned = set(agent_names(learned_only=True))
     checkpoints: dict[str, Any] = {}
     for row in rows:
-        path, entry = row.get("policy_checkpoint"), AGENTS.get(row["agent"])
-        if path is None and entry is not None and entry.learned and entry.shipped_checkpoint:
-            path = shipped_file(entry.shipped_checkpoint)
+        path = row.get("policy_checkpoint")
+        if path is None and row["agent"] in learned:
+            path = shipped_checkpoint(row["agent"])
         if path is not None:
             checkpoints[row["agent"]] = path
     return [(agent, read_policy(path)[1]) for agent, path in checkpoints.items()]
