@@ -489,10 +489,11 @@ Validate = Callable[[PolicyNetwork], dict[str, Any]]
 """``net -> metrics`` (e.g. top-1 of the ds-fused answer on a fixed val subset)."""
 
 
-def validation(config: PPOConfig) -> Validate:
+def validation(config: PPOConfig, *, greedy: bool = True) -> Validate:
     """Top-1 of the ds-fused answer at T (and of the first view alone) and the final belief
-    in the true class, with the network acting on the first ``val_limit`` episodes of
-    ``val_episodes`` (seed 0, the training recognizer)."""
+    in the true class, with the network acting (greedily, or sampling with ``greedy=False``)
+    on the first ``val_limit`` episodes of ``val_episodes`` (seed 0, the training
+    recognizer)."""
     from evar.agents.learned import OursAgent
     from evar.agents.loop import run_episodes
     from evar.data import episodes_path
@@ -506,8 +507,9 @@ def validation(config: PPOConfig) -> Validate:
     predictor = Predictor(load_recognizer(config.recognizer)[0], compile=config.compile)
 
     def validate(net: PolicyNetwork) -> dict[str, Any]:
-        rollout = run_episodes(episodes, OursAgent(None, network=net), height=config.height,
-                               width=config.width, seed=0)
+        agent = OursAgent(None, network=net, greedy=greedy)
+        rollout = run_episodes(episodes, agent, height=config.height, width=config.width,
+                               seed=0)
         count, steps = rollout.boxes.shape[:2]
         out = predictor(rollout.images.reshape(-1, config.height, config.width, 3),
                         rollout.boxes.reshape(-1, 4))
