@@ -118,3 +118,18 @@ def test_fixation_stops_walking_into_what_blocks_it():
     fourth, _ = agent.act({**_obs(centred, centred), "rgb": moved_on}, state,
                           np.array([True, False]))
     assert fourth.tolist() == [MOVE_FORWARD, TURN_LEFT]  # env 1 did not move this time
+
+
+def test_overrule_makes_the_stuck_check_ask_about_the_action_carried_out():
+    agent = FixationAgent()
+    centred = (90, 40, 110, 60)
+    frames = np.zeros((2, 100, 200, 3), np.uint8)
+    state = agent.initial_state(2)
+    first, state = agent.act({**_obs(centred, centred), "rgb": frames}, state,
+                             np.ones(2, bool))
+    assert first.tolist() == [MOVE_FORWARD, MOVE_FORWARD]
+    # env 0 was driven by another agent that turned instead: an unchanged view after a turn
+    # says nothing about being blocked; env 1 did move forward, and was blocked
+    agent.overrule(state, np.array([TURN_LEFT, MOVE_FORWARD]))
+    second, _ = agent.act({**_obs(centred, centred), "rgb": frames}, state, np.zeros(2, bool))
+    assert second.tolist() == [MOVE_FORWARD, TURN_LEFT]

@@ -1,5 +1,7 @@
 import dataclasses
 
+import numpy as np
+
 import pytest
 import torch
 import yaml
@@ -8,6 +10,7 @@ import evar.agents.imitation as imitation
 from evar.agents.imitation import (
     behaviour_clone,
     demonstrations,
+    fixation_labels,
     imitation_metrics,
     training_episodes,
 )
@@ -36,10 +39,34 @@ def test_demonstrations_are_the_fixation_episodes(demos):
     episodes = training_episodes(20, seed=0)[:3]
     rollout = run_episodes(episodes, FixationAgent(), height=64, width=80)
     assert torch.equal(data.actions[:3], torch.from_numpy(rollout.actions).long())
+    assert torch.equal(data.labels, data.actions)  # the heuristic drove: it labels its own
     images, previous, start = data.batch(torch.tensor([0, 1]))
     assert images.shape == (9, 2, 7, 16, 16) and start[0].all() and not start[1:].any()
     assert torch.equal(images[:, :, :3], images[:1, :, 3:6].expand(9, -1, -1, -1, -1))
     assert torch.equal(previous[1:], data.actions[:2, :-1].T)
+
+
+def test_fixation_labels_another_drivers_states():
+    from evar.agents import FixationAgent, RandomAgent, run_episodes
+    from evar.task import LOOK_DOWN, LOOK_UP, TURN_LEFT, TURN_RIGHT
+
+    episodes = training_episodes(20, seed=0)[:6]
+    rollout = run_episodes(episodes, RandomAgent(), height=64, width=80, seed=3)
+    labels = fixation_labels(rollout)
+    assert labels.shape == (6, 9) and (labels != rollout.actions).mean() > 0.4
+    # where the box is off-centre the label steers towards it, whatever the driver did
+    boxes = rollout.boxes[:, :9].astype(np.float64)
+    dx = ((boxes[..., 0] + boxes[..., 2]) / 2 - 40) / 80
+    dy = ((boxes[..., 1] + boxes[..., 3]) / 2 - 32) / 64
+    tol_x, tol_y = FixationAgent().tolerance
+    turn = (np.abs(dx) > tol_x) & (np.abs(dx) >= np.abs(dy))
+    tilt = (np.abs(dy) > tol_y) & (np.abs(dy) > np.abs(dx))
+    assert turn.any() and tilt.any()
+    assert (labels[turn] == np.where(dx[turn] > 0, TURN_RIGHT, TURN_LEFT)).all()
+    assert (labels[tilt] == np.where(dy[tilt] > 0, LOOK_DOWN, LOOK_UP)).all()
+    fixation = run_episodes(episodes, FixationAgent(), height=64, width=80)
+    assert (fixation_labels(fixation) == fixation.actions).all()
+    assert (labels[:, 0] == fixation.actions[:, 0]).all()  # the same first view
 
 
 def test_cloning_imitates_fixation(demos):
@@ -58,7 +85,8 @@ def tiny_config(tmp_path_factory, tiny_recognizer):
     config = PPOConfig(total_env_steps=18, num_envs=2, vector="sync", episodes_per_rollout=1,
                        epochs=1, minibatches=1, recognizer=str(tiny_recognizer), compile="off",
                        val_limit=2, eval_every=1, checkpoint_every=1, bc_episodes=10,
-                       bc_epochs=2, bc_batch_episodes=5, **TINY)
+                       bc_epochs=2, bc_batch_episodes=5, dagger_rounds=1, dagger_episodes=4,
+                       dagger_epochs=1, **TINY)
     path = root / "c.yaml"
     path.write_text(yaml.safe_dump(dataclasses.asdict(config)))
     return root, path
@@ -79,10 +107,13 @@ def test_cli_bc_then_ppo_and_resume_skips_bc(tiny_config, monkeypatch, capsys):
     assert main(["policy", "train", "--config", str(path), "--init", "bc-fixation",
                  "--out", str(out)]) == 0
     config = PPOConfig(**yaml.safe_load(path.read_text()))
-    assert adams == [(config.bc_lr, config.adam_eps)]  # BC's lr, the run's Adam eps
+    # cloning, then one DAgger round: BC's lr, the run's Adam eps
+    assert adams == [(config.bc_lr, config.adam_eps)] * 2
     meta = read_policy(out / "last.safetensors")[1]
     record = meta["init"]
-    assert record["kind"] == "bc-fixation" and record["episodes"] == 10
+    assert record["kind"] == "bc-fixation" and record["episodes"] == 14
+    assert len(record["dagger"]) == 1 and record["dagger"][0]["episodes"] == 4
+    assert 0 <= record["dagger"][0]["agreement_on_own_states"] <= 1
     assert record["after"]["cross_entropy"] < record["before"]["cross_entropy"]
     assert meta["update"] == 1
 

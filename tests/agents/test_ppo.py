@@ -339,7 +339,8 @@ def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer(
     recognizer = file_sha256(recognizer_checkpoint("evidential"))
     for agent, reward in (("ours", "uncertainty"), ("ours-binary", "binary")):
         tensors, meta = read_policy(shipped_file(f"checkpoints/policy-{reward}.safetensors"))
-        assert meta["config"] | {"reward": committed["reward"]} == committed  # only --reward
+        shipped = asdict(ppo.PPOConfig(**meta["config"]))
+        assert shipped | {"reward": committed["reward"]} == committed  # only --reward
         assert meta["config"]["reward"] == reward
         assert meta["recognizer_sha256"] == recognizer
         assert meta["env_steps"] >= committed["total_env_steps"]

@@ -142,3 +142,11 @@ class FixationAgent(Agent):
             actions = np.where(forced, MOVE_FORWARD, actions)
         memory["action"] = actions
         return actions.astype(np.int64), state
+
+    @staticmethod
+    def overrule(state: AgentState, taken: np.ndarray) -> None:
+        """Record that ``taken`` [B] were the actions carried out instead of the ones
+        :meth:`act` chose (another agent was driving): the next step's stuck check then asks
+        whether *that* move made progress. Labelling a learner's own states with the
+        heuristic's choices (DAgger) needs this."""
+        state.memory["action"] = np.asarray(taken, np.int64)

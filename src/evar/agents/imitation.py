@@ -3,24 +3,32 @@
 :class:`~evar.agents.heuristics.FixationAgent` is rolled out with the one episode loop
 (:func:`~evar.agents.loop.run_episodes`) on whole apartments of the training pool; the
 policy network is then trained with cross-entropy on its actions, through the same recurrent
-path PPO uses: whole episodes from a zero hidden state, the heuristic's previous actions fed
-back (a start token at t = 1), BatchNorm refreshed from each minibatch in a no-gradient pass
-and applied with its running statistics. The critic is not trained (PPO trains it).
+path PPO uses: whole episodes from a zero hidden state, the actions carried out fed back as
+the previous action (a start token at t = 1), BatchNorm refreshed from each minibatch in a
+no-gradient pass and applied with its running statistics. The critic is not trained (PPO
+trains it).
+
+Cloning alone only ever sees the heuristic's own states, so the clone's small mistakes lead
+it where it has never been taught (compounding errors). DAgger (Ross et al., AISTATS 2011)
+rounds follow: the clone drives (greedy, as it is evaluated) on fresh training episodes, the
+heuristic labels every state the clone reached with what it would have done there
+(:func:`fixation_labels`), and the clone is trained further on all data gathered so far.
 """
 
 from __future__ import annotations
 
 import time
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
+from evar.agents.base import Agent
 from evar.agents.heuristics import FixationAgent
-from evar.agents.loop import run_episodes
+from evar.agents.loop import Rollout, run_episodes
 from evar.agents.policy_net import (
     START_ACTION,
     PolicyNetwork,
@@ -43,16 +51,24 @@ CHUNK = 20
 
 @dataclass
 class Demonstrations:
-    """The heuristic's episodes at the policy's input: ``views`` float16[E, S, 3, h, w]
-    (pooled views, S = T - 1 = 9 steps that each choose an action), ``masks`` bool[E, S, h,
-    w] (query boxes), ``actions`` int64[E, S] (the heuristic's choices)."""
+    """Episodes at the policy's input: ``views`` float16[E, S, 3, h, w] (pooled views, S = T -
+    1 = 9 steps that each choose an action), ``masks`` bool[E, S, h, w] (query boxes),
+    ``actions`` int64[E, S] (the actions carried out, fed back as the previous action) and
+    ``labels`` int64[E, S] (the heuristic's choice at each state, the cloning target: the
+    same as ``actions`` where the heuristic drove)."""
 
     views: torch.Tensor
     masks: torch.Tensor
     actions: torch.Tensor
+    labels: torch.Tensor
 
     def __len__(self) -> int:
         return len(self.actions)
+
+    def __add__(self, other: Demonstrations) -> Demonstrations:
+        """Both sets of episodes, ``self``'s first."""
+        return Demonstrations(*(torch.cat([getattr(self, f.name), getattr(other, f.name)])
+                                for f in fields(self)))
 
     def batch(self, index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Episodes ``index`` as the network's sequence input: images [S, B, 7, h, w], previous
@@ -88,19 +104,39 @@ def training_episodes(count: int, seed: int) -> list[Episode]:
     return chosen[:count]
 
 
+def fixation_labels(rollout: Rollout) -> np.ndarray:
+    """int64[E, T - 1]: what the fixation heuristic would have done at every step of
+    ``rollout`` (whoever drove it), replayed on its views and boxes with the actions carried
+    out fed back (:meth:`~evar.agents.heuristics.FixationAgent.overrule`). On fixation's own
+    rollout these are its actions."""
+    agent = FixationAgent()
+    count, steps = rollout.actions.shape
+    state = agent.initial_state(count)
+    labels = np.zeros((count, steps), np.int64)
+    for t in range(steps):
+        views = {"rgb": rollout.images[:, t], "query_box": rollout.boxes[:, t]}
+        labels[:, t], state = agent.act(views, state, np.full(count, t == 0))
+        agent.overrule(state, rollout.actions[:, t])
+    return labels
+
+
 def demonstrations(episodes: list[Episode], net: PolicyNetwork, *, height: int, width: int,
-                   progress: bool = False) -> Demonstrations:
-    """Roll the fixation heuristic over ``episodes`` (frames of ``height`` x ``width``) and keep
-    what the policy sees of them."""
-    agent, config = FixationAgent(), net.config
+                   driver: Agent | None = None, progress: bool = False) -> Demonstrations:
+    """Roll ``driver`` (default the fixation heuristic) over ``episodes`` (frames of ``height``
+    x ``width``), label every state with the heuristic's choice and keep what the policy sees
+    of them."""
+    driver = driver or FixationAgent()
+    config = net.config
     steps = EPISODE_STEPS - 1
     env = make_env(episodes, height=height, width=width, cache_apartments=1)
-    parts: dict[str, list[torch.Tensor]] = {"views": [], "masks": [], "actions": []}
-    bar = tqdm(total=len(episodes), desc="fixation episodes", unit="ep", disable=not progress)
+    keys = ("views", "masks", "actions", "labels")
+    parts: dict[str, list[torch.Tensor]] = {key: [] for key in keys}
+    bar = tqdm(total=len(episodes), desc=f"{driver.name or 'policy'} episodes", unit="ep",
+               disable=not progress)
     try:
         for begin in range(0, len(episodes), CHUNK):
             chunk = episodes[begin:begin + CHUNK]
-            rollout = run_episodes(chunk, agent, height=height, width=width, envs=[env])
+            rollout = run_episodes(chunk, driver, height=height, width=width, envs=[env])
             frames = rollout.images[:, :steps].reshape(-1, height, width, 3)
             boxes = rollout.boxes[:, :steps].reshape(-1, 4)
             views = pool_views(frames, config).contiguous().half()
@@ -108,6 +144,7 @@ def demonstrations(episodes: list[Episode], net: PolicyNetwork, *, height: int, 
             parts["views"].append(views.view(len(chunk), steps, *views.shape[1:]))
             parts["masks"].append(masks.view(len(chunk), steps, *masks.shape[1:]))
             parts["actions"].append(torch.from_numpy(rollout.actions.astype(np.int64)))
+            parts["labels"].append(torch.from_numpy(fixation_labels(rollout)))
             bar.update(len(chunk))
     finally:
         bar.close()
@@ -118,7 +155,7 @@ def demonstrations(episodes: list[Episode], net: PolicyNetwork, *, height: int, 
 @torch.no_grad()
 def imitation_metrics(net: PolicyNetwork, demos: Demonstrations, batch: int = 64
                       ) -> dict[str, float]:
-    """The network's cross-entropy on the heuristic's actions, the share of steps whose most
+    """The network's cross-entropy on the heuristic's labels, the share of steps whose most
     likely action is the heuristic's, and that share on the first action alone (the network
     in eval mode, BatchNorm on its running statistics)."""
     mode = net.training
@@ -127,7 +164,7 @@ def imitation_metrics(net: PolicyNetwork, demos: Demonstrations, batch: int = 64
     for index in torch.arange(len(demos)).split(batch):
         images, previous, start = demos.batch(index)
         logits, _, _ = net(images, previous, net.initial_hidden(len(index)), start)
-        target = demos.actions[index].T
+        target = demos.labels[index].T
         loss += float(torch.nn.functional.cross_entropy(logits.flatten(0, 1), target.flatten(),
                                                         reduction="sum"))
         hits = logits.argmax(-1) == target
@@ -142,8 +179,8 @@ def imitation_metrics(net: PolicyNetwork, demos: Demonstrations, batch: int = 64
 def behaviour_clone(net: PolicyNetwork, demos: Demonstrations, *, epochs: int,
                     batch_episodes: int, lr: float, eps: float, seed: int,
                     progress: bool = False) -> None:
-    """Train ``net``'s encoder, memory and actor with cross-entropy on the heuristic's actions
-    (Adam at ``lr`` and ``eps``, minibatches of whole episodes in an order seeded by
+    """Train ``net``'s encoder, memory and actor with cross-entropy on the heuristic's labels
+    (a fresh Adam at ``lr`` and ``eps``, minibatches of whole episodes in an order seeded by
     ``seed``)."""
     optimizer = make_optimizer(net, lr, eps)
     rng = np.random.default_rng(np.random.SeedSequence([zlib.crc32(b"bc-epochs"), seed]))
@@ -156,7 +193,7 @@ def behaviour_clone(net: PolicyNetwork, demos: Demonstrations, *, epochs: int,
             net.eval()
             logits, _, _ = net(images, previous, net.initial_hidden(len(mb)), start)
             loss = torch.nn.functional.cross_entropy(logits.flatten(0, 1),
-                                                     demos.actions[mb].T.flatten())
+                                                     demos.labels[mb].T.flatten())
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
@@ -165,17 +202,39 @@ def behaviour_clone(net: PolicyNetwork, demos: Demonstrations, *, epochs: int,
 def clone_fixation(net: PolicyNetwork, config: PPOConfig, *, progress: bool = False
                    ) -> dict[str, Any]:
     """The BC stage of ``--init bc-fixation``: demonstrations from ``config.bc_episodes``
-    training episodes, ``config.bc_epochs`` epochs of cloning (Adam at ``config.bc_lr`` with
-    the run's ``config.adam_eps``); returns its record for the checkpoint (sizes, the
-    imitation metrics before and after, seconds)."""
+    training episodes and ``config.bc_epochs`` epochs of cloning (Adam at ``config.bc_lr``
+    with the run's ``config.adam_eps``), then ``config.dagger_rounds`` DAgger rounds of
+    ``config.dagger_episodes`` further episodes driven by the clone and ``config.dagger_epochs``
+    epochs on everything gathered. Returns its record for the checkpoint: sizes, the
+    imitation metrics before and after, per round the share of the clone's own actions that
+    the heuristic would have taken, seconds."""
+    from evar.agents.learned import PolicyAgent
+
     began = time.perf_counter()
-    episodes = training_episodes(config.bc_episodes, config.seed)
-    demos = demonstrations(episodes, net, height=config.height, width=config.width,
-                           progress=progress)
+
+    def gather(chosen: list[Episode], driver: Agent | None = None) -> Demonstrations:
+        return demonstrations(chosen, net, height=config.height, width=config.width,
+                              driver=driver, progress=progress)
+
+    def clone(data: Demonstrations, epochs: int, seed: int) -> None:
+        behaviour_clone(net, data, epochs=epochs, batch_episodes=config.bc_batch_episodes,
+                        lr=config.bc_lr, eps=config.adam_eps, seed=seed, progress=progress)
+
+    episodes = training_episodes(config.bc_episodes
+                                 + config.dagger_rounds * config.dagger_episodes, config.seed)
+    demos = gather(episodes[:config.bc_episodes])
     before = imitation_metrics(net, demos)
-    behaviour_clone(net, demos, epochs=config.bc_epochs,
-                    batch_episodes=config.bc_batch_episodes, lr=config.bc_lr,
-                    eps=config.adam_eps, seed=config.seed, progress=progress)
+    clone(demos, config.bc_epochs, config.seed)
+    rounds = []
+    for r in range(config.dagger_rounds):
+        begin = config.bc_episodes + r * config.dagger_episodes
+        net.eval()
+        own = gather(episodes[begin:begin + config.dagger_episodes],
+                     PolicyAgent(None, network=net))
+        rounds.append({"episodes": len(own),
+                       "agreement_on_own_states": imitation_metrics(net, own)["agreement"]})
+        demos = demos + own
+        clone(demos, config.dagger_epochs, config.seed + r + 1)
     return {"kind": "bc-fixation", "episodes": len(demos), "epochs": config.bc_epochs,
-            "before": before, "after": imitation_metrics(net, demos),
+            "dagger": rounds, "before": before, "after": imitation_metrics(net, demos),
             "seconds": round(time.perf_counter() - began, 1)}

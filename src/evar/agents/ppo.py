@@ -101,6 +101,9 @@ class PPOConfig:
         bc_batch_episodes: episodes per behaviour-cloning minibatch.
         bc_lr: behaviour cloning's Adam learning rate (its eps is ``adam_eps``; PPO then
             starts a fresh Adam at ``lr``).
+        dagger_rounds: DAgger rounds after cloning (0: cloning alone): the clone drives
+            ``dagger_episodes`` further training episodes, the heuristic labels the states
+            it reached, and ``dagger_epochs`` epochs train on all episodes gathered so far.
     """
 
     total_env_steps: int = 40_000
@@ -139,16 +142,20 @@ class PPOConfig:
     bc_epochs: int = 10
     bc_batch_episodes: int = 16
     bc_lr: float = 3e-4
+    dagger_rounds: int = 0
+    dagger_episodes: int = 500
+    dagger_epochs: int = 3
 
     def __post_init__(self) -> None:
         check_field_types(self)
         require_fields(self, ("total_env_steps", "num_envs", "episodes_per_rollout", "epochs",
                               "minibatches", "height", "width", "val_limit", "eval_every",
                               "checkpoint_every", "log_every", "bc_episodes", "bc_epochs",
-                              "bc_batch_episodes"), at_least=1)
+                              "bc_batch_episodes", "dagger_episodes", "dagger_epochs"),
+                       at_least=1)
         require_fields(self, ("lr", "adam_eps", "clip", "max_grad_norm", "bc_lr"))
-        require_fields(self, ("policy_coef", "value_coef", "entropy_coef", "seed", "threads"),
-                       at_least=0)
+        require_fields(self, ("policy_coef", "value_coef", "entropy_coef", "seed", "threads",
+                              "dagger_rounds"), at_least=0)
         if not (0 <= self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
             raise ConfigError("gamma and gae_lambda must be in [0, 1]")
         if self.vector not in ("async", "sync"):

@@ -143,6 +143,7 @@ class _Builder:
     def _visual_settings(self) -> None:
         visual = self.spec.visual
         visual.quality.offsamples = 0
+        visual.quality.shadowsize = 0  # no light casts shadows: no 4096^2 shadow map to allocate
         visual.quality.numslices = 16
         visual.quality.numstacks = 8
         visual.global_.offheight, visual.global_.offwidth = MAX_OFFSCREEN

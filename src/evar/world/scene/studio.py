@@ -35,6 +35,7 @@ def build_studio(category: str, variants: int = 4, *, seed: int = 0,
     rng = np.random.default_rng(np.random.SeedSequence([zlib.crc32(category.encode()), seed]))
     spec = mujoco.MjSpec()
     spec.visual.quality.offsamples = 0
+    spec.visual.quality.shadowsize = 0  # no light casts shadows
     spec.visual.global_.offheight, spec.visual.global_.offwidth = MAX_OFFSCREEN
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
     spec.visual.headlight.diffuse = [0.45, 0.45, 0.45]
