@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import os
 import subprocess
@@ -64,6 +65,28 @@ def test_collect_refuses_an_open_set_target(tiny_run):
     _, config = tiny_run
     with pytest.raises(ConfigError, match="open-set target"):
         ppo.collect(OpenSetEnv(), PolicyNetwork(config.policy_config()), config, 0)
+
+
+def test_collect_scores_views_while_async_envs_render_and_matches_sync(tiny_run):
+    """The overlapped step (step_async, score the last views, step_wait) rewards each step
+    for the view its action led to, exactly as the in-process vector env does."""
+    _, config = tiny_run
+    rollouts = []
+    for vector in ("sync", "async"):
+        run = dataclasses.replace(config, vector=vector)
+        env = ppo.make_training_env(run, rank=0)
+        try:
+            torch.manual_seed(0)
+            rollouts.append(ppo.collect(env, PolicyNetwork(run.policy_config()), run, 5))
+        finally:
+            env.close()
+    sync, overlapped = rollouts
+    assert torch.equal(sync.actions, overlapped.actions)
+    np.testing.assert_allclose(overlapped.rewards, sync.rewards, rtol=1e-6)
+    np.testing.assert_allclose(overlapped.belief_true, sync.belief_true, rtol=1e-6)
+    # the uncertainty reward of step t is the belief in the true class of view t + 1
+    np.testing.assert_array_equal(sync.rewards, sync.belief_true[1:])
+    assert sync.terminated[-1].all() and not sync.terminated[:-1].any()
 
 
 def test_policy_inputs_pool_and_rasterise():

@@ -233,6 +233,13 @@ def _update_seed(config: PPOConfig, rank: int, update: int) -> int:
                .generate_state(1)[0])
 
 
+def _score(env: RecognitionReward, views: dict[str, np.ndarray], labels: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """The rewards of the step that led to ``views`` and the belief in the true class."""
+    rewards, opinion = env.score(views, labels)
+    return rewards, opinion["belief"][np.arange(len(labels)), labels]
+
+
 def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed: int, *,
             restart: tuple[list[int], int] | None = None) -> Rollout:
     """``episodes_per_rollout`` rounds of episodes in every environment, actions sampled
@@ -241,7 +248,8 @@ def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed:
 
     The environments' episode walks continue where the last rollout left them; with
     ``restart=(seeds, skip)`` they start anew from ``seeds`` (one per environment) and
-    first skip ``skip`` episodes each (where a resumed run stopped).
+    first skip ``skip`` episodes each (where a resumed run stopped). Each step's views are
+    scored by the recognizer while the environments render the next step's.
     """
     net.eval()
     generator = torch.Generator().manual_seed(seed)
@@ -274,11 +282,13 @@ def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed:
             for key, item in zip(keys, (x, prev, action, dist_t.log_prob(action), value[0]),
                                  strict=True):
                 steps_of[key].append(item)
-            obs, reward, term, _, info = env.step(action.numpy())
-            rewards[t, columns] = reward
+            env.step_async(action.numpy())
+            if t > 0:  # the last views are scored while the environments render the next
+                rewards[t - 1, columns], belief_true[t, columns] = _score(env, obs, labels)
+            obs, _, term, _, _ = env.step_wait()
             terminated[t, columns] = term
-            belief_true[t + 1, columns] = info["belief"][np.arange(n), labels]
             prev, done = action, torch.zeros(n, dtype=torch.bool)
+        rewards[steps - 1, columns], belief_true[steps, columns] = _score(env, obs, labels)
         for key in keys:
             buffers[key].append(torch.stack(steps_of[key]))
     stacked = {key: torch.cat(buffers[key], dim=1) for key in keys}

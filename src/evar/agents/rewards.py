@@ -55,6 +55,10 @@ class RecognitionReward(gym.vector.VectorWrapper):
     environment (gymnasium's next-step autoreset) gets 0. ``info["belief"]`` [N, K] and
     ``info["uncertainty"]`` [N] hold the recognizer's opinions, ``reset`` includes the first
     view's (which earns no reward).
+
+    A trainer may split a step to overlap the recognizer with rendering: ``step_async``
+    (the subprocesses of an ``AsyncVectorEnv`` start rendering), :meth:`score` on the
+    previous views meanwhile, then ``step_wait`` for the new views, unscored.
     """
 
     def __init__(self, env: gym.vector.VectorEnv, predictor: Predictor, kind: str) -> None:
@@ -63,24 +67,46 @@ class RecognitionReward(gym.vector.VectorWrapper):
             raise UnknownNameError("reward", kind, REWARDS)
         self.predictor, self.kind = predictor, kind
         self._ended = np.zeros(env.num_envs, bool)
+        self._actions: Any = None
 
-    def _opinion(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> dict[str, Any]:
+    def score(self, obs: dict[str, np.ndarray], labels: Any
+              ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """The rewards float32[N] of views ``obs`` for true classes ``labels`` [N], and the
+        recognizer's opinions on them (``belief`` [N, K], ``uncertainty`` [N])."""
         out = self.predictor(obs["rgb"], obs["query_box"])
-        return info | {"belief": out["belief"], "uncertainty": out["uncertainty"]}
+        opinion = {"belief": out["belief"], "uncertainty": out["uncertainty"]}
+        return step_reward(out["belief"], labels, self.kind), opinion
 
     def reset(self, *, seed: int | list[int] | None = None,
               options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
         """Reset every environment; the first views' opinions are in ``info``."""
         obs, info = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
         self._ended[:] = False
-        return obs, self._opinion(obs, info)
+        self._actions = None
+        out = self.predictor(obs["rgb"], obs["query_box"])
+        return obs, info | {"belief": out["belief"], "uncertainty": out["uncertainty"]}
+
+    def step_async(self, actions: Any) -> None:
+        """Start a step: an ``AsyncVectorEnv`` renders in its subprocesses until
+        :meth:`step_wait`; any other vector env steps then."""
+        if isinstance(self.env, gym.vector.AsyncVectorEnv):
+            self.env.step_async(actions)
+        else:
+            self._actions = actions
+
+    def step_wait(self) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """The new views of the step :meth:`step_async` began, with zero rewards (the
+        recognizer has not seen them: :meth:`score` them)."""
+        if self._actions is not None:
+            actions, self._actions = self._actions, None
+            return self.env.step(actions)
+        return self.env.step_wait()  # type: ignore[attr-defined]
 
     def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
         """Step every environment; rewards from the recognizer's opinion on the new views."""
         obs, _, terminated, truncated, info = self.env.step(actions)
-        info = self._opinion(obs, info)
-        rewards = step_reward(info["belief"], info["target_category_index"], self.kind)
+        rewards, opinion = self.score(obs, info["target_category_index"])
         rewards[self._ended] = 0.0  # those environments were only reset
         self._ended = np.asarray(terminated) | np.asarray(truncated)
-        return obs, rewards, terminated, truncated, info
+        return obs, rewards, terminated, truncated, info | opinion
