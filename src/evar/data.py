@@ -31,6 +31,29 @@ def shipped_file(relative: str | os.PathLike[str]) -> Path:
                         f"{', '.join(str(r) for r in _ROOTS)})")
 
 
+def portable_path(path: str | os.PathLike[str]) -> str:
+    """``path`` as a results file records it: relative to the repository (or the installed
+    package data) when it lies in one, so that the record reads on another machine or
+    checkout (:func:`recorded_file`); else absolute."""
+    resolved = Path(path).resolve()
+    inside = [resolved.relative_to(root.resolve()) for root in _ROOTS
+              if resolved.is_relative_to(root.resolve())]
+    # the innermost root: an installed package's data lies below the checkout-style root too
+    return str(min(inside, key=lambda p: len(p.parts))) if inside else str(resolved)
+
+
+def recorded_file(path: str | os.PathLike[str]) -> Path:
+    """A file named in a results record: the path itself where it exists (or is absolute),
+    else the shipped file at that repository path (see :func:`portable_path`)."""
+    given = Path(path)
+    if given.exists() or given.is_absolute():
+        return given
+    try:
+        return shipped_file(given)
+    except DataFileError:
+        return given  # reading it names the missing file
+
+
 def split_file(split: str) -> Path:
     """The shipped episodes file of ``split`` (``val``, ``test``, ``train``: the pool)."""
     return shipped_file(f"data/episodes/{split}.json.gz")

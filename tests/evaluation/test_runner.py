@@ -64,7 +64,8 @@ def test_shipped_policies_tie_the_parts_and_draw_the_curves():
     built = {"fixation": make_agent("fixation"), "ours": make_agent("ours")}
     assert shipped_policies(built, {}) == {"ours": shipped}
     assert shipped_policies(built, {"ours": Path("mine.safetensors")}) == {}
-    runs = policy_runs([{"agent": "fixation", "policy_checkpoint": None},
-                        {"agent": "ours", "policy_checkpoint": None}])
-    assert [agent for agent, _ in runs] == ["ours"]
-    assert runs[0][1]["config"]["reward"] == "uncertainty"
+    for recorded in (None, "checkpoints/policy-uncertainty.safetensors"):  # older rows: None
+        runs = policy_runs([{"agent": "fixation", "policy_checkpoint": None},
+                            {"agent": "ours", "policy_checkpoint": recorded}])
+        assert [agent for agent, _ in runs] == ["ours"]
+        assert runs[0][1]["config"]["reward"] == "uncertainty"

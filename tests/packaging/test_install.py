@@ -40,4 +40,10 @@ def test_non_editable_install_runs_eval_from_elsewhere(tmp_path):
     assert result.returncode == 0, result.stderr
     rows = json.loads((elsewhere / "out.json").read_text())
     assert [(r["agent"], r["episodes"]) for r in rows] == [("single-view", 3)]
-    assert Path(rows[0]["checkpoint"]).is_relative_to(target)
+    # recorded as its repository path, which the installed package resolves to its own copy
+    assert rows[0]["checkpoint"] == "checkpoints/recognizer-evidential.safetensors"
+    resolved = subprocess.run([sys.executable, "-c", "import evar.data as d; print(d."
+                               "recorded_file('checkpoints/recognizer-evidential.safetensors'))"],
+                              env=env, cwd=elsewhere, capture_output=True, text=True,
+                              check=True).stdout.strip()
+    assert Path(resolved).is_relative_to(target) and Path(resolved).is_file()

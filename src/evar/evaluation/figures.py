@@ -145,10 +145,11 @@ def learning_curves(runs: Sequence[tuple[str, dict[str, Any]]], path: Path) -> P
 
 def policy_runs(rows: Sequence[dict[str, Any]]) -> list[tuple[str, dict[str, Any]]]:
     """(agent, checkpoint metadata) of each learned agent's policy checkpoint in ``rows``,
-    once per agent: the row's ``policy_checkpoint``, or where that is None (the agent ran
-    with its shipped policy) the shipped one."""
+    once per agent: the row's ``policy_checkpoint``, or where a row predates that record
+    (None: the agent ran with its shipped policy) the shipped one."""
     from evar.agents.base import agent_names, shipped_checkpoint
     from evar.agents.ppo import read_policy
+    from evar.data import recorded_file
 
     learned = set(agent_names(learned_only=True))
     checkpoints: dict[str, Any] = {}
@@ -158,7 +159,7 @@ def policy_runs(rows: Sequence[dict[str, Any]]) -> list[tuple[str, dict[str, Any
             path = shipped_checkpoint(row["agent"])
         if path is not None:
             checkpoints[row["agent"]] = path
-    return [(agent, read_policy(path)[1]) for agent, path in checkpoints.items()]
+    return [(agent, read_policy(recorded_file(path))[1]) for agent, path in checkpoints.items()]
 
 
 def write_figures(rows: Sequence[dict[str, Any]], out: Path,

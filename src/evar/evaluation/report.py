@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from evar.agents.base import make_agent
+from evar.data import recorded_file
 from evar.errors import DataFileError
 from evar.evaluation.figures import policy_runs, write_figures
 from evar.evaluation.filmstrip import replay, safe_name, write_filmstrip
@@ -63,7 +64,7 @@ def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
     row = moving[-1]
     try:
         episodes = {e.episode_id: e for e in load_episodes(row["episodes_file"])}
-        meta = read_checkpoint(row["checkpoint"])[1]
+        meta = read_checkpoint(recorded_file(row["checkpoint"]))[1]
         records = Records.concatenate([Records.load(Path(p)) for p in row["records_files"]])
     except DataFileError as error:
         raise DataFileError(f"filmstrips need the evaluation's inputs and records: {error} "
@@ -73,7 +74,8 @@ def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
         raise DataFileError(f"{row['episodes_file']} lacks {len(missing)} of the evaluated "
                             f"episodes (e.g. {missing[0]!r})")
     height, width = meta["resolution"]
-    agent = make_agent(row["agent"], checkpoint=row.get("policy_checkpoint"))
+    policy = row.get("policy_checkpoint")
+    agent = make_agent(row["agent"], checkpoint=recorded_file(policy) if policy else None)
     chosen = []
     for level in range(len(LEVELS)):
         ids = [i for i in row["episode_ids"] if episodes[i].difficulty == level][:per_level]

@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from evar.agents.base import Agent, make_agent
 from evar.agents.loop import run_episodes
+from evar.data import portable_path
 from evar.errors import ConfigError, DataFileError
 from evar.evaluation.calibration import find_calibrations
 from evar.evaluation.metrics import summarize
@@ -255,6 +256,8 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
     paths: dict[tuple[str, int, int], list[Path]] = {}
     stochastic = {name: agent.stochastic for name, agent in built.items()}
     policy = {name: str(policies[name]) if name in policies else None for name in agents}
+    recorded_policy = {name: portable_path(path) for name, path in
+                       (dict(policies) | shipped_policies(built, policies)).items()}
     for agent in agents:
         for seed in seeds:
             rollout_seed = seed if stochastic[agent] else seeds[0]
@@ -290,9 +293,10 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
                                 fusion_params=params[k].get(rule, {}).get("params"),
                                 has_uncertainty=head != "softmax")
                 rows.append(row | {"episodes_file": str(episodes_path),
-                                   "checkpoint": str(checkpoint), "seed_values": list(seeds),
+                                   "checkpoint": portable_path(checkpoint),
+                                   "seed_values": list(seeds),
                                    "seeds_share_rollout": not stochastic[agent],
-                                   "policy_checkpoint": policy[agent],
+                                   "policy_checkpoint": recorded_policy.get(agent),
                                    "fusion_calibration": params[k].get(rule, {}).get(
                                        "calibration"),
                                    "records_files": [str(paths[(agent, seeds[0], i)][k])
