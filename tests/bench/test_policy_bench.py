@@ -18,8 +18,9 @@ def test_bench_policy_json(tmp_path, capsys):
     torch.manual_seed(0)
     recognizer = save_checkpoint(tmp_path / "rec.safetensors", build_recognizer().eval(),
                                  resolution=(64, 80))
-    config = PPOConfig(num_envs=2, episodes_per_rollout=1, epochs=1, minibatches=1, height=64,
-                       width=80, policy_height=64, policy_width=80, channels=4, hidden=16,
+    config = PPOConfig(num_envs=2, vector="sync", episodes_per_rollout=1, epochs=1,
+                       minibatches=1, height=64, width=80, policy_height=64, policy_width=80,
+                       channels=4, hidden=16,
                        recognizer=str(recognizer), compile="off")
     path = tmp_path / "c.yaml"
     path.write_text(yaml.safe_dump(dataclasses.asdict(config)))
@@ -31,4 +32,5 @@ def test_bench_policy_json(tmp_path, capsys):
                 "sb3_env_steps_per_s"):
         assert isinstance(result[key], float) and result[key] > 0, key
     assert result["num_envs"] == 2 and result["rollout_steps"] == 9 and "cores)" in result["cpu"]
+    assert result["vector"] == "sync" and result["updates"] == 1
     assert "sb3-contrib RecurrentPPO" in capsys.readouterr().out

@@ -2,9 +2,11 @@
 to sb3-contrib's RecurrentPPO on the same environment.
 
 (a) The whole training loop (collection, the recognizer's reward and PPO updates) with 1 and 2
-processes (DD-PPO over gloo). (b) The learner alone: the same environments and policy input
-with a zero reward instead of the recognizer, beside sb3-contrib's ``RecurrentPPO``
-(``MultiInputLstmPolicy``) given the same observation (the policy's 7-channel 64x80 input as
+processes (DD-PPO over gloo), its environments as the config runs them (by default one
+subprocess each, the recognizer scoring one step's views while the next step renders).
+(b) The learner alone: the same environments, in-process, and policy input with a zero reward
+instead of the recognizer, beside sb3-contrib's ``RecurrentPPO`` (``MultiInputLstmPolicy``,
+in-process ``DummyVecEnv``) given the same observation (the policy's 7-channel 64x80 input as
 an image), the same number of environments, rollout length and number of steps. sb3-contrib
 is a development dependency (the ``dev`` extra); the library never imports it.
 """
@@ -154,22 +156,25 @@ def _sb3_rate(config: PPOConfig, updates: int) -> float:
     return updates * steps * config.num_envs / elapsed
 
 
-def bench_policy(config: PPOConfig, *, updates: int = 3, two_processes: bool = True
+def bench_policy(config: PPOConfig, *, updates: int = 8, two_processes: bool = True
                  ) -> dict[str, Any]:
-    """The rates of the module docstring for ``config`` (its vector setting is replaced by
-    in-process environments, as sb3's ``DummyVecEnv`` runs them)."""
-    config = dataclasses.replace(config, vector="sync")
+    """The rates of the module docstring for ``config``: the training loop with the config's
+    environments (``vector``: by default one subprocess per environment, as training runs);
+    the learner alone and sb3-contrib with in-process environments (sb3's ``DummyVecEnv``),
+    so that both learners step the same environments the same way."""
+    in_process = dataclasses.replace(config, vector="sync")
     result: dict[str, Any] = {
         "benchmark": "policy", "cpu": cpu_model(), "bf16_native": native_bf16(),
-        "num_envs": config.num_envs, "rollout_steps": config.episodes_per_rollout * 9,
+        "num_envs": config.num_envs, "vector": config.vector,
+        "rollout_steps": config.episodes_per_rollout * 9,
         "height": config.height, "width": config.width,
         "policy_input": [config.policy_height, config.policy_width], "updates": updates,
         "env_steps_per_s": _loop_rate(config, updates),
     }
     if two_processes:
         result["env_steps_per_s_2proc"] = _two_processes(config, updates)
-    result["learner_steps_per_s"] = _loop_rate(config, updates, learner_only=True)
-    result["sb3_env_steps_per_s"] = _sb3_rate(config, updates)
+    result["learner_steps_per_s"] = _loop_rate(in_process, updates, learner_only=True)
+    result["sb3_env_steps_per_s"] = _sb3_rate(in_process, updates)
     result["learner_ratio_to_sb3"] = result["learner_steps_per_s"] / result[
         "sb3_env_steps_per_s"]
     return result
@@ -182,11 +187,13 @@ def format_policy(result: dict[str, Any]) -> str:
              f"{result['rollout_steps']} steps per rollout, {result['height']}x"
              f"{result['width']} frames, policy input {result['policy_input'][0]}x"
              f"{result['policy_input'][1]}",
-             f"  training loop (collection + recognizer reward + updates): "
+             f"  training loop ({result['vector']} envs; collection + recognizer reward + "
+             "updates): "
              f"{result['env_steps_per_s']:.1f} env-steps/s in 1 process"
              + (f", {result['env_steps_per_s_2proc']:.1f} in 2"
                 if "env_steps_per_s_2proc" in result else ""),
-             f"  learner alone (zero reward): {result['learner_steps_per_s']:.1f} /s; "
+             f"  learner alone (zero reward, in-process envs): "
+             f"{result['learner_steps_per_s']:.1f} /s; "
              f"sb3-contrib RecurrentPPO on the same env: {result['sb3_env_steps_per_s']:.1f} /s "
              f"(ratio {result['learner_ratio_to_sb3']:.2f})"]
     return "\n".join(lines)

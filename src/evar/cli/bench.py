@@ -82,8 +82,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     policy.add_argument("--config", type=Path, default=Path("configs/policy/default.yaml"),
                         help="policy config (default configs/policy/default.yaml)")
-    policy.add_argument("--updates", type=positive_int, default=3,
-                        help="timed updates per measurement (default 3)")
+    policy.add_argument("--updates", type=positive_int, default=8,
+                        help="timed updates per measurement, after a warm-up one (default 8)")
     policy.add_argument("--one-process", action="store_true",
                         help="skip the 2-process measurement")
     policy.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
