@@ -99,6 +99,39 @@ def test_policy_inputs_pool_and_rasterise():
     assert mask[:8, 4:12].eq(1).all() and mask.sum() == 64
 
 
+def test_mask_extent_by_hand():
+    from evar.agents.policy_net import mask_extent
+
+    masks = torch.zeros(3, 4, 8)
+    masks[0, 1:3, 2:6] = 1  # columns 2-5 of 8, rows 1-2 of 4
+    masks[1, :, :] = 1
+    extent = mask_extent(masks)
+    # centre x: mean of (c + 0.5) / 8 - 0.5 over c = 2..5 = 0; centre y: rows 1-2 -> 0
+    torch.testing.assert_close(extent[0], torch.tensor([0.0, 0.0, 0.5, 0.5]))
+    torch.testing.assert_close(extent[1], torch.tensor([0.0, 0.0, 1.0, 1.0]))
+    torch.testing.assert_close(extent[2], torch.zeros(4))  # empty
+    masks[0] = 0
+    masks[0, 0, 7] = 1  # the top-right pixel
+    torch.testing.assert_close(mask_extent(masks[:1])[0],
+                               torch.tensor([7.5 / 8 - 0.5, 0.5 / 4 - 0.5, 1 / 8, 1 / 4]))
+
+
+def test_box_features_reach_the_actor_and_old_checkpoints_load_without_them(tmp_path):
+    torch.manual_seed(0)
+    config = PolicyConfig(height=16, width=16, channels=4, hidden=8, box_features=True)
+    net = PolicyNetwork(config).eval()
+    plain = PolicyNetwork(PolicyConfig(height=16, width=16, channels=4, hidden=8))
+    assert net.gru.input_size == plain.gru.input_size + 4
+    images = torch.zeros(1, 2, 7, 16, 16)
+    images[0, 0, 6, 4:8, 0:4] = 1  # box on the left, then on the right
+    images[0, 1, 6, 4:8, 12:16] = 1
+    features = net.encode(images[0])
+    torch.testing.assert_close(features[:, -4:], torch.tensor(
+        [[2 / 16 - 0.5, 6 / 16 - 0.5, 0.25, 0.25], [14 / 16 - 0.5, 6 / 16 - 0.5, 0.25, 0.25]]))
+    # a checkpoint's policy_config without the field is the paper's network
+    assert PPOConfig().policy_config().box_features is False
+
+
 def test_network_resets_memory_at_episode_starts():
     torch.manual_seed(0)
     net = PolicyNetwork(PolicyConfig(16, 16, channels=4, hidden=8)).eval()

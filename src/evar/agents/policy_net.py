@@ -6,7 +6,10 @@ rasterised as a binary mask), each at the policy's reduced resolution (default 6
 exact 4x4 average of the 256x320 frame), concatenated channel-wise (3 + 3 + 1 = 7 channels);
 an encoder of 4 blocks [5x5 conv, BatchNorm, ReLU, 2x2 max-pool]; the previous action
 embedded and concatenated; a one-layer GRU; a linear actor over the 5 actions and a linear
-critic (supplementary, "Policy").
+critic (supplementary, "Policy"). With ``box_features`` the query mask's extent (centre and
+size, read off the mask channel) joins the GRU's input as 4 numbers: max-pooling discards
+where within a pooled cell the box lies, and cloning fixation showed that the encoder alone
+does not learn where the box is precisely enough to centre it (docs/POLICY.md).
 
 BatchNorm runs on its running statistics whenever actions or losses are computed, so that
 the acting policy and the learner's policy are the same function; the trainer refreshes the
@@ -42,6 +45,8 @@ class PolicyConfig:
         channels: the encoder's channels per block.
         action_embedding: size of the previous action's embedding.
         hidden: the GRU's hidden size.
+        box_features: also feed the GRU the query mask's centre and size
+            (:func:`mask_extent`); off in the paper's network.
     """
 
     height: int = 64
@@ -49,6 +54,7 @@ class PolicyConfig:
     channels: int = 32
     action_embedding: int = 16
     hidden: int = 256
+    box_features: bool = False
 
     def __post_init__(self) -> None:
         check_field_types(self)
@@ -87,6 +93,20 @@ def query_masks(boxes: np.ndarray, frame_size: tuple[int, int], config: PolicyCo
     return torch.from_numpy(mask)[:, None]
 
 
+def mask_extent(masks: Tensor) -> Tensor:
+    """[N, 4] (centre x, centre y, width, height) of binary masks [N, h, w], as fractions of
+    the image with the centre measured from the image's middle (so in [-0.5, 0.5]): the
+    covered columns' and rows' span. An empty mask gives zeros."""
+    height, width = masks.shape[-2:]
+    cols, rows = masks.amax(dim=-2), masks.amax(dim=-1)  # [N, w], [N, h]
+    xs = (torch.arange(width, dtype=masks.dtype) + 0.5) / width - 0.5
+    ys = (torch.arange(height, dtype=masks.dtype) + 0.5) / height - 0.5
+    covered_x, covered_y = cols.sum(-1), rows.sum(-1)
+    cx = (cols * xs).sum(-1) / covered_x.clamp(min=1)
+    cy = (rows * ys).sum(-1) / covered_y.clamp(min=1)
+    return torch.stack([cx, cy, covered_x / width, covered_y / height], dim=-1)
+
+
 def policy_inputs(first: np.ndarray | Tensor, current: np.ndarray, boxes: np.ndarray,
                   config: PolicyConfig) -> Tensor:
     """The network's image input [B, 7, h, w] in [0, 1] from uint8 frames [B, H, W, 3] (first
@@ -121,6 +141,7 @@ class PolicyNetwork(nn.Module):
         self.encoder = nn.Sequential(*blocks, nn.Flatten())
         self.encoder.to(memory_format=torch.channels_last)
         features = c * (self.config.height // 16) * (self.config.width // 16)
+        features += 4 if self.config.box_features else 0
         self.previous_action = nn.Embedding(len(ACTIONS) + 1, self.config.action_embedding)
         self.gru = nn.GRU(features + self.config.action_embedding, self.config.hidden)
         self.actor = nn.Linear(self.config.hidden, len(ACTIONS))
@@ -135,9 +156,12 @@ class PolicyNetwork(nn.Module):
         return torch.zeros(batch, self.config.hidden)
 
     def encode(self, images: Tensor) -> Tensor:
-        """Encoder features [N, F] (fp32) of images [N, 7, h, w]."""
+        """Encoder features [N, F] (fp32) of images [N, 7, h, w] (with ``box_features``, the
+        mask channel's :func:`mask_extent` last)."""
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
             features = self.encoder(images.contiguous(memory_format=torch.channels_last))
+        if self.config.box_features:
+            return torch.cat([features.float(), mask_extent(images[:, 6].float())], dim=-1)
         return features.float()
 
     def forward(self, images: Tensor, previous: Tensor, hidden: Tensor, done: Tensor

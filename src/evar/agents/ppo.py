@@ -85,7 +85,7 @@ class PPOConfig:
         policy_coef, value_coef, entropy_coef: loss weights (paper 1 / 0.5 / 0.01).
         max_grad_norm: gradient clipping norm.
         height, width: the environment's render size (the recognizer's resolution).
-        policy_height, policy_width, channels, action_embedding, hidden: the
+        policy_height, policy_width, channels, action_embedding, hidden, box_features: the
             :class:`~evar.agents.policy_net.PolicyConfig`.
         recognizer: the frozen recognizer's checkpoint (the reward's source).
         reward: ``uncertainty`` (r = b_y) or ``binary`` (1 when the top class is right).
@@ -128,6 +128,7 @@ class PPOConfig:
     channels: int = 32
     action_embedding: int = 16
     hidden: int = 256
+    box_features: bool = False
     recognizer: str = "checkpoints/recognizer-evidential.safetensors"
     reward: str = "uncertainty"
     compile: str = "auto"
@@ -171,7 +172,7 @@ class PPOConfig:
     def policy_config(self) -> PolicyConfig:
         """The network's architecture."""
         return PolicyConfig(self.policy_height, self.policy_width, self.channels,
-                            self.action_embedding, self.hidden)
+                            self.action_embedding, self.hidden, self.box_features)
 
     @property
     def steps_per_update(self) -> int:
