@@ -12,10 +12,11 @@
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
 #   policy    PPO with the uncertainty reward from scratch and from behaviour cloning of the
 #             fixation heuristic, side by side at equal PPO budget (one core each; the
-#             cloning stage adds ~10 min), each evaluated on the whole val split beside
-#             single-view and fixation; the better arm on val is trained again with the
-#             binary reward; both exported fp16 to checkpoints/policy-*.safetensors,
-#             curves to docs/results                                        ~100 min
+#             cloning stage adds ~10 min), then from cloning plus DAgger rounds
+#             (configs/policy/dagger.yaml; ~20 min of cloning), each evaluated on the whole
+#             val split beside single-view and fixation; the best arm on val is trained
+#             again with the binary reward; both exported fp16 to
+#             checkpoints/policy-*.safetensors, curves to docs/results         ~150 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
 #             parts of other checkpoints are discarded), then the open-set split with
@@ -29,6 +30,11 @@ EVAR=${EVAR:-.venv/bin/evar}
 PYTHON=${PYTHON:-.venv/bin/python}
 LOSSES=(default edl-no-kl edl-zero-evidence redl)  # configs/recognizer/*.yaml
 init_of() { [ "$1" = scratch ] && echo none || echo bc-fixation; }  # a policy arm's --init
+config_of() {  # a policy arm's config
+  [ "$1" = bc-dagger ] && echo configs/policy/dagger.yaml || echo configs/policy/default.yaml; }
+train_arm() {  # ARM REWARD: one policy run, resumable, one core
+  OMP_NUM_THREADS=1 $EVAR policy train --config "$(config_of "$1")" --reward "$2" \
+    --init "$(init_of "$1")" --out "runs/policy/$1-$2" --resume > "runs/policy/$1-$2.log" 2>&1; }
 stages=("$@")
 [ ${#stages[@]} -gt 0 ] || stages=(export bench calibrate eval report)
 
@@ -86,14 +92,10 @@ for stage in "${stages[@]}"; do
       done ;;
     policy)
       mkdir -p runs/policy
-      for arm in scratch bc; do
-        OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/default.yaml \
-          --reward uncertainty --init "$(init_of $arm)" \
-          --out runs/policy/$arm-uncertainty --resume \
-          > runs/policy/$arm-uncertainty.log 2>&1 &
-      done
+      train_arm scratch uncertainty & train_arm bc uncertainty &
       wait
-      for arm in scratch bc; do
+      train_arm bc-dagger uncertainty
+      for arm in scratch bc bc-dagger; do
         $EVAR eval --episodes val --agents ours --workers 2 \
           --policy-checkpoint ours=runs/policy/$arm-uncertainty/last.safetensors \
           --json runs/policy/val-$arm-uncertainty.json
@@ -101,17 +103,17 @@ for stage in "${stages[@]}"; do
       $EVAR eval --episodes val --agents single-view,fixation --workers 2 \
         --json runs/policy/val-heuristics.json  # the bar on val
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-arms.json \
-        scratch=runs/policy/val-scratch-uncertainty.json bc=runs/policy/val-bc-uncertainty.json
+        scratch=runs/policy/val-scratch-uncertainty.json bc=runs/policy/val-bc-uncertainty.json \
+        bc-dagger=runs/policy/val-bc-dagger-uncertainty.json
       arm=$($PYTHON -c "import json; print(json.load(open('docs/results/policy-arms.json'))['best'])")
-      $EVAR policy train --config configs/policy/default.yaml --reward binary \
-        --init "$(init_of $arm)" \
-        --out runs/policy/$arm-binary --resume
+      train_arm "$arm" binary
       for reward in uncertainty binary; do
         $EVAR policy export --checkpoint runs/policy/$arm-$reward/last.safetensors \
           --out checkpoints/policy-$reward.safetensors
       done
       $EVAR policy curves runs/policy/scratch-uncertainty runs/policy/bc-uncertainty \
-        runs/policy/$arm-binary --out docs/results/policy-curves.png ;;
+        runs/policy/bc-dagger-uncertainty runs/policy/$arm-binary \
+        --out docs/results/policy-curves.png ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-full.json \
