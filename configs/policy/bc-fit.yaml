@@ -1,8 +1,9 @@
 # An arm measured against the shipped config (docs/RESULTS.md, "The learned policy"):
 # configs/policy/dagger.yaml with cloning fitted closely (Adam at 2e-3 on minibatches of 8
 # episodes instead of 3e-4 on 16). Measured with benchmarks/imitation_fit.py: at 3e-4 / 16 a
-# clone of 400 episodes agreed with fixation on 81 % of held-out steps after 20 epochs (70 %
-# where the box was off-centre, a rule of the box alone); at 2e-3 / 8 on 89 % (85 %).
+# clone of 400 episodes agreed with fixation on 81 % of 200 held-out episodes' steps after 20
+# epochs (69 % where the box was off-centre, a rule of the box alone); at 2e-3 / 8 on 89 %
+# (86 %). docs/results/imitation-fit-*.json.
 # The shipped policies: `evar policy train --config configs/policy/default.yaml
 #   --reward uncertainty --out runs/policy-uncertainty` (and --reward binary).
 # The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
