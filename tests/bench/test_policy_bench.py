@@ -1,5 +1,7 @@
 import dataclasses
 import json
+import tempfile
+from pathlib import Path
 
 import pytest
 import torch
@@ -25,6 +27,7 @@ def test_bench_policy_json(tmp_path, capsys):
     path = tmp_path / "c.yaml"
     path.write_text(yaml.safe_dump(dataclasses.asdict(config)))
     out = tmp_path / "policy.json"
+    sb3_folders = set(Path(tempfile.gettempdir()).glob("SB3-*"))
     assert main(["bench", "policy", "--config", str(path), "--updates", "1", "--json",
                  str(out)]) == 0
     result = json.loads(out.read_text())
@@ -33,4 +36,5 @@ def test_bench_policy_json(tmp_path, capsys):
         assert isinstance(result[key], float) and result[key] > 0, key
     assert result["num_envs"] == 2 and result["rollout_steps"] == 9 and "cores)" in result["cpu"]
     assert result["vector"] == "sync" and result["updates"] == 1
+    assert set(Path(tempfile.gettempdir()).glob("SB3-*")) == sb3_folders  # no logger litter
     assert "sb3-contrib RecurrentPPO" in capsys.readouterr().out

@@ -130,6 +130,7 @@ class PolicyObservation(gym.ObservationWrapper):
 def _sb3_rate(config: PPOConfig, updates: int) -> float:
     """Env-steps per second of sb3-contrib's RecurrentPPO on the same env and input."""
     from sb3_contrib import RecurrentPPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from evar.world.env import make_env
@@ -148,6 +149,7 @@ def _sb3_rate(config: PPOConfig, updates: int) -> float:
                          gae_lambda=config.gae_lambda, clip_range=config.clip,
                          ent_coef=config.entropy_coef, vf_coef=config.value_coef,
                          device="cpu", seed=config.seed, verbose=0)
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no /tmp/SB3-<date> folder
     model.learn(steps * config.num_envs)  # warm-up
     start = time.perf_counter()
     model.learn(steps * config.num_envs * updates, reset_num_timesteps=False)
