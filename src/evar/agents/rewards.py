@@ -73,9 +73,12 @@ class RecognitionReward(gym.vector.VectorWrapper):
               ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """The rewards float32[N] of views ``obs`` for true classes ``labels`` [N], and the
         recognizer's opinions on them (``belief`` [N, K], ``uncertainty`` [N])."""
+        opinion = self._opinion(obs)
+        return step_reward(opinion["belief"], labels, self.kind), opinion
+
+    def _opinion(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         out = self.predictor(obs["rgb"], obs["query_box"])
-        opinion = {"belief": out["belief"], "uncertainty": out["uncertainty"]}
-        return step_reward(out["belief"], labels, self.kind), opinion
+        return {"belief": out["belief"], "uncertainty": out["uncertainty"]}
 
     def reset(self, *, seed: int | list[int] | None = None,
               options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
@@ -83,8 +86,7 @@ class RecognitionReward(gym.vector.VectorWrapper):
         obs, info = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
         self._ended[:] = False
         self._actions = None
-        out = self.predictor(obs["rgb"], obs["query_box"])
-        return obs, info | {"belief": out["belief"], "uncertainty": out["uncertainty"]}
+        return obs, info | self._opinion(obs)
 
     def step_async(self, actions: Any) -> None:
         """Start a step: an ``AsyncVectorEnv`` renders in its subprocesses until
