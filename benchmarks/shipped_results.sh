@@ -10,13 +10,14 @@
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
-#   policy    PPO with the uncertainty reward from scratch and from behaviour cloning of the
-#             fixation heuristic, side by side at equal PPO budget (one core each; the
-#             cloning stage adds ~10 min), then from cloning plus DAgger rounds
-#             (configs/policy/dagger.yaml; ~20 min of cloning), each evaluated on the whole
-#             val split beside single-view and fixation; the best arm on val is trained
-#             again with the binary reward; both exported fp16 to
-#             checkpoints/policy-*.safetensors, curves to docs/results         ~150 min
+#   policy    PPO with the uncertainty reward, four arms at equal PPO budget, two at a time
+#             (one core each): from scratch and from behaviour cloning of the fixation
+#             heuristic (configs/policy/bc.yaml; the cloning adds ~10 min), then cloning plus
+#             DAgger rounds (configs/policy/dagger.yaml) and the closer-fitted cloning plus
+#             DAgger (configs/policy/default.yaml; ~13 min of cloning each), each evaluated on
+#             the whole val split beside single-view and fixation; the best arm on val is
+#             trained again with the binary reward; both exported fp16 to
+#             checkpoints/policy-*.safetensors, curves to docs/results         ~170 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
 #             parts of other checkpoints are discarded), then the open-set split with
@@ -30,8 +31,10 @@ EVAR=${EVAR:-.venv/bin/evar}
 PYTHON=${PYTHON:-.venv/bin/python}
 LOSSES=(default edl-no-kl edl-zero-evidence redl)  # configs/recognizer/*.yaml
 init_of() { [ "$1" = scratch ] && echo none || echo bc-fixation; }  # a policy arm's --init
-config_of() {  # a policy arm's config
-  [ "$1" = bc-dagger ] && echo configs/policy/dagger.yaml || echo configs/policy/default.yaml; }
+config_of() {  # a policy arm's config (scratch and bc-fit: the shipped default)
+  case $1 in bc) echo configs/policy/bc.yaml ;; bc-dagger) echo configs/policy/dagger.yaml ;;
+    *) echo configs/policy/default.yaml ;; esac; }
+ARMS=(scratch bc bc-dagger bc-fit)
 train_arm() {  # ARM REWARD: one policy run, resumable, one core
   OMP_NUM_THREADS=1 $EVAR policy train --config "$(config_of "$1")" --reward "$2" \
     --init "$(init_of "$1")" --out "runs/policy/$1-$2" --resume > "runs/policy/$1-$2.log" 2>&1; }
@@ -94,8 +97,9 @@ for stage in "${stages[@]}"; do
       mkdir -p runs/policy
       train_arm scratch uncertainty & train_arm bc uncertainty &
       wait
-      train_arm bc-dagger uncertainty
-      for arm in scratch bc bc-dagger; do
+      train_arm bc-dagger uncertainty & train_arm bc-fit uncertainty &
+      wait
+      for arm in "${ARMS[@]}"; do
         $EVAR eval --episodes val --agents ours --workers 2 \
           --policy-checkpoint ours=runs/policy/$arm-uncertainty/last.safetensors \
           --json runs/policy/val-$arm-uncertainty.json
@@ -103,16 +107,15 @@ for stage in "${stages[@]}"; do
       $EVAR eval --episodes val --agents single-view,fixation --workers 2 \
         --json runs/policy/val-heuristics.json  # the bar on val
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-arms.json \
-        scratch=runs/policy/val-scratch-uncertainty.json bc=runs/policy/val-bc-uncertainty.json \
-        bc-dagger=runs/policy/val-bc-dagger-uncertainty.json
+        $(for arm in "${ARMS[@]}"; do echo "$arm=runs/policy/val-$arm-uncertainty.json"; done)
       arm=$($PYTHON -c "import json; print(json.load(open('docs/results/policy-arms.json'))['best'])")
       train_arm "$arm" binary
       for reward in uncertainty binary; do
         $EVAR policy export --checkpoint runs/policy/$arm-$reward/last.safetensors \
           --out checkpoints/policy-$reward.safetensors
       done
-      $EVAR policy curves runs/policy/scratch-uncertainty runs/policy/bc-uncertainty \
-        runs/policy/bc-dagger-uncertainty runs/policy/$arm-binary \
+      $EVAR policy curves $(for a in "${ARMS[@]}"; do echo "runs/policy/$a-uncertainty"; done) \
+        runs/policy/$arm-binary \
         --out docs/results/policy-curves.png ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \

@@ -1,5 +1,7 @@
 # The shipped policies: `evar policy train --config configs/policy/default.yaml
-#   --reward uncertainty --out runs/policy-uncertainty` (and --reward binary).
+#   --reward uncertainty --init bc-fixation --out runs/policy-uncertainty` (and --reward binary).
+# Chosen on val among four arms (docs/RESULTS.md, "The learned policy"; the others:
+# configs/policy/bc.yaml, configs/policy/dagger.yaml, and --init none).
 # The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
 # 1 / 0.5 / 0.01, clip 0.2). The budget is in env-steps so that another CPU trains the same
 # amount: 40,000 env-steps (about 4,400 episodes, 556 updates) take about 35 minutes per run
@@ -35,8 +37,19 @@ seed: 0
 # bc_episodes training-pool episodes (whole apartments), bc_epochs epochs of minibatches of
 # bc_batch_episodes episodes, Adam at bc_lr (PPO then starts a fresh Adam at lr). Measured:
 # 300 episodes x 5 epochs agree with the heuristic on 81 % of its actions and score 59 % on
-# the first 100 val episodes (greedy) where fixation scores 67 %; hence more of both.
+# the first 100 val episodes (greedy) where fixation scores 67 %; hence more of both. The
+# optimiser: at 3e-4 on minibatches of 16 episodes a clone of 400 episodes matched fixation on
+# 81 % of 200 held-out episodes' steps after 20 epochs (69 % where the box was off-centre, a
+# rule of the box alone); at 2e-3 on 8 on 89 % (86 %) (benchmarks/imitation_fit.py,
+# docs/results/imitation-fit-*.json). Then
+# dagger_rounds DAgger rounds: the clone drives dagger_episodes fresh episodes, fixation labels
+# the states it reached, dagger_epochs epochs on all episodes so far (cloning alone left the
+# clone recentring less precisely than fixation: target visible in 90 % of its later val views
+# against fixation's 99 %).
 bc_episodes: 1000
 bc_epochs: 10
-bc_batch_episodes: 16
-bc_lr: 3.0e-4
+bc_batch_episodes: 8
+bc_lr: 2.0e-3
+dagger_rounds: 2
+dagger_episodes: 500
+dagger_epochs: 3

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 import evar.agents.ppo as ppo
-from evar.agents.policy_net import PolicyConfig, PolicyNetwork, policy_inputs
+from evar.agents.policy_net import PolicyConfig, PolicyNetwork, make_optimizer, policy_inputs
 from evar.agents.ppo import PPOConfig, compute_gae, read_policy, train_policy, validation
 from evar.agents.rewards import known_targets, step_reward
 from evar.errors import ConfigError, UnknownNameError
@@ -87,6 +87,42 @@ def test_collect_scores_views_while_async_envs_render_and_matches_sync(tiny_run)
     # the uncertainty reward of step t is the belief in the true class of view t + 1
     np.testing.assert_array_equal(sync.rewards, sync.belief_true[1:])
     assert sync.terminated[-1].all() and not sync.terminated[:-1].any()
+
+
+def test_critic_warmup_trains_the_critic_head_alone_then_everything(tiny_run):
+    """During the warm-up only the critic head moves, at critic_warmup_lr, and Adam keeps no
+    state for the rest; the update after it trains the actor and the shared layers at lr."""
+    _, config = tiny_run
+    run = dataclasses.replace(config, critic_warmup_updates=1, critic_warmup_lr=1e-2)
+    torch.manual_seed(0)
+    net = PolicyNetwork(run.policy_config())
+    optimizer = make_optimizer(net, run.lr, run.adam_eps)
+    # checkpoints store Adam's state by parameter index: the groups keep the network's order
+    assert [p for g in optimizer.param_groups for p in g["params"]] == list(net.parameters())
+
+    def parameters() -> dict[str, torch.Tensor]:
+        return {k: v.detach().clone() for k, v in net.named_parameters()}
+
+    env = ppo.make_training_env(run, rank=0)
+    try:
+        before = parameters()
+        assert ppo.warming_critic(optimizer, run, 0)
+        assert optimizer.param_groups[1]["lr"] == 1e-2
+        ppo.ppo_update(net, optimizer, ppo.collect(env, net, run, 0), run, 0, 1,
+                       critic_only=True)
+        after = parameters()
+        assert {k for k in before if not torch.equal(before[k], after[k])} == {
+            "critic.weight", "critic.bias"}
+        assert len(optimizer.state) == 2 and all(p in optimizer.state
+                                                 for p in net.critic.parameters())
+        assert not ppo.warming_critic(optimizer, run, 1)
+        assert optimizer.param_groups[1]["lr"] == run.lr
+        ppo.ppo_update(net, optimizer, ppo.collect(env, net, run, 1), run, 1, 1)
+        moved = {k for k, v in parameters().items() if not torch.equal(after[k], v)}
+        assert {"actor.weight", "critic.weight"} <= moved
+        assert any(k.startswith("encoder.") for k in moved)
+    finally:
+        env.close()
 
 
 def test_policy_inputs_pool_and_rasterise():
@@ -299,6 +335,7 @@ def test_trained_policy_is_an_agent(tiny_run):
     ({"minibatches": 9}, "minibatches must not exceed"),
     ({"policy_width": 70}, "multiples of 16"),
     ({"lr": float("inf")}, "PPOConfig.lr must be float"),
+    ({"critic_warmup_updates": -1}, "critic_warmup_updates"),
 ])
 def test_bad_config(change, message):
     with pytest.raises(ConfigError, match=message):

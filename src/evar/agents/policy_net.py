@@ -197,5 +197,10 @@ class PolicyNetwork(nn.Module):
 
 
 def make_optimizer(net: PolicyNetwork, lr: float, eps: float) -> torch.optim.Adam:
-    """Adam over every parameter (multi-tensor: one kernel per step for all of them)."""
-    return torch.optim.Adam(net.parameters(), lr=lr, eps=eps, foreach=True)
+    """Adam over every parameter (multi-tensor: one kernel per step for all of them), in two
+    groups: everything but the critic head, then the critic head (so that PPO can warm the
+    critic up alone; the parameters keep the network's order)."""
+    critic = {id(p) for p in net.critic.parameters()}
+    policy = [p for p in net.parameters() if id(p) not in critic]
+    return torch.optim.Adam([{"params": policy}, {"params": list(net.critic.parameters())}],
+                            lr=lr, eps=eps, foreach=True)

@@ -104,6 +104,11 @@ class PPOConfig:
         dagger_rounds: DAgger rounds after cloning (0: cloning alone): the clone drives
             ``dagger_episodes`` further training episodes, the heuristic labels the states
             it reached, and ``dagger_epochs`` epochs train on all episodes gathered so far.
+        critic_warmup_updates: the first updates of PPO train the critic head alone (value
+            loss only, Adam at ``critic_warmup_lr``; the actor and the shared layers stay
+            as they are), so that a cloned policy's first advantages do not come from an
+            untrained critic (0: none, the paper's).
+        critic_warmup_lr: the critic head's learning rate during the warm-up.
     """
 
     total_env_steps: int = 40_000
@@ -146,6 +151,8 @@ class PPOConfig:
     dagger_rounds: int = 0
     dagger_episodes: int = 500
     dagger_epochs: int = 3
+    critic_warmup_updates: int = 0
+    critic_warmup_lr: float = 1e-3
 
     def __post_init__(self) -> None:
         check_field_types(self)
@@ -154,9 +161,10 @@ class PPOConfig:
                               "checkpoint_every", "log_every", "bc_episodes", "bc_epochs",
                               "bc_batch_episodes", "dagger_episodes", "dagger_epochs"),
                        at_least=1)
-        require_fields(self, ("lr", "adam_eps", "clip", "max_grad_norm", "bc_lr"))
+        require_fields(self, ("lr", "adam_eps", "clip", "max_grad_norm", "bc_lr",
+                              "critic_warmup_lr"))
         require_fields(self, ("policy_coef", "value_coef", "entropy_coef", "seed", "threads",
-                              "dagger_rounds"), at_least=0)
+                              "dagger_rounds", "critic_warmup_updates"), at_least=0)
         if not (0 <= self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
             raise ConfigError("gamma and gae_lambda must be in [0, 1]")
         if self.vector not in ("async", "sync"):
@@ -296,10 +304,20 @@ def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed:
     return Rollout(**stacked, rewards=rewards, terminated=terminated, belief_true=belief_true)
 
 
+def warming_critic(optimizer: torch.optim.Optimizer, config: PPOConfig, update: int) -> bool:
+    """Whether ``update`` (0-based) is one of the critic's warm-up updates; sets the critic
+    head's learning rate (the second group of :func:`make_optimizer`) to match."""
+    warming = update < config.critic_warmup_updates
+    optimizer.param_groups[1]["lr"] = config.critic_warmup_lr if warming else config.lr
+    return warming
+
+
 def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Rollout,
-               config: PPOConfig, seed: int, world: int) -> dict[str, float]:
+               config: PPOConfig, seed: int, world: int, *, critic_only: bool = False
+               ) -> dict[str, float]:
     """Epochs of clipped-PPO minibatch updates over whole episodes; returns the losses and
-    diagnostics of the last epoch (approx-KL, clip fraction)."""
+    diagnostics of the last epoch (approx-KL, clip fraction). ``critic_only``: the value loss
+    alone, and only the critic head (the optimizer's second group) steps."""
     advantages, returns = compute_gae(rollout.rewards, rollout.values.numpy(),
                                       rollout.terminated,
                                       np.zeros(rollout.values.shape[1], np.float32),
@@ -330,10 +348,14 @@ def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Ro
                                     -a * ratio.clamp(1 - config.clip, 1 + config.clip)).mean()
             value_loss = 0.5 * ((values - ret[:, index]) ** 2).mean()
             entropy = dist_t.entropy().mean()
-            loss = (config.policy_coef * policy_loss + config.value_coef * value_loss
-                    - config.entropy_coef * entropy)
+            loss = config.value_coef * value_loss if critic_only else (
+                config.policy_coef * policy_loss + config.value_coef * value_loss
+                - config.entropy_coef * entropy)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
+            if critic_only:  # Adam skips (and keeps no state for) parameters without grads
+                for parameter in optimizer.param_groups[0]["params"]:
+                    parameter.grad = None
             _average_gradients(net, world)
             torch.nn.utils.clip_grad_norm_(net.parameters(), config.max_grad_norm)
             optimizer.step()
@@ -646,7 +668,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
             seed = _update_seed(config, rank, update)
             rollout = collect(env, net, config, seed, restart=restart)
             restart = None
-            stats = ppo_update(net, optimizer, rollout, config, seed, world)
+            stats = ppo_update(net, optimizer, rollout, config, seed, world,
+                               critic_only=warming_critic(optimizer, config, update))
             update += 1
             env_steps += per_update
             returns.append([env_steps, float(rollout.rewards.sum(0).mean())])

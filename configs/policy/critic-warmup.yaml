@@ -1,11 +1,12 @@
-# An arm measured against the shipped config (docs/RESULTS.md, "The learned policy"):
-# configs/policy/dagger.yaml with cloning fitted closely (Adam at 2e-3 on minibatches of 8
-# episodes instead of 3e-4 on 16). Measured with benchmarks/imitation_fit.py: at 3e-4 / 16 a
-# clone of 400 episodes agreed with fixation on 81 % of 200 held-out episodes' steps after 20
-# epochs (69 % where the box was off-centre, a rule of the box alone); at 2e-3 / 8 on 89 %
-# (86 %). docs/results/imitation-fit-*.json.
-# The shipped policies: `evar policy train --config configs/policy/default.yaml
-#   --reward uncertainty --out runs/policy-uncertainty` (and --reward binary).
+# An arm measured against the shipped config (docs/RESULTS.md, "The learned policy"): the
+# configs/policy/default.yaml run with the critic warmed up before PPO moves the policy. In
+# that run the value loss averaged 3.6 over its first 93 updates against 1.5 over its last:
+# the cloned policy's first advantages came from a critic that had yet to learn the returns
+# (zero-initialised, it rates early steps, which have more reward ahead, as better). Here the
+# first 25 updates (1,800 env-steps of the budget) train the critic head alone at lr 1e-3; on
+# that run's features with its critic reset, this reached a value loss of 1.1-2.0 within 5.
+critic_warmup_updates: 25
+critic_warmup_lr: 1.0e-3
 # The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
 # 1 / 0.5 / 0.01, clip 0.2). The budget is in env-steps so that another CPU trains the same
 # amount: 40,000 env-steps (about 4,400 episodes, 556 updates) take about 35 minutes per run
@@ -41,7 +42,11 @@ seed: 0
 # bc_episodes training-pool episodes (whole apartments), bc_epochs epochs of minibatches of
 # bc_batch_episodes episodes, Adam at bc_lr (PPO then starts a fresh Adam at lr). Measured:
 # 300 episodes x 5 epochs agree with the heuristic on 81 % of its actions and score 59 % on
-# the first 100 val episodes (greedy) where fixation scores 67 %; hence more of both. Then
+# the first 100 val episodes (greedy) where fixation scores 67 %; hence more of both. The
+# optimiser: at 3e-4 on minibatches of 16 episodes a clone of 400 episodes matched fixation on
+# 81 % of 200 held-out episodes' steps after 20 epochs (69 % where the box was off-centre, a
+# rule of the box alone); at 2e-3 on 8 on 89 % (86 %) (benchmarks/imitation_fit.py,
+# docs/results/imitation-fit-*.json). Then
 # dagger_rounds DAgger rounds: the clone drives dagger_episodes fresh episodes, fixation labels
 # the states it reached, dagger_epochs epochs on all episodes so far (cloning alone left the
 # clone recentring less precisely than fixation: target visible in 90 % of its later val views
