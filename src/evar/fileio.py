@@ -10,9 +10,15 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from evar.errors import EvarError
+
+if TYPE_CHECKING:
+    import torch
+
+FP16_MAX = 65504.0
+"""The largest finite float16."""
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
@@ -138,6 +144,17 @@ def exclusive_lock(path: str | os.PathLike[str], *, what: str) -> Iterator[None]
         yield
     finally:
         handle.close()
+
+
+def half_where_it_fits(tensor: torch.Tensor) -> torch.Tensor:
+    """A float tensor as fp16 (for a shipped checkpoint), unless one of its values lies
+    beyond fp16's range: a BatchNorm running variance can (it would turn into inf and zero
+    its channel's output), and stays at its own precision. Other tensors are unchanged."""
+    if not tensor.is_floating_point() or tensor.numel() == 0:
+        return tensor
+    if float(tensor.abs().max()) > FP16_MAX:
+        return tensor
+    return tensor.half()
 
 
 def read_safetensors(path: str | os.PathLike[str], what: str

@@ -407,7 +407,7 @@ def test_export_keeps_the_policy_and_its_record_without_adam(tiny_run, tmp_path,
     assert all(torch.equal(exact_tensors[k], v) for k, v in weights.items())
     half_tensors = read_policy(half)[0]
     assert all(half_tensors[k].dtype == torch.float16 for k, v in weights.items()
-               if v.is_floating_point())
+               if v.is_floating_point() and v.abs().max() <= 65504)
     assert half.stat().st_size < exact.stat().st_size
     net = load_policy(half)[0]  # loads back as fp32 weights within fp16 rounding
     for name, value in net.state_dict().items():
@@ -419,6 +419,30 @@ def test_export_keeps_the_policy_and_its_record_without_adam(tiny_run, tmp_path,
                  "--out", str(tmp_path / "x.safetensors")]) != 0
     assert capsys.readouterr().err.count("\n") == 1
     assert not (tmp_path / "x.safetensors").exists()
+
+
+def test_export_keeps_a_batchnorm_variance_beyond_fp16_at_fp32(tiny_run, tmp_path):
+    """A running variance above fp16's largest value (65504) would become inf and silence
+    its channel: the export keeps that tensor at fp32, so the policy acts as trained."""
+    _, config = tiny_run
+    torch.manual_seed(0)
+    net = PolicyNetwork(config.policy_config())
+    bn = net.encoder[1]
+    with torch.no_grad():
+        bn.running_var.fill_(1e5)
+        bn.running_mean.fill_(50.0)
+    path = ppo.save_policy(tmp_path / "p.safetensors", net, config=config, update=0,
+                           env_steps=0, history=[], recognizer_sha256="", half=True)
+    tensors = read_policy(path)[0]
+    assert tensors["model.encoder.1.running_var"].dtype == torch.float32
+    assert tensors["model.encoder.1.running_mean"].dtype == torch.float16
+    assert all(torch.isfinite(v).all() for v in tensors.values() if v.is_floating_point())
+    loaded = ppo.load_policy(path)[0]
+    images = torch.rand(4, 7, config.policy_height, config.policy_width) * 255
+    net.eval()
+    with torch.no_grad():  # an inf variance would leave only BatchNorm's bias
+        torch.testing.assert_close(loaded.encode(images), net.encode(images), atol=2e-2,
+                                   rtol=2e-2)
 
 
 def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer():

@@ -55,7 +55,13 @@ from evar.errors import (
     check_field_types,
     require_fields,
 )
-from evar.fileio import atomic_write_bytes, atomic_write_json, file_sha256, read_safetensors
+from evar.fileio import (
+    atomic_write_bytes,
+    atomic_write_json,
+    file_sha256,
+    half_where_it_fits,
+    read_safetensors,
+)
 from evar.task import EPISODE_STEPS, GENERATOR_VERSION
 
 FORMAT = "evar-policy-1"
@@ -406,7 +412,7 @@ def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: in
     ``returns``: ``[env steps, mean episode return]`` of every update's rollouts so far, the
     encoder's ``precision``, and how the policy was initialised: ``init``, e.g. the
     behaviour-cloning stage's record); atomic."""
-    tensors = {f"model.{k}": (v.half() if half and v.is_floating_point() else v).contiguous()
+    tensors = {f"model.{k}": (half_where_it_fits(v) if half else v).contiguous()
                for k, v in net.state_dict().items()}
     steps = {}
     if optimizer is not None:

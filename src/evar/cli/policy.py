@@ -62,7 +62,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "export", help="write a shippable policy checkpoint (no optimiser state, fp16)",
         description=(
             "Copy a training checkpoint's network and metadata (config, recognizer sha256, "
-            "progress, history, returns, init) without Adam's state, as fp16 unless --fp32; "
+            "progress, history, returns, init) without Adam's state, as fp16 unless --fp32 "
+            "(a tensor with values beyond fp16's range, such as a large BatchNorm variance, "
+            "stays fp32 and is named); "
             "`evar eval --agents ours --policy-checkpoint ours=OUT` evaluates it."))
     add_export_arguments(export, "training checkpoint (a run's last.safetensors)")
     export.set_defaults(func=run_export)
@@ -108,9 +110,14 @@ def run_curves(args: argparse.Namespace) -> int:
 
 def run_export(args: argparse.Namespace) -> int:
     """Export a policy checkpoint for shipping."""
-    from evar.agents.ppo import export_policy
+    import torch
+
+    from evar.agents.ppo import export_policy, read_policy
 
     path = export_policy(args.checkpoint, args.out, half=not args.fp32)
+    kept = [k.removeprefix("model.") for k, v in read_policy(path)[0].items()
+            if not args.fp32 and v.dtype == torch.float32]
+    note = f"; kept at fp32, beyond fp16's range: {', '.join(kept)}" if kept else ""
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB, "
-          f"{'fp32' if args.fp32 else 'fp16'})")
+          f"{'fp32' if args.fp32 else 'fp16'}{note})")
     return 0

@@ -19,7 +19,7 @@ from safetensors.torch import save as save_bytes
 
 from evar import __version__
 from evar.errors import DataFileError, EvarError
-from evar.fileio import atomic_write_bytes, read_safetensors
+from evar.fileio import atomic_write_bytes, half_where_it_fits, read_safetensors
 from evar.recognition.model import QueryBoxRecognizer, RecognizerConfig, build_recognizer
 from evar.task import CATEGORIES, GENERATOR_VERSION
 
@@ -35,9 +35,7 @@ def save_checkpoint(path: str | Path, model: QueryBoxRecognizer, *,
     tensors: dict[str, torch.Tensor] = {}
     for name, value in model.state_dict().items():
         value = value.detach().cpu().contiguous()
-        if half and value.is_floating_point():
-            value = value.half()
-        tensors[f"model.{name}"] = value
+        tensors[f"model.{name}"] = half_where_it_fits(value) if half else value
     if optimizer is not None:
         params = [p for group in optimizer.param_groups for p in group["params"]]
         for index, parameter in enumerate(params):

@@ -1,0 +1,15 @@
+import torch
+
+from evar.fileio import FP16_MAX, half_where_it_fits
+
+
+def test_half_where_it_fits():
+    fits = half_where_it_fits(torch.tensor([1.5, -FP16_MAX, 3e-5]))
+    assert fits.dtype == torch.float16
+    assert fits[:2].tolist() == [1.5, -65504.0] and torch.isfinite(fits).all()
+    beyond = torch.tensor([1.5, 9.66e4])  # a BatchNorm running variance seen in training
+    assert half_where_it_fits(beyond) is beyond
+    counts = torch.tensor([7012])
+    assert half_where_it_fits(counts) is counts
+    assert half_where_it_fits(torch.zeros(0)).dtype == torch.float32
+    assert torch.tensor([FP16_MAX * 1.001]).half().isinf().all()  # what it guards against
