@@ -4,7 +4,7 @@ For each policy checkpoint: val top-1 of the ds-fused answer at T on the first N
 episodes (seed 0, the config's recognizer) with the policy acting greedily and sampling, the
 evidence for evaluating learned agents greedily. With ``--same-actions A B``: the share of
 steps, and of episodes, where two checkpoints (e.g. a run and its fp16 export) take the same
-greedy action on those episodes.
+greedy action on those episodes; exit status 1 unless they agree at every step.
 
     python benchmarks/policy_acting.py --episodes 100 runs/policy/bc-uncertainty/last.safetensors
     python benchmarks/policy_acting.py --same-actions runs/policy/bc-uncertainty/last.safetensors \
@@ -51,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
                     for p in args.same_actions)
             print(f"same greedy action at {100 * (a == b).mean():.1f} % of steps, "
                   f"{100 * (a == b).all(1).mean():.1f} % of episodes wholly identical")
+            if not (a == b).all():
+                return 1
     except EvarError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -113,6 +113,8 @@ for stage in "${stages[@]}"; do
       for reward in uncertainty binary; do
         $EVAR policy export --checkpoint runs/policy/$arm-$reward/last.safetensors \
           --out checkpoints/policy-$reward.safetensors
+        $PYTHON benchmarks/policy_acting.py --episodes 100 --same-actions \
+          runs/policy/$arm-$reward/last.safetensors checkpoints/policy-$reward.safetensors
       done
       $EVAR policy curves $(for a in "${ARMS[@]}"; do echo "runs/policy/$a-uncertainty"; done) \
         runs/policy/$arm-binary \
