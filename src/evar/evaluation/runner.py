@@ -219,12 +219,12 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     episodes = episodes[:limit] if limit else episodes
     parts_dir.mkdir(parents=True, exist_ok=True)
     with exclusive_lock(parts_dir / LOCK, what=f"{parts_dir} (another evar eval is writing it)"):
-        _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints,
-                         policies | shipped_policies(built, policies),
+        acting = policies | shipped_policies(built, policies)
+        _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints, acting,
                          discard_stale=discard_stale)
         return _evaluate_claimed(episodes, episodes_path, built, heads, resolution,
-                                 checkpoints, policies, seeds, fusions, params, workers,
-                                 parts_dir, compile, progress)
+                                 checkpoints, policies, acting, seeds, fusions, params,
+                                 workers, parts_dir, compile, progress)
 
 
 def _finished(paths: Sequence[Path]) -> bool:
@@ -245,10 +245,12 @@ def _finished(paths: Sequence[Path]) -> bool:
 def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[str, Agent],
                       heads: list[str], resolution: tuple[int, int],
                       checkpoints: Sequence[Path], policies: Mapping[str, Path],
-                      seeds: Sequence[int], fusions: Sequence[str],
+                      acting: Mapping[str, Path], seeds: Sequence[int],
+                      fusions: Sequence[str],
                       params: Sequence[Mapping[str, Mapping[str, Any]]], workers: int,
                       parts_dir: Path, compile: str, progress: bool) -> list[dict[str, Any]]:
-    """The rollouts still missing from ``parts_dir``, then the rows."""
+    """The rollouts still missing from ``parts_dir``, then the rows. ``policies``: the
+    checkpoints given for learned agents; ``acting``: those plus the shipped ones used."""
     agents = list(built)
     chunks = _chunks(episodes)
     names = [str(c) for c in checkpoints]
@@ -256,8 +258,7 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
     paths: dict[tuple[str, int, int], list[Path]] = {}
     stochastic = {name: agent.stochastic for name, agent in built.items()}
     policy = {name: str(policies[name]) if name in policies else None for name in agents}
-    recorded_policy = {name: portable_path(path) for name, path in
-                       (dict(policies) | shipped_policies(built, policies)).items()}
+    recorded_policy = {name: portable_path(path) for name, path in acting.items()}
     for agent in agents:
         for seed in seeds:
             rollout_seed = seed if stochastic[agent] else seeds[0]
