@@ -1,13 +1,18 @@
 # An arm measured against the shipped config (docs/RESULTS.md, "The learned policy"): the
-# configs/policy/default.yaml run with the critic warmed up before PPO moves the policy. In
-# that run the value loss averaged 3.6 over its first 93 updates against 1.5 over its last:
-# the cloned policy's first advantages came from a critic that had yet to learn the returns
-# (zero-initialised, it rates early steps, which have more reward ahead, as better). Here the
-# first 25 updates (1,800 env-steps of the budget) train the critic head alone at lr 1e-3; on
-# that run's features with its critic reset, this reached a value loss of 1.1-2.0 within 5.
+# configs/policy/default.yaml run with PPO tuned for fine-tuning a cloned policy, two changes
+# from the paper's settings, each for a measured reason.
+# 1. The critic is warmed up before PPO moves the policy. In the default run the value loss
+#    averaged 3.6 over its first 93 updates against 1.5 over its last: the cloned policy's
+#    first advantages came from a critic that had yet to learn the returns (zero-initialised,
+#    it rates early steps, which have more reward ahead, as better). Here the first 25 updates
+#    (1,800 env-steps of the budget) train the critic head alone at lr 1e-3; on that run's
+#    features with its critic reset, this reached a value loss of 1.1-2.0 within 5 updates.
+# 2. Adam's lr is 1e-4, not 2.5e-5: at 2.5e-5 PPO barely moved the cloned policy in 40,000
+#    env-steps (mean training return 4.97 over the first 50 updates, 5.02 over the last 50;
+#    approx-KL about 0.005 per update).
 critic_warmup_updates: 25
 critic_warmup_lr: 1.0e-3
-# The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
+# Otherwise the paper's PPO settings (Adam eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
 # 1 / 0.5 / 0.01, clip 0.2). The budget is in env-steps so that another CPU trains the same
 # amount: 40,000 env-steps (about 4,400 episodes, 556 updates) take about 35 minutes per run
 # when two runs share a 2-core AMX Xeon (about 42 env-steps/s for one run alone), so that
@@ -19,7 +24,7 @@ vector: async
 episodes_per_rollout: 2
 epochs: 4
 minibatches: 2
-lr: 2.5e-5
+lr: 1.0e-4
 adam_eps: 5.0e-5
 gamma: 0.99
 gae_lambda: 0.95
