@@ -10,14 +10,16 @@
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
-#   policy    PPO with the uncertainty reward, four arms at equal PPO budget, two at a time
+#   policy    PPO with the uncertainty reward, five arms at equal PPO budget, two at a time
 #             (one core each): from scratch and from behaviour cloning of the fixation
 #             heuristic (configs/policy/bc.yaml; the cloning adds ~10 min), then cloning plus
 #             DAgger rounds (configs/policy/dagger.yaml) and the closer-fitted cloning plus
-#             DAgger (configs/policy/default.yaml; ~13 min of cloning each), each evaluated on
-#             the whole val split beside single-view and fixation; the best arm on val is
+#             DAgger (configs/policy/default.yaml; ~13 min of cloning each), then the latter
+#             with PPO tuned for fine-tuning (configs/policy/finetune.yaml), each evaluated
+#             on the whole val split beside single-view and fixation; the best arm on val is
 #             trained again with the binary reward; both exported fp16 to
-#             checkpoints/policy-*.safetensors, curves to docs/results         ~170 min
+#             checkpoints/policy-*.safetensors (checked to act as their runs), curves to
+#             docs/results                                                     ~220 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
 #             parts of other checkpoints are discarded), then the open-set split with
@@ -33,8 +35,9 @@ LOSSES=(default edl-no-kl edl-zero-evidence redl)  # configs/recognizer/*.yaml
 init_of() { [ "$1" = scratch ] && echo none || echo bc-fixation; }  # a policy arm's --init
 config_of() {  # a policy arm's config (scratch and bc-fit: the shipped default)
   case $1 in bc) echo configs/policy/bc.yaml ;; bc-dagger) echo configs/policy/dagger.yaml ;;
-    *) echo configs/policy/default.yaml ;; esac; }
-ARMS=(scratch bc bc-dagger bc-fit)
+    bc-finetune) echo configs/policy/finetune.yaml ;; *) echo configs/policy/default.yaml ;;
+  esac; }
+ARMS=(scratch bc bc-dagger bc-fit bc-finetune)
 train_arm() {  # ARM REWARD: one policy run, resumable, one core
   OMP_NUM_THREADS=1 $EVAR policy train --config "$(config_of "$1")" --reward "$2" \
     --init "$(init_of "$1")" --out "runs/policy/$1-$2" --resume > "runs/policy/$1-$2.log" 2>&1; }
@@ -99,6 +102,7 @@ for stage in "${stages[@]}"; do
       wait
       train_arm bc-dagger uncertainty & train_arm bc-fit uncertainty &
       wait
+      train_arm bc-finetune uncertainty
       for arm in "${ARMS[@]}"; do
         $EVAR eval --episodes val --agents ours --workers 2 \
           --policy-checkpoint ours=runs/policy/$arm-uncertainty/last.safetensors \

@@ -1,7 +1,8 @@
 # The shipped policies: `evar policy train --config configs/policy/default.yaml
 #   --reward uncertainty --init bc-fixation --out runs/policy-uncertainty` (and --reward binary).
-# Chosen on val among four arms (docs/RESULTS.md, "The learned policy"; the others:
-# configs/policy/bc.yaml, configs/policy/dagger.yaml, and --init none).
+# Chosen on val among five arms (docs/RESULTS.md, "The learned policy"; the others:
+# configs/policy/bc.yaml, configs/policy/dagger.yaml, configs/policy/finetune.yaml, and
+# --init none).
 # The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
 # 1 / 0.5 / 0.01, clip 0.2). The budget is in env-steps so that another CPU trains the same
 # amount: 40,000 env-steps (about 4,400 episodes, 556 updates) take about 35 minutes per run
