@@ -4,7 +4,8 @@ For each policy checkpoint: val top-1 of the ds-fused answer at T on the first N
 episodes (seed 0, the config's recognizer) with the policy acting greedily and sampling, the
 evidence for evaluating learned agents greedily. With ``--same-actions A B``: the share of
 steps, and of episodes, where two checkpoints (e.g. a run and its fp16 export) take the same
-greedy action on those episodes; exit status 1 unless they agree at every step.
+greedy action on those episodes; exit status 1 if they agree on fewer than
+``--min-agreement`` percent of the steps (default 100: all).
 
     python benchmarks/policy_acting.py --episodes 100 runs/policy/bc-uncertainty/last.safetensors
     python benchmarks/policy_acting.py --same-actions runs/policy/bc-uncertainty/last.safetensors \
@@ -29,6 +30,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="policy config (its recognizer and val split)")
     parser.add_argument("--same-actions", nargs=2, type=Path, metavar=("A", "B"),
                         help="compare two checkpoints' greedy actions")
+    parser.add_argument("--min-agreement", type=float, default=100.0, metavar="PCT",
+                        help="with --same-actions, exit 1 if fewer steps agree (default 100)")
     args = parser.parse_args(argv)
     from evar.agents.learned import OursAgent
     from evar.agents.loop import run_episodes
@@ -51,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
                     for p in args.same_actions)
             print(f"same greedy action at {100 * (a == b).mean():.1f} % of steps, "
                   f"{100 * (a == b).all(1).mean():.1f} % of episodes wholly identical")
-            if not (a == b).all():
+            if 100 * (a == b).mean() < args.min_agreement:
                 return 1
     except EvarError as error:
         print(f"error: {error}", file=sys.stderr)

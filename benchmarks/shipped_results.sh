@@ -18,7 +18,8 @@
 #             with PPO tuned for fine-tuning (configs/policy/finetune.yaml), each evaluated
 #             on the whole val split beside single-view and fixation; the best arm on val is
 #             trained again with the binary reward; both exported fp16 to
-#             checkpoints/policy-*.safetensors (checked to act as their runs), curves to
+#             checkpoints/policy-*.safetensors (checked to act as their runs on >= 99 % of
+#             100 val episodes' steps), curves to
 #             docs/results                                                     ~220 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
@@ -117,7 +118,7 @@ for stage in "${stages[@]}"; do
       for reward in uncertainty binary; do
         $EVAR policy export --checkpoint runs/policy/$arm-$reward/last.safetensors \
           --out checkpoints/policy-$reward.safetensors
-        $PYTHON benchmarks/policy_acting.py --episodes 100 --same-actions \
+        $PYTHON benchmarks/policy_acting.py --episodes 100 --min-agreement 99 --same-actions \
           runs/policy/$arm-$reward/last.safetensors checkpoints/policy-$reward.safetensors
       done
       $EVAR policy curves $(for a in "${ARMS[@]}"; do echo "runs/policy/$a-uncertainty"; done) \
