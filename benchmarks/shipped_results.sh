@@ -25,7 +25,8 @@
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
 #             parts of other checkpoints are discarded), then the open-set split with
 #             single-view and fixation; the policies (ours, ours-binary; greedy, so one
-#             rollout stands for the 3 seeds) into docs/results/test-ours*.json   ~70 min
+#             rollout stands for the 3 seeds) into docs/results/test-ours*.json, and
+#             ours' paired difference from fixation episode by episode         ~70 min
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -139,7 +140,10 @@ for stage in "${stages[@]}"; do
           --json docs/results/test-$agent.json --discard-stale-parts
       done
       $EVAR eval --episodes test-open --agents ours --recognizer evidential,softmax \
-        --workers 2 --json docs/results/test-open-ours.json --discard-stale-parts ;;
+        --workers 2 --json docs/results/test-open-ours.json --discard-stale-parts
+      $PYTHON benchmarks/paired_difference.py docs/results/test-full.json \
+        docs/results/test-ours.json --agent-a fixation \
+        --json docs/results/paired-ours-fixation.json ;;
     report)
       # the last moving agent's rollouts give the filmstrips: ours
       $EVAR report docs/results/test-full.json docs/results/test-ours-binary.json \

@@ -1,0 +1,86 @@
+"""Paired difference of two agents' top-1 at T on the same episodes (docs/RESULTS.md).
+
+Two evaluations of the same episodes file (``evar eval --json A.json`` keeps each rollout's
+records in ``A.json.parts``): for one recognizer, each episode's views are fused with ``ds``
+up to T, and per difficulty the script prints B's top-1 minus A's with the standard error
+of that paired difference, sqrt(var(d) / n) over the n episodes, d = correct_B - correct_A
+(0 or +-1 per episode). Both agents must be deterministic (one rollout: seed 0 is read).
+
+    python benchmarks/paired_difference.py docs/results/test-full.json \\
+        docs/results/test-ours.json --agent-a fixation --json docs/results/paired-ours-fixation.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from evar.errors import EvarError
+from evar.evaluation.metrics import fused_by_step
+from evar.evaluation.rollout import Records
+from evar.fileio import atomic_write_json
+from evar.task import LEVELS
+
+
+def correct_at_t(evaluation: Path, recognizer: str, agent: str | None
+                 ) -> tuple[str, Records, np.ndarray]:
+    """(agent, records, whether the ds-fused answer at T is right per episode) of ``agent``
+    (default: the only one) in ``evaluation``'s rows for ``recognizer``."""
+    rows = [r for r in json.loads(evaluation.read_text())
+            if r["recognizer"] == recognizer and r["fusion"] == "ds"
+            and agent in (None, r["agent"])]
+    agents = sorted({r["agent"] for r in rows})
+    if len(agents) != 1:
+        raise EvarError(f"{evaluation}: expected one agent's ds row for {recognizer}, found "
+                        f"{agents or 'none'} (--agent-a / --agent-b choose one)")
+    files = [Path(p) for p in rows[0]["records_files"] if "-s0-" in Path(p).name]
+    records = Records.concatenate([Records.load(p) for p in files])
+    belief, _ = fused_by_step(records, "ds")
+    return agents[0], records, belief[:, -1].argmax(-1) == records.labels
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("a", type=Path, help="evar eval JSON of the reference agent")
+    parser.add_argument("b", type=Path, help="evar eval JSON of the agent compared with it")
+    parser.add_argument("--agent-a", help="the agent in A's file (default: its only one)")
+    parser.add_argument("--agent-b", help="the agent in B's file (default: its only one)")
+    parser.add_argument("--recognizer", default="evidential")
+    parser.add_argument("--json", type=Path, help="write the differences here")
+    args = parser.parse_args(argv)
+    try:
+        name_a, records_a, a = correct_at_t(args.a, args.recognizer, args.agent_a)
+        name_b, records_b, b = correct_at_t(args.b, args.recognizer, args.agent_b)
+        if list(records_a.episode_ids) != list(records_b.episode_ids):
+            raise EvarError(f"{args.a} and {args.b} did not evaluate the same episodes")
+    except (EvarError, OSError, KeyError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    d = b.astype(float) - a.astype(float)
+    groups = {level: records_a.difficulty == i for i, level in enumerate(LEVELS)}
+    groups["all"] = np.ones(len(d), bool)
+    result = {"a": name_a, "b": name_b, "recognizer": args.recognizer, "fusion": "ds",
+              "episodes": {g: int(m.sum()) for g, m in groups.items()},
+              "top1_a": {g: 100 * float(a[m].mean()) for g, m in groups.items()},
+              "top1_b": {g: 100 * float(b[m].mean()) for g, m in groups.items()},
+              "difference": {g: 100 * float(d[m].mean()) for g, m in groups.items()},
+              "stderr": {g: 100 * float(d[m].std(ddof=1) / np.sqrt(m.sum()))
+                         for g, m in groups.items()},
+              "only_b_right": int(((d > 0)).sum()), "only_a_right": int((d < 0).sum())}
+    print(f"{name_b} - {name_a} ({args.recognizer}, ds, T = 10), top-1 points:")
+    for g in groups:
+        print(f"  {g:9s} {result['difference'][g]:+5.1f} +- {result['stderr'][g]:.1f} "
+              f"({result['episodes'][g]} episodes)")
+    print(f"  episodes only {name_b} gets right: {result['only_b_right']}, only {name_a}: "
+          f"{result['only_a_right']}")
+    if args.json:
+        atomic_write_json(args.json, result)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
