@@ -462,7 +462,11 @@ def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer(
         assert meta["recognizer_sha256"] == recognizer
         assert meta["env_steps"] >= committed["total_env_steps"]
         assert meta["init"]["kind"] == "bc-fixation"  # the arm chosen on val
-        assert all(t.dtype in (torch.float16, torch.int64) for t in tensors.values())
+        # fp16, except a tensor beyond fp16's range (kept fp32 so that it stays finite)
+        assert all(t.dtype == torch.int64 or t.dtype == torch.float16
+                   or (t.dtype == torch.float32 and t.abs().max() > 65504)
+                   for t in tensors.values())
+        assert all(torch.isfinite(t).all() for t in tensors.values())
         policy = make_agent(agent)
         assert not policy.stochastic
         episodes = load_episodes(split_file("val"))[:1]
