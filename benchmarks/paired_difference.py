@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
               "difference": {g: 100 * float(d[m].mean()) for g, m in groups.items()},
               "stderr": {g: 100 * float(d[m].std(ddof=1) / np.sqrt(m.sum()))
                          for g, m in groups.items()},
-              "only_b_right": int(((d > 0)).sum()), "only_a_right": int((d < 0).sum())}
+              "only_b_right": int((d > 0).sum()), "only_a_right": int((d < 0).sum())}
     print(f"{name_b} - {name_a} ({args.recognizer}, ds, T = 10), top-1 points:")
     for g in groups:
         print(f"  {g:9s} {result['difference'][g]:+5.1f} +- {result['stderr'][g]:.1f} "

@@ -14,7 +14,7 @@ from evar.agents.policy_net import PolicyConfig, PolicyNetwork, make_optimizer, 
 from evar.agents.ppo import PPOConfig, compute_gae, read_policy, train_policy, validation
 from evar.agents.rewards import known_targets, step_reward
 from evar.errors import ConfigError, UnknownNameError
-from evar.fileio import file_sha256
+from evar.fileio import FP16_MAX, file_sha256
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -407,7 +407,7 @@ def test_export_keeps_the_policy_and_its_record_without_adam(tiny_run, tmp_path,
     assert all(torch.equal(exact_tensors[k], v) for k, v in weights.items())
     half_tensors = read_policy(half)[0]
     assert all(half_tensors[k].dtype == torch.float16 for k, v in weights.items()
-               if v.is_floating_point() and v.abs().max() <= 65504)
+               if v.is_floating_point() and v.abs().max() <= FP16_MAX)
     assert half.stat().st_size < exact.stat().st_size
     net = load_policy(half)[0]  # loads back as fp32 weights within fp16 rounding
     for name, value in net.state_dict().items():
@@ -464,7 +464,7 @@ def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer(
         assert meta["init"]["kind"] == "bc-fixation"  # the arm chosen on val
         # fp16, except a tensor beyond fp16's range (kept fp32 so that it stays finite)
         assert all(t.dtype == torch.int64 or t.dtype == torch.float16
-                   or (t.dtype == torch.float32 and t.abs().max() > 65504)
+                   or (t.dtype == torch.float32 and t.abs().max() > FP16_MAX)
                    for t in tensors.values())
         assert all(torch.isfinite(t).all() for t in tensors.values())
         policy = make_agent(agent)
