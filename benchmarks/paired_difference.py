@@ -13,7 +13,6 @@ of that paired difference, sqrt(var(d) / n) over the n episodes, d = correct_B -
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -21,7 +20,7 @@ import numpy as np
 
 from evar.errors import EvarError
 from evar.evaluation.metrics import fused_by_step
-from evar.evaluation.rollout import Records
+from evar.evaluation.rollout import Records, evaluation_records
 from evar.fileio import atomic_write_json
 from evar.task import LEVELS
 
@@ -30,17 +29,9 @@ def correct_at_t(evaluation: Path, recognizer: str, agent: str | None
                  ) -> tuple[str, Records, np.ndarray]:
     """(agent, records, whether the ds-fused answer at T is right per episode) of ``agent``
     (default: the only one) in ``evaluation``'s rows for ``recognizer``."""
-    rows = [r for r in json.loads(evaluation.read_text())
-            if r["recognizer"] == recognizer and r["fusion"] == "ds"
-            and agent in (None, r["agent"])]
-    agents = sorted({r["agent"] for r in rows})
-    if len(agents) != 1:
-        raise EvarError(f"{evaluation}: expected one agent's ds row for {recognizer}, found "
-                        f"{agents or 'none'} (--agent-a / --agent-b choose one)")
-    files = [Path(p) for p in rows[0]["records_files"] if "-s0-" in Path(p).name]
-    records = Records.concatenate([Records.load(p) for p in files])
+    name, records = evaluation_records(evaluation, recognizer=recognizer, agent=agent)
     belief, _ = fused_by_step(records, "ds")
-    return agents[0], records, belief[:, -1].argmax(-1) == records.labels
+    return name, records, belief[:, -1].argmax(-1) == records.labels
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -26,7 +26,8 @@
 #             parts of other checkpoints are discarded), then the open-set split with
 #             single-view and fixation; the policies (ours, ours-binary; greedy, so one
 #             rollout stands for the 3 seeds) into docs/results/test-ours*.json, and
-#             ours' paired difference from fixation episode by episode         ~70 min
+#             ours' paired difference from fixation episode by episode, and
+#             whether a val-fitted calibration of fixation's fused opinion holds on test ~70 min
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -143,7 +144,10 @@ for stage in "${stages[@]}"; do
         --workers 2 --json docs/results/test-open-ours.json --discard-stale-parts
       $PYTHON benchmarks/paired_difference.py docs/results/test-full.json \
         docs/results/test-ours.json --agent-a fixation \
-        --json docs/results/paired-ours-fixation.json ;;
+        --json docs/results/paired-ours-fixation.json
+      $PYTHON benchmarks/calibration_transfer.py runs/policy/val-heuristics.json \
+        docs/results/test-full.json --agent fixation \
+        --json docs/results/calibration-transfer.json ;;
     report)
       # the last moving agent's rollouts give the filmstrips: ours
       $EVAR report docs/results/test-full.json docs/results/test-ours-binary.json \

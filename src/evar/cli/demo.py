@@ -176,11 +176,11 @@ def _replay_episode(row: dict[str, Any], episode: Episode, agent: str, out: Path
     from evar.agents.base import make_agent
     from evar.data import recorded_file
     from evar.evaluation.filmstrip import replay, write_filmstrip
-    from evar.evaluation.rollout import Records
+    from evar.evaluation.rollout import row_records
     from evar.recognition.checkpoint import read_checkpoint
     from evar.task import CATEGORIES
 
-    records = Records.concatenate([Records.load(Path(p)) for p in row["records_files"]])
+    records = row_records(row)
     height, width = read_checkpoint(recorded_file(row["checkpoint"]))[1]["resolution"]
     replayed = replay(episode, make_agent(agent), row["seed_values"][0], records, height,
                       width)

@@ -12,7 +12,7 @@ from evar.errors import DataFileError
 from evar.evaluation.figures import policy_runs, write_figures
 from evar.evaluation.filmstrip import replay, safe_name, write_filmstrip
 from evar.evaluation.html import write_report
-from evar.evaluation.rollout import Records
+from evar.evaluation.rollout import row_records
 from evar.evaluation.tables import (
     OPEN_SET_NOTE,
     SELECTIVE_NOTE,
@@ -65,7 +65,7 @@ def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
     try:
         episodes = {e.episode_id: e for e in load_episodes(row["episodes_file"])}
         meta = read_checkpoint(recorded_file(row["checkpoint"]))[1]
-        records = Records.concatenate([Records.load(Path(p)) for p in row["records_files"]])
+        records = row_records(row)
     except DataFileError as error:
         raise DataFileError(f"filmstrips need the evaluation's inputs and records: {error} "
                             "(--filmstrips 0 reports without them)") from None

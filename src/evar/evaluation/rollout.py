@@ -10,10 +10,12 @@ its id.
 
 from __future__ import annotations
 
+import json
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -84,6 +86,34 @@ class Records:
         if rows.size == 0:
             raise DataFileError(f"episode {episode_id!r} is not in these records")
         return int(rows[0])
+
+
+def row_records(row: Mapping[str, Any]) -> Records:
+    """The records behind one row of ``evar eval --json``: its first seed's rollout, chunk
+    by chunk (``records_files``); a missing or bad file raises :class:`DataFileError`."""
+    return Records.concatenate([Records.load(Path(p)) for p in row["records_files"]])
+
+
+def evaluation_records(evaluation: Path, *, recognizer: str, agent: str | None = None
+                       ) -> tuple[str, Records]:
+    """(agent, records) of ``agent`` (default: the only agent) with ``recognizer`` in the
+    ``evar eval --json`` file ``evaluation``.
+
+    Raises:
+        DataFileError: for an unreadable file, no such agent or several agents to choose
+            from, or missing records.
+    """
+    try:
+        rows = json.loads(Path(evaluation).read_text())
+        rows = [r for r in rows if r["recognizer"] == recognizer
+                and agent in (None, r["agent"])]
+    except (OSError, ValueError, TypeError, KeyError) as error:
+        raise DataFileError(f"{evaluation}: not an evar eval JSON file ({error})") from None
+    agents = sorted({r["agent"] for r in rows})
+    if len(agents) != 1:
+        raise DataFileError(f"{evaluation}: expected one agent's rows for {recognizer}, "
+                            f"found {agents or 'none'} (name the agent)")
+    return agents[0], row_records(rows[0])
 
 
 def recognise(rollout: Rollout, predictor: Predictor) -> Records:

@@ -1,0 +1,150 @@
+"""Does a calibration chosen on val hold on test? (docs/RESULTS.md, "Calibration and
+selective prediction").
+
+Two evaluations of one agent (``evar eval --json``; their records in ``*.json.parts``), one on
+val and one on test, with the evidential recognizer. The script measures:
+
+- the ds-fused top-1 at T on val, on test, and on val reweighted to the test split's mix of
+  (category, difficulty) (how much of the val-test gap the split's design explains; the rest
+  is the test split's held-out style);
+- a post-fusion evidence map: the ds-fused total evidence ``E`` becomes ``c E**gamma``, class
+  shares kept. It changes neither the answer nor the ranking by u, so top-1 and the AUROC of u
+  for errors stay exactly ds's and only calibration moves. ``(c, gamma)`` is chosen on val by
+  the ECE (15 bins) of the fused top projected probability at T, then scored on test. For
+  reference only, the pair that would be best on test is printed too (an oracle: never a
+  choice to ship).
+
+    python benchmarks/calibration_transfer.py runs/policy/val-heuristics.json \\
+        docs/results/test-full.json --agent fixation --json docs/results/calibration-transfer.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evar.errors import EvarError
+from evar.evaluation.metrics import (
+    auroc_uncertainty_error,
+    expected_calibration_error,
+    fused_by_step,
+)
+from evar.evaluation.rollout import Records, evaluation_records
+from evar.fileio import atomic_write_json
+
+GAMMAS = (0.02, 0.03, 0.05, 0.07, 0.1, 0.15, 0.2, 0.3, 0.5, 0.7, 1.0)
+LOG_C = tuple(round(x, 2) for x in np.arange(-12.0, 12.01, 0.25))
+"""The grid of the map ``E -> c E**gamma``: ``gamma`` (1: a plain evidence scale) and
+``ln c``."""
+
+
+def fused_at_t(records: Records) -> tuple[np.ndarray, np.ndarray]:
+    """ds-fused beliefs [E, K] and uncertainties [E] at T."""
+    belief, unc = fused_by_step(records, "ds")
+    return belief[:, -1], unc[:, -1]
+
+
+def mapped_confidence(belief: np.ndarray, unc: np.ndarray, log_c: float, gamma: float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Top projected probability and u after mapping the total evidence ``E = K (1 - u) / u``
+    to ``c E**gamma`` with the classes' shares of it kept (prior weight K, as the recognizer's
+    Dirichlet). A vacuous opinion stays vacuous."""
+    num_classes = belief.shape[-1]
+    unc = np.clip(unc, np.finfo(float).tiny, 1.0)
+    evidence = num_classes * (1 - unc) / unc
+    share = belief.max(-1) / np.maximum(1 - unc, np.finfo(float).tiny)
+    log_e = np.log(np.maximum(evidence, np.finfo(float).tiny))
+    mapped = np.where(evidence > 0, np.exp(np.minimum(log_c + gamma * log_e, 700.0)), 0.0)
+    total = mapped + num_classes
+    return (share * mapped + 1) / total, num_classes / total
+
+
+def calibration_grid(belief: np.ndarray, unc: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """ECE [len(GAMMAS), len(LOG_C)] of the mapped top projected probability."""
+    correct = belief.argmax(-1) == labels
+    return np.array([[expected_calibration_error(mapped_confidence(belief, unc, lc, g)[0],
+                                                 correct) for lc in LOG_C] for g in GAMMAS])
+
+
+def reweighted_top1(val: Records, correct: np.ndarray, test: Records) -> tuple[float, float]:
+    """Val top-1 with each (category, difficulty) cell weighted to its share of the test
+    split, and the share of test episodes whose cell val has."""
+    key_val, key_test = val.labels * 3 + val.difficulty, test.labels * 3 + test.difficulty
+    weight = np.zeros(len(key_val))
+    for key in np.unique(key_test):
+        in_cell = key_val == key
+        if in_cell.any():
+            weight[in_cell] = (key_test == key).mean() / in_cell.mean()
+    return 100 * float(np.average(correct, weights=weight)), float(np.isin(key_test,
+                                                                          key_val).mean())
+
+
+def transfer(val: Records, test: Records) -> dict[str, Any]:
+    """Every figure of the module docstring, as one JSON-ready dict."""
+    fused = {"val": (val, *fused_at_t(val)), "test": (test, *fused_at_t(test))}
+    correct = {s: b.argmax(-1) == r.labels for s, (r, b, _) in fused.items()}
+    grids = {s: calibration_grid(b, u, r.labels) for s, (r, b, u) in fused.items()}
+    chosen = np.unravel_index(np.argmin(grids["val"]), grids["val"].shape)
+    oracle = np.unravel_index(np.argmin(grids["test"]), grids["test"].shape)
+    ds_ece = {s: expected_calibration_error(mapped_confidence(b, u, 0.0, 1.0)[0], correct[s])
+              for s, (r, b, u) in fused.items()}
+    auroc = {}
+    for split, (_, belief, unc) in fused.items():
+        mapped_unc = mapped_confidence(belief, unc, LOG_C[chosen[1]], GAMMAS[chosen[0]])[1]
+        auroc[split] = {"ds": auroc_uncertainty_error(unc, ~correct[split]),
+                        "mapped": auroc_uncertainty_error(mapped_unc, ~correct[split])}
+    weighted, covered = reweighted_top1(val, correct["val"], test)
+    return {"top1": {s: 100 * float(c.mean()) for s, c in correct.items()},
+            "val_top1_in_test_mix": weighted, "test_cells_in_val": covered,
+            "episodes": {s: len(r.labels) for s, (r, _, _) in fused.items()},
+            "ece_ds": ds_ece,
+            "chosen_on_val": {"gamma": GAMMAS[chosen[0]], "log_c": LOG_C[chosen[1]],
+                              "ece_val": float(grids["val"][chosen]),
+                              "ece_test": float(grids["test"][chosen])},
+            "oracle_on_test": {"gamma": GAMMAS[oracle[0]], "log_c": LOG_C[oracle[1]],
+                               "ece_val": float(grids["val"][oracle]),
+                               "ece_test": float(grids["test"][oracle])},
+            "auroc_u_error": auroc, "gammas": list(GAMMAS), "log_c": list(LOG_C)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("val", type=Path, help="evar eval JSON of the agent on val")
+    parser.add_argument("test", type=Path, help="evar eval JSON of the same agent on test")
+    parser.add_argument("--agent", help="the agent in both files (default: their only one)")
+    parser.add_argument("--recognizer", default="evidential")
+    parser.add_argument("--json", type=Path, help="write the figures here")
+    args = parser.parse_args(argv)
+    try:
+        names, records = zip(*(evaluation_records(path, recognizer=args.recognizer,
+                                                  agent=args.agent)
+                               for path in (args.val, args.test)), strict=True)
+        if names[0] != names[1]:
+            raise EvarError(f"{args.val} holds {names[0]}, {args.test} {names[1]}: "
+                            "compare one agent (--agent)")
+    except EvarError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    result = {"agent": names[0], "recognizer": args.recognizer, "val": str(args.val),
+              "test": str(args.test)} | transfer(*records)
+    top1, chosen, oracle = result["top1"], result["chosen_on_val"], result["oracle_on_test"]
+    print(f"{names[0]} ({args.recognizer}, ds, T = 10)")
+    print(f"  top-1: val {top1['val']:.1f}, test {top1['test']:.1f}; val in the test mix "
+          f"{result['val_top1_in_test_mix']:.1f}")
+    print(f"  ECE of ds: val {result['ece_ds']['val']:.3f}, test {result['ece_ds']['test']:.3f}")
+    print(f"  evidence map chosen on val (gamma {chosen['gamma']}, ln c {chosen['log_c']}): "
+          f"ECE val {chosen['ece_val']:.3f}, test {chosen['ece_test']:.3f}")
+    print(f"  oracle, chosen on test (gamma {oracle['gamma']}, ln c {oracle['log_c']}): "
+          f"ECE val {oracle['ece_val']:.3f}, test {oracle['ece_test']:.3f}")
+    if args.json:
+        atomic_write_json(args.json, result)
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
