@@ -48,7 +48,7 @@ system-deps:
 	fi
 
 # A C++ compiler and Python's headers let torch.compile build the recognizer's CPU kernels
-# (~3x faster inference in `evar demo`/`evar eval`); without them evar runs eager, so a
+# (~1.6x faster inference in `evar demo`/`evar eval`); without them evar runs eager, so a
 # failed install only warns.
 compiler: install
 	@missing=$$(command -v g++ >/dev/null || command -v c++ >/dev/null || echo g++; \

@@ -1,5 +1,5 @@
 """How closely behaviour cloning fits the fixation heuristic (docs/RESULTS.md, "The learned
-policy"; configs/policy/bc-fit.yaml).
+policy"; the cloning settings of configs/policy/default.yaml).
 
 Rolls fixation over training-pool episodes (the first ``--episodes`` to clone, the next
 ``--held`` held out), clones a fresh policy network for ``--epochs`` epochs at ``--lr`` on

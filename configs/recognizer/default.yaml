@@ -2,7 +2,7 @@
 # 256x320 frame (the paper's layout at a CPU resolution), evidential head with the paper's
 # loss. The shipped evidential recognizer drops its KL term (edl-no-kl.yaml), which the loss
 # comparison chose on val.
-# evar recognizer train --config configs/recognizer/default.yaml --out runs/recognizer-evidential
+# evar recognizer train --config configs/recognizer/default.yaml --out runs/compare-default
 data: runs/frames-256x320
 val_episodes: data/episodes/val.json.gz
 backbone: resnet18

@@ -15,7 +15,7 @@ weight_decay: 0.0005
 lr_step: 5000           # StepLR 5000 / 0.9 as the paper
 lr_gamma: 0.9
 kl_annealing_steps: 20000 # λ_kl <= 0.17 in the budget: from scratch, a larger weight degraded
-                          # val top-1 (docs/RESULTS.md); the shipped checkpoint used 4000
+                          # val top-1 (docs/RESULTS.md); the shipped one trains without it
 eval_every: 400
 checkpoint_every: 250
 channels_last: true

@@ -60,10 +60,12 @@ def split_file(split: str) -> Path:
 
 
 def episodes_path(name_or_path: str | os.PathLike[str]) -> Path:
-    """A split name (``val``, ``test``, ``train``) as its shipped file, else the path."""
+    """A split name (``val``, ``test``, ``train``) as its shipped file, else the path (a
+    repository path such as ``data/episodes/val.json.gz`` that does not exist here is the
+    shipped file: :func:`recorded_file`)."""
     if isinstance(name_or_path, str) and name_or_path in SHIPPED_SPLITS:
         return split_file(name_or_path)
-    return Path(name_or_path)
+    return recorded_file(name_or_path)
 
 
 def recognizer_checkpoint(head: str) -> Path:

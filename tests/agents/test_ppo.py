@@ -267,6 +267,22 @@ def test_validation_refuses_open_set_targets(tiny_run, episodes, tmp_path):
         validation(dataclasses.replace(config, val_episodes=str(path)))
 
 
+def test_validation_refuses_test_episodes_and_another_resolution(tiny_run, episodes,
+                                                                  tmp_path):
+    import dataclasses
+
+    from evar.world.episodes.records import save_episodes
+
+    _, config = tiny_run
+    path = save_episodes(tmp_path / "test.json.gz",
+                         [dataclasses.replace(e, split="test") for e in episodes[:2]])
+    with pytest.raises(ConfigError, match="holds test episodes"):
+        validation(dataclasses.replace(config, val_episodes=str(path)))
+    # before any cloning or training: the CLI builds the validation first
+    with pytest.raises(ConfigError, match="set height and width to match"):
+        validation(dataclasses.replace(config, height=config.height * 2))
+
+
 @pytest.mark.parametrize("trained,resumed", [("on", "off"), ("off", "on")])
 def test_resume_refuses_another_precision(tiny_run, tmp_path, monkeypatch, trained, resumed):
     """A run checkpointed with the encoder in one precision (forced with EVAR_BF16) is not

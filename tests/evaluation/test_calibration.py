@@ -121,6 +121,8 @@ def test_calibration_refusals_are_one_line(tiny, tmp_path, capsys):
         (["fusion", "calibrate", "--episodes", str(episodes), "--agent", "nope",
           "--recognizer-checkpoint", str(other), "--out", str(tmp_path / "c.json")],
          "unknown agent 'nope'"),
+        (["fusion", "calibrate", "--episodes", str(episodes), "--limit", "2",
+          "--recognizer-checkpoint", str(other)], "--limit calibrates on part of the split"),
         (["eval", "--episodes", str(episodes), "--agents", "fixation",
           "--recognizer-checkpoint", str(other), "--fusions", "ds_discount",
           "--json", str(tmp_path / "r.json")], "ds_discount needs parameters chosen on val"),
@@ -134,3 +136,4 @@ def test_calibration_refusals_are_one_line(tiny, tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, err
     assert not (tmp_path / "c.json").exists() and not (tmp_path / "r.json").exists()
+    assert not (tmp_path / "other.fusion.json").exists()

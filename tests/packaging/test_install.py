@@ -34,6 +34,8 @@ def test_non_editable_install_runs_eval_from_elsewhere(tmp_path):
                               "print(d.split_file('test'))"], env=env, cwd=elsewhere,
                              capture_output=True, text=True, check=True).stdout.split()
     assert all(Path(p).is_relative_to(target) for p in located)
+    # ds_discount's calibrations travel with the recognizers
+    assert (target / "evar/_shipped/checkpoints/recognizer-evidential.fusion.json").is_file()
     result = subprocess.run([sys.executable, "-m", "evar.cli.main", "eval", "--agents",
                              "single-view", "--limit", "3", "--json", "out.json"],
                             env=env, cwd=elsewhere, capture_output=True, text=True)
@@ -42,6 +44,7 @@ def test_non_editable_install_runs_eval_from_elsewhere(tmp_path):
     assert [(r["agent"], r["episodes"]) for r in rows] == [("single-view", 3)]
     # recorded as its repository path, which the installed package resolves to its own copy
     assert rows[0]["checkpoint"] == "checkpoints/recognizer-evidential.safetensors"
+    assert rows[0]["episodes_file"] == "data/episodes/test.json.gz"
     resolved = subprocess.run([sys.executable, "-c", "import evar.data as d; print(d."
                                "recorded_file('checkpoints/recognizer-evidential.safetensors'))"],
                               env=env, cwd=elsewhere, capture_output=True, text=True,

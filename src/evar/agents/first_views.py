@@ -11,6 +11,7 @@ import numpy as np
 
 from evar.agents.heuristics import SingleViewAgent
 from evar.agents.loop import run_episodes
+from evar.data import episodes_path
 from evar.fileio import atomic_write_npz
 from evar.world.episodes.records import Episode, load_episodes
 
@@ -54,7 +55,8 @@ def validation_views(config: TrainConfig, out: str | Path, *, progress: bool = T
     ``val_limit`` first views, cached under ``out/cache``."""
 
     def views(height: int, width: int) -> dict[str, np.ndarray]:
-        return cached_first_views(config.val_episodes, height, width, limit=config.val_limit,
-                                  cache_dir=Path(out) / "cache", progress=progress)
+        return cached_first_views(episodes_path(config.val_episodes), height, width,
+                                  limit=config.val_limit, cache_dir=Path(out) / "cache",
+                                  progress=progress)
 
     return views

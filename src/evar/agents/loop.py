@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -79,19 +79,6 @@ class Rollout:
     def views(self) -> int:
         """S, the number of recorded views per episode."""
         return self.boxes.shape[1]
-
-    def select(self, index: int | slice | Sequence[int] | np.ndarray) -> Rollout:
-        """The rollout of a subset of its episodes."""
-        rows = np.arange(len(self.episode_ids))[index]
-        rows = np.atleast_1d(rows)
-        values: dict[str, Any] = {}
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if item.name == "episode_ids":
-                values[item.name] = [value[i] for i in rows]
-            else:
-                values[item.name] = None if value is None else value[rows]
-        return Rollout(**values)
 
 
 def _stack(observations: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:

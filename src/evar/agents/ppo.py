@@ -47,6 +47,7 @@ from evar.agents.policy_net import (
 )
 from evar.agents.rewards import REWARDS, RecognitionReward, known_targets
 from evar.configfile import load_yaml_config
+from evar.data import recorded_file
 from evar.distributed import rank_and_world
 from evar.errors import (
     ConfigError,
@@ -544,13 +545,15 @@ def validation(config: PPOConfig, *, greedy: bool = True) -> Validate:
     from evar.agents.loop import run_episodes
     from evar.data import episodes_path
     from evar.evidence import fuse
-    from evar.recognition.checkpoint import load_recognizer
     from evar.recognition.inference import Predictor
     from evar.world.episodes.records import load_episodes
 
     episodes = load_episodes(episodes_path(config.val_episodes))[:config.val_limit]
+    if any(episode.split in ("test", "test-open") for episode in episodes):
+        raise ConfigError(f"val_episodes {config.val_episodes!r} holds test episodes; "
+                          "training is validated on val episodes only")
     known_targets([episode.target_category_index for episode in episodes])
-    predictor = Predictor(load_recognizer(config.recognizer)[0], compile=config.compile)
+    predictor = Predictor(training_recognizer(config), compile=config.compile)
 
     def validate(net: PolicyNetwork) -> dict[str, Any]:
         agent = OursAgent(None, network=net, greedy=greedy)
@@ -578,19 +581,33 @@ def walk_seeds(config: PPOConfig, rank: int) -> list[int]:
     return [first + i for i in range(config.num_envs)]
 
 
+def training_recognizer(config: PPOConfig) -> torch.nn.Module:
+    """The frozen recognizer of ``config``, checked against the task's classes and the
+    config's resolution.
+
+    Raises:
+        ConfigError: for a recognizer trained at another resolution; CheckpointError: for
+            another class count or a bad file.
+    """
+    from evar.recognition.checkpoint import check_task_classes, load_recognizer
+
+    path = recorded_file(config.recognizer)  # a repository path also finds the shipped copy
+    model, meta = load_recognizer(path)
+    check_task_classes(path, meta)
+    if tuple(meta["resolution"]) != (config.height, config.width):
+        raise ConfigError(f"{config.recognizer} was trained at {meta['resolution'][0]}x"
+                          f"{meta['resolution'][1]}; set height and width to match")
+    return model
+
+
 def make_training_env(config: PPOConfig, rank: int) -> RecognitionReward:
     """This rank's vector env of training episodes with the recognizer's reward."""
     import gymnasium as gym
 
-    from evar.recognition.checkpoint import check_task_classes, load_recognizer
     from evar.recognition.inference import Predictor
     from evar.world.env import make_env, make_vector_env
 
-    model, meta = load_recognizer(config.recognizer)
-    check_task_classes(config.recognizer, meta)
-    if tuple(meta["resolution"]) != (config.height, config.width):
-        raise ConfigError(f"{config.recognizer} was trained at {meta['resolution'][0]}x"
-                          f"{meta['resolution'][1]}; set height and width to match")
+    model = training_recognizer(config)
     seeds = walk_seeds(config, rank)
     if config.vector == "async":
         vec: Any = make_vector_env(config.num_envs, split="train", height=config.height,
@@ -648,8 +665,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     if config.threads:
         torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
-    recognizer_sha256 = file_sha256(config.recognizer) if Path(config.recognizer).is_file() \
-        else ""
+    recognizer = recorded_file(config.recognizer)
+    recognizer_sha256 = file_sha256(recognizer) if recognizer.is_file() else ""
     net = PolicyNetwork(config.policy_config())
     optimizer = make_optimizer(net, config.lr, config.adam_eps)
     update, env_steps, history, returns, record = _restore(out, config, net, optimizer,

@@ -58,8 +58,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                        help="image height (default 256)")
     world.add_argument("--width", type=positive_int, default=320, help="image width (default 320)")
     world.add_argument("--seed", type=nonnegative_int, default=2,
-                       help="apartment seed (default 2: 6 rooms, 67 objects, 473 geoms, the "
-                            "size of the prototype apartment measured when the world was designed)")
+                       help="apartment seed (default 2: train-00002, six rooms, about the size "
+                            "of the prototype apartment the world was designed on; the JSON "
+                            "records its objects and geoms)")
     world.add_argument("--apartments", type=positive_int, default=5,
                        help="apartments to build for the build time (default 5)")
     world.add_argument("--episodes", type=positive_int, default=20,

@@ -27,20 +27,28 @@ CLASSES = ("chair", "stool", "seating")
 SHIPPED_RECOGNIZERS = ("evidential", "softmax")
 DEMO_AGENTS = ("single-view", "random", "fixation", "ours")
 """The heuristics and the paper's agent (its shipped policy, checkpoints/policy-uncertainty)."""
-DEMO_EPISODES = 600  # the first 20 test apartments; --full runs the whole split
+DEMO_EPISODES = 600  # the first test episodes in file order; --full runs the whole split
 LIGHT_DEMO_EPISODES = 240
-"""The first 8 test apartments: the demo's evaluation on a CPU without native bf16, where
-the recognizer runs in fp32 at about a seventh of the bf16 rate (docs/RESULTS.md)."""
+"""The demo's evaluation on a CPU without native bf16, where the recognizer runs in fp32 at
+about a seventh of the bf16 rate (docs/RESULTS.md)."""
 
 
 def demo_episodes() -> tuple[int, str]:
-    """How many test episodes the demo evaluates here, and why."""
+    """How many test episodes the demo evaluates here, and why (empty: the default)."""
     from evar.recognition.precision import default_bf16
 
     if default_bf16():
-        return DEMO_EPISODES, "20 apartments"
-    return LIGHT_DEMO_EPISODES, ("8 apartments: this CPU has no native bf16, so the "
-                                 "recognizer runs in fp32; --full evaluates the whole split")
+        return DEMO_EPISODES, ""
+    return LIGHT_DEMO_EPISODES, ("; this CPU has no native bf16, so the recognizer runs in "
+                                 "fp32; --full evaluates the whole split")
+
+
+def apartments_in(episodes: int) -> int:
+    """How many apartments the first ``episodes`` shipped test episodes come from."""
+    from evar.data import split_file
+    from evar.world.episodes.records import load_episodes
+
+    return len({e.scene_id for e in load_episodes(split_file("test"))[:episodes]})
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -51,7 +59,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "The main job: a worked fusion example; previews of the procedural world; every "
             f"agent ({', '.join(DEMO_AGENTS)}: the heuristics and the shipped PPO policy) "
             f"evaluated on the first {DEMO_EPISODES} "
-            "shipped test episodes (20 apartments; on a CPU without native bf16 the first "
+            "shipped test episodes (on a CPU without native bf16 the first "
             f"{LIGHT_DEMO_EPISODES}; --full: the whole test split, 2,907) with the shipped "
             "evidential and softmax recognizers, Tables 1 and 2 printed; one hard episode "
             "acted by ours and by fixation, with the recognizer's per-step and fused "
@@ -130,7 +138,8 @@ def evaluate_agents(out: Path, *, full: bool, workers: int, seeds: list[int],
     agents = list(DEMO_AGENTS)
     count, why = demo_episodes()
     limit = None if full else count
-    scope = "the whole test split" if full else f"the first {count} test episodes ({why})"
+    scope = ("the whole test split" if full else
+             f"the first {count} test episodes ({apartments_in(count)} apartments{why})")
     print(f"== Evaluation: {scope}, agents {', '.join(agents)}, seeds "
           f"{','.join(map(str, seeds))} ==")
     start = time.perf_counter()
@@ -154,6 +163,7 @@ def worked_episode(rows: list[dict[str, Any]], out: Path,
     """One hard episode with the evidential recognizer, acted by each of ``agents`` (those
     evaluated): each one's saved per-step and fused opinions, and its filmstrip from a
     replay through the episode loop."""
+    from evar.data import recorded_file
     from evar.world.episodes.records import load_episodes
 
     by_agent = {r["agent"]: r for r in rows
@@ -162,7 +172,8 @@ def worked_episode(rows: list[dict[str, Any]], out: Path,
     if not agents:
         return
     first = by_agent[agents[0]]
-    episodes = {e.episode_id: e for e in load_episodes(first["episodes_file"])}
+    episodes = {e.episode_id: e
+                for e in load_episodes(recorded_file(first["episodes_file"]))}
     episode = next(episodes[i] for i in first["episode_ids"] if episodes[i].difficulty == 2)
     print(f"== A worked episode: {episode.episode_id}, a hard {episode.target_category} "
           f"{episode.euclidean_distance:.1f} m away, evidential recognizer ==")

@@ -38,7 +38,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                            help="rollout seed (default 0)")
     calibrate.add_argument("--out", type=Path,
                            help="output JSON (default CHECKPOINT.fusion.json next to the "
-                                "checkpoint, where `evar eval` finds it)")
+                                "checkpoint, where `evar eval` finds it; required with "
+                                "--limit, so a trial on a few episodes never replaces it)")
     add_compile_argument(calibrate)
     calibrate.set_defaults(func=run_calibrate)
 
@@ -47,10 +48,14 @@ def run_calibrate(args: argparse.Namespace) -> int:
     """Choose w and write the calibration file."""
     from evar.cli.evaluate import recognizer_checkpoints
     from evar.data import episodes_path
+    from evar.errors import ConfigError
     from evar.evaluation.calibration import calibrate, calibration_path, fusing_agent
     from evar.fileio import atomic_write_json, check_output_file
 
     mode = compile_mode(args)
+    if args.limit and not args.out:
+        raise ConfigError("--limit calibrates on part of the split: name the file with --out "
+                          "(the default, next to the checkpoint, is what evar eval uses)")
     fusing_agent(args.agent)  # an unknown or passive agent, before any rollout
     checkpoint = args.recognizer_checkpoint or recognizer_checkpoints(args.recognizer, None)[0]
     out = args.out or calibration_path(checkpoint)

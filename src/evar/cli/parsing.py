@@ -95,9 +95,9 @@ def add_compile_argument(parser: argparse.ArgumentParser) -> None:
     """``--compile auto|on|off`` (default ``$EVAR_COMPILE``, else ``auto``)."""
     parser.add_argument(
         "--compile", metavar="auto|on|off", default=None,
-        help="torch.compile the recognizer: ~3x faster inference after a ~30 s compile per "
-             "process; auto = when a C++ compiler is installed (default $EVAR_COMPILE, else "
-             "auto)")
+        help="torch.compile the recognizer: ~1.6x faster inference after a ~30 s compile per "
+             "process (benchmarks/results/recognizer.json); auto = when a C++ compiler is "
+             "installed (default $EVAR_COMPILE, else auto)")
 
 
 def compile_mode(args: argparse.Namespace) -> str:

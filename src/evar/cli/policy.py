@@ -45,8 +45,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="how a new run initialises the policy: 'none' (random, the paper's) or "
              "'bc-fixation': first behaviour-clone the fixation heuristic (roll it out on "
              "bc_episodes training-pool episodes, bc_epochs epochs of cross-entropy on its "
-             "actions; a few minutes at the default config), checkpoint that with its "
-             "record, then continue with PPO. A resumed run never repeats it")
+             "actions, then dagger_rounds DAgger rounds where the clone drives and fixation "
+             "labels; about 13 min on one core at the shipped config), checkpoint that with "
+             "its record, then continue with PPO. A resumed run never repeats it")
     train.set_defaults(func=run_train)
     curves = actions.add_parser(
         "curves", help="plot and tabulate the learning curves of policy runs",

@@ -65,9 +65,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "errors, ECE; writes JSON and a reliability plot PNG next to it."),
     )
     evaluate.add_argument("--checkpoint", type=Path,
-                          default=Path("checkpoints/recognizer-evidential.safetensors"),
                           help="checkpoint (default: the shipped evidential recognizer)")
-    evaluate.add_argument("--episodes", required=True, type=Path, help="episodes file")
+    evaluate.add_argument("--episodes", required=True,
+                          help="a shipped split (val, test) or an episodes file")
     evaluate.add_argument("--limit", type=positive_int, help="first N episodes only")
     evaluate.add_argument("--json", required=True, type=Path, help="output JSON")
     evaluate.set_defaults(func=run_eval)
@@ -115,6 +115,7 @@ def run_train(args: argparse.Namespace) -> int:
 def run_eval(args: argparse.Namespace) -> int:
     """Evaluate a checkpoint on episodes' first views."""
     from evar.agents.first_views import cached_first_views
+    from evar.data import episodes_path, recognizer_checkpoint
     from evar.fileio import atomic_write_json, check_output_file
     from evar.recognition.checkpoint import check_task_classes, load_recognizer
     from evar.recognition.evaluate import evaluate_views, reliability_plot
@@ -122,17 +123,19 @@ def run_eval(args: argparse.Namespace) -> int:
     from evar.world.episodes.records import load_episodes
 
     check_output_file(args.json)
-    load_episodes(args.episodes)  # validate before loading the model
-    model, meta = load_recognizer(args.checkpoint, num_classes=NUM_CLASSES)
-    check_task_classes(args.checkpoint, meta)
+    episodes = episodes_path(args.episodes)
+    load_episodes(episodes)  # validate before loading the model
+    checkpoint = args.checkpoint or recognizer_checkpoint("evidential")
+    model, meta = load_recognizer(checkpoint, num_classes=NUM_CLASSES)
+    check_task_classes(checkpoint, meta)
     height, width = meta["resolution"]
-    views = cached_first_views(args.episodes, height, width, limit=args.limit)
+    views = cached_first_views(episodes, height, width, limit=args.limit)
     metrics = evaluate_views(model, views)
-    metrics |= {"checkpoint": str(args.checkpoint), "recognizer": model.config.head,
-                "episodes_file": str(args.episodes), "resolution": [height, width]}
+    metrics |= {"checkpoint": str(checkpoint), "recognizer": model.config.head,
+                "episodes_file": str(episodes), "resolution": [height, width]}
     atomic_write_json(args.json, metrics)
     plot = reliability_plot(metrics, args.json.with_suffix(".png"),
-                            f"{model.config.head} recognizer on {args.episodes.name}")
+                            f"{model.config.head} recognizer on {episodes.name}")
     top1, unc = metrics["top1"], metrics["uncertainty"]
     print(f"top-1 easy/moderate/hard/all: {top1['easy']:.1f} / {top1['moderate']:.1f} / "
           f"{top1['hard']:.1f} / {top1['all']:.1f} %; uncertainty {unc['easy']:.3f} / "

@@ -52,11 +52,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run_preview(args: argparse.Namespace) -> int:
     """Write the preview PNGs and list them."""
-    from evar.errors import ConfigError
     from evar.world.preview import write_preview
 
-    if args.variants < 1 or args.seed < 0:
-        raise ConfigError("--variants must be >= 1 and --seed >= 0")
     for path in write_preview(args.out, seed=args.seed, split=args.split,
                               variants=args.variants):
         print(f"wrote {path}")

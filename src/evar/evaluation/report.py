@@ -63,7 +63,8 @@ def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
         return []
     row = moving[-1]
     try:
-        episodes = {e.episode_id: e for e in load_episodes(row["episodes_file"])}
+        episodes = {e.episode_id: e
+                    for e in load_episodes(recorded_file(row["episodes_file"]))}
         meta = read_checkpoint(recorded_file(row["checkpoint"]))[1]
         records = row_records(row)
     except DataFileError as error:

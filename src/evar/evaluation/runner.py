@@ -202,10 +202,10 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     ``checkpoints``: one or several recognizers, all recognising the same rollouts.
     ``policy_checkpoints``: a learned agent's checkpoint instead of its shipped one.
     ``compile`` (``auto``/``on``/``off``) is :class:`Predictor`'s: compiled inference is
-    ~3x faster and agrees with eager to bf16 rounding. ``parts_dir`` holding another
-    evaluation's parts is refused, or emptied first when ``discard_stale``. A rule with
-    parameters (``ds_discount``) takes them from each checkpoint's calibration
-    (``calibration_files``, else the file next to the checkpoint); see
+    ~1.6x faster (benchmarks/results/recognizer.json) and agrees with eager to bf16
+    rounding. ``parts_dir`` holding another evaluation's parts is refused, or emptied first
+    when ``discard_stale``. A rule with parameters (``ds_discount``) takes them from each
+    checkpoint's calibration (``calibration_files``, else the file next to the checkpoint); see
     :func:`fusion_params_for`.
     """
     checkpoints = [checkpoints] if isinstance(checkpoints, (str, Path)) else list(checkpoints)
@@ -293,7 +293,7 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
                                 passive=built[agent].passive,
                                 fusion_params=params[k].get(rule, {}).get("params"),
                                 has_uncertainty=head != "softmax")
-                rows.append(row | {"episodes_file": str(episodes_path),
+                rows.append(row | {"episodes_file": portable_path(episodes_path),
                                    "checkpoint": portable_path(checkpoint),
                                    "seed_values": list(seeds),
                                    "seeds_share_rollout": not stochastic[agent],

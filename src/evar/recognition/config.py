@@ -45,7 +45,8 @@ class TrainConfig:
         zero_evidence_correction: add ``-nu * z_y`` (``nu = lambda K / S`` detached, ``z_y``
             the true class's logit) to the loss: Pandey & Yu (ICML 2023), a gradient in the
             zero-evidence regions of the activation.
-        evidence_clamp: logits are clamped to +-clamp before ``exp``.
+        evidence_clamp: logits are clamped from above at ``evidence_clamp`` before ``exp``
+            (no lower clamp: docs/RESULTS.md).
         hflip, box_jitter, color_jitter: augmentation (flip chance; box scale/shift as a
             fraction of its size; brightness/contrast amplitude).
         eval_every, checkpoint_every, log_every: in iterations.

@@ -17,7 +17,7 @@ import json
 import math
 import os
 import zlib
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -252,14 +252,6 @@ def load_episodes(path: str | os.PathLike[str]) -> list[Episode]:
     ids = [e.episode_id for e in episodes]
     if len(set(ids)) != len(ids):
         raise DataFileError(f"{path}: duplicate episode ids")
-    return episodes
-
-
-def load_released_scenes(paths: Iterable[str | os.PathLike[str]]) -> list[Episode]:
-    """Read the paper's released per-scene JSON files (one file per scene) into one list."""
-    episodes: list[Episode] = []
-    for path in paths:
-        episodes.extend(load_episodes(path))
     return episodes
 
 

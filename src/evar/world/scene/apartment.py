@@ -248,7 +248,7 @@ class _Builder:
         """Build one object and place it in ``room``; drop it when it does not fit."""
         parts, placed = self._new_object(category, kind, room)
         if placed.shape.mount == "surface":
-            pose = self.placer.on_surface(placed.shape, room, kind, hosts)
+            pose = self.placer.on_surface(placed.shape, room, hosts)
         else:
             pose = self.placer.place(placed.shape, room, kind)
         return None if pose is None else self._commit(parts, placed, pose, room)

@@ -102,13 +102,6 @@ class FloorPlan:
         """Total floor area in m^2."""
         return sum(room.area for room in self.rooms)
 
-    def room_at(self, x: float, y: float) -> Room | None:
-        """The room containing ``(x, y)``, or None outside every room."""
-        for room in self.rooms:
-            if room.contains(x, y):
-                return room
-        return None
-
 
 def _split(rect: tuple[float, ...], rng: np.random.Generator,
            at: float | None = None) -> tuple[tuple[float, ...], tuple[float, ...]] | None:

@@ -1,11 +1,9 @@
-"""2-D occupancy grid of an apartment: collision, navigability, geodesic distances.
+"""2-D occupancy grid of an apartment: collision and navigability.
 
 Cell ``[i, j]`` covers ``x in [j * res, (j + 1) * res)``, ``y in [i * res, (i + 1) * res)``.
 """
 
 from __future__ import annotations
-
-from collections import deque
 
 import numpy as np
 
@@ -109,25 +107,3 @@ class OccupancyGrid:
                 * self.resolution):
             return False
         return bool(self.navigable(radius)[self.cell(x, y)])
-
-    def geodesic_distances(self, x: float, y: float, radius: float) -> np.ndarray:
-        """Shortest-path length (m) from ``(x, y)`` over navigable cells, in 4-connected steps.
-
-        Unreachable cells are ``inf``; so is everything when the start itself is blocked.
-        """
-        free = self.navigable(radius)
-        dist = np.full(self.shape, np.inf)
-        start = self.cell(x, y)
-        if not free[start]:
-            return dist
-        dist[start] = 0.0
-        queue = deque([start])
-        rows, cols = self.shape
-        while queue:
-            r, c = queue.popleft()
-            d = dist[r, c] + self.resolution
-            for nr, nc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
-                if 0 <= nr < rows and 0 <= nc < cols and free[nr, nc] and dist[nr, nc] > d:
-                    dist[nr, nc] = d
-                    queue.append((nr, nc))
-        return dist

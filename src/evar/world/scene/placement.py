@@ -150,7 +150,7 @@ class Placer:
         if mount in ("wall", "outer_wall", "window"):
             return self._on_wall(shape, room, mount)
         if mount == "surface":
-            return self.on_surface(shape, room, category)
+            return self.on_surface(shape, room)
         if mount == "rug":
             return self._free(shape, room, check=False)
         return self._free(shape, room)
@@ -284,8 +284,8 @@ class Placer:
         for surface in shape.surfaces:
             self.surfaces.append(HostSurface(room.index, category, pose, surface))
 
-    def on_surface(self, shape: Shape, room: Room, category: str,
-                   hosts: tuple[str, ...] | None = None) -> Pose | None:
+    def on_surface(self, shape: Shape, room: Room, hosts: tuple[str, ...] | None = None
+                   ) -> Pose | None:
         """A pose on a host surface in ``room`` (of a category in ``hosts`` when given)."""
         hx, hy = shape.half
         options = [h for h in self.surfaces if h.room == room.index
