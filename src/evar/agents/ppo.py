@@ -27,7 +27,7 @@ import zlib
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -64,6 +64,9 @@ from evar.fileio import (
     read_safetensors,
 )
 from evar.task import EPISODE_STEPS, GENERATOR_VERSION
+
+if TYPE_CHECKING:
+    from evar.recognition.model import QueryBoxRecognizer
 
 FORMAT = "evar-policy-1"
 LAST = "last.safetensors"
@@ -581,7 +584,7 @@ def walk_seeds(config: PPOConfig, rank: int) -> list[int]:
     return [first + i for i in range(config.num_envs)]
 
 
-def training_recognizer(config: PPOConfig) -> torch.nn.Module:
+def training_recognizer(config: PPOConfig) -> QueryBoxRecognizer:
     """The frozen recognizer of ``config``, checked against the task's classes and the
     config's resolution.
 
