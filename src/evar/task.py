@@ -65,6 +65,10 @@ SPLITS: tuple[str, ...] = ("train", "val", "test", "test-open")
 """Split names: disjoint apartments. ``test-open`` has the test split's style and also
 holds objects of :data:`OPEN_SET_CATEGORIES`."""
 
+TEST_SPLITS: tuple[str, ...] = ("test", "test-open")
+"""Splits that measure results: nothing is chosen or tuned on them (fusion calibration and
+training validation refuse their episodes)."""
+
 SHIPPED_SPLITS: tuple[str, ...] = ("train", "val", "test", "test-open")
 """Splits with an episodes file under ``data/episodes/`` (train: the pre-sampled pool that
 training resets draw from)."""

@@ -63,7 +63,7 @@ from evar.fileio import (
     half_where_it_fits,
     read_safetensors,
 )
-from evar.task import EPISODE_STEPS, GENERATOR_VERSION
+from evar.task import EPISODE_STEPS, GENERATOR_VERSION, TEST_SPLITS
 
 if TYPE_CHECKING:
     from evar.recognition.model import QueryBoxRecognizer
@@ -552,7 +552,7 @@ def validation(config: PPOConfig, *, greedy: bool = True) -> Validate:
     from evar.world.episodes.records import load_episodes
 
     episodes = load_episodes(episodes_path(config.val_episodes))[:config.val_limit]
-    if any(episode.split in ("test", "test-open") for episode in episodes):
+    if any(episode.split in TEST_SPLITS for episode in episodes):
         raise ConfigError(f"val_episodes {config.val_episodes!r} holds test episodes; "
                           "training is validated on val episodes only")
     known_targets([episode.target_category_index for episode in episodes])

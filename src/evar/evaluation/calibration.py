@@ -26,7 +26,7 @@ from evar.evaluation.rollout import Records, recognise
 from evar.fileio import file_sha256
 from evar.recognition.checkpoint import check_task_classes, load_recognizer
 from evar.recognition.inference import Predictor
-from evar.task import NUM_CLASSES, UNKNOWN_CLASS
+from evar.task import NUM_CLASSES, TEST_SPLITS, UNKNOWN_CLASS
 from evar.world.episodes.records import load_episodes
 
 FORMAT = "evar-fusion-calibration-1"
@@ -36,7 +36,6 @@ W_GRID: tuple[float, ...] = tuple(float(f"{10 ** ((i - 30) / 10):.3g}") for i in
 recognizer trained without the KL term gives evidence hundreds of times larger than one
 trained with it, and the best factor scales with it."""
 CHUNK = 30
-TEST_SPLITS = ("test", "test-open")
 
 
 def calibration_path(checkpoint: str | Path) -> Path:
