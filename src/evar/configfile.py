@@ -9,6 +9,7 @@ from typing import Any, TypeVar
 
 import yaml
 
+from evar.data import recorded_file
 from evar.errors import ConfigError
 
 T = TypeVar("T")
@@ -17,11 +18,14 @@ T = TypeVar("T")
 def load_yaml_config(path: str | Path, cls: type[T], **overrides: Any) -> T:
     """Read a YAML mapping into the dataclass ``cls``; ``overrides`` that are not None win.
 
+    A relative path that does not exist here is looked for among the shipped configs
+    (``configs/policy/default.yaml`` works from any directory: :func:`recorded_file`).
+
     Raises:
         ConfigError: for a missing or unreadable file, an unknown key (naming the closest
             valid one) or a bad value (the dataclass's own checks).
     """
-    path = Path(path)
+    path = recorded_file(path)
     try:
         raw = yaml.safe_load(path.read_text()) or {}
     except FileNotFoundError:

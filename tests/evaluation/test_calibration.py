@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from evar.cli.main import main
+from evar.data import recognizer_checkpoint, recorded_file
 from evar.evaluation.calibration import W_GRID, calibration_path, choose_discount, fused_ece
 from evar.evaluation.metrics import summarize
 from evar.fileio import file_sha256
@@ -61,6 +62,7 @@ def test_calibrate_then_eval_uses_w(tiny, tmp_path, capsys):
         calibration["ece_by_w"])
     assert calibration["ece_ds"] == calibration["ece_by_w"][-1]  # w = 1 is ds
     assert calibration["episodes_evaluated"] == 4 and calibration["agent"] == "fixation"
+    assert calibration["checkpoint"] == str(own)  # outside the repository: absolute
     assert f"wrote {written}" in capsys.readouterr().out
     # a chosen w < 1 (whatever the tiny model's best is) must reach the rows and change them
     written.write_text(json.dumps(calibration | {"params": {"w": 0.25}}))
@@ -137,3 +139,14 @@ def test_calibration_refusals_are_one_line(tiny, tmp_path, capsys):
         assert err.count("\n") == 1 and message in err, err
     assert not (tmp_path / "c.json").exists() and not (tmp_path / "r.json").exists()
     assert not (tmp_path / "other.fusion.json").exists()
+
+
+@pytest.mark.parametrize("head", ["evidential", "softmax"])
+def test_shipped_calibrations_belong_to_the_shipped_checkpoints(head):
+    """A recognizer retrained without recalibrating (evar fusion calibrate) fails here."""
+    checkpoint = recognizer_checkpoint(head)
+    calibration = json.loads(calibration_path(checkpoint).read_text())
+    assert calibration["checkpoint"] == f"checkpoints/recognizer-{head}.safetensors"
+    assert calibration["checkpoint_sha256"] == file_sha256(checkpoint)
+    assert calibration["episodes"] == "data/episodes/val.json.gz"
+    assert calibration["episodes_sha256"] == file_sha256(recorded_file(calibration["episodes"]))

@@ -17,7 +17,7 @@ SHIPPED = [REPO / "data" / "episodes" / "test.json.gz",
 @pytest.mark.skipif(not all(p.is_file() for p in SHIPPED), reason="shipped files missing")
 def test_non_editable_install_runs_eval_from_elsewhere(tmp_path):
     source = tmp_path / "source"
-    for name in ("src", "data", "checkpoints"):
+    for name in ("src", "data", "checkpoints", "configs"):
         shutil.copytree(REPO / name, source / name, symlinks=True,
                         ignore=shutil.ignore_patterns("*.egg-info", "__pycache__"))
     for name in ("pyproject.toml", "README.md", "LICENSE"):
@@ -36,6 +36,8 @@ def test_non_editable_install_runs_eval_from_elsewhere(tmp_path):
     assert all(Path(p).is_relative_to(target) for p in located)
     # ds_discount's calibrations travel with the recognizers
     assert (target / "evar/_shipped/checkpoints/recognizer-evidential.fusion.json").is_file()
+    # and the configs, so that `--config configs/policy/default.yaml` works anywhere
+    assert (target / "evar/_shipped/configs/policy/default.yaml").is_file()
     result = subprocess.run([sys.executable, "-m", "evar.cli.main", "eval", "--agents",
                              "single-view", "--limit", "3", "--json", "out.json"],
                             env=env, cwd=elsewhere, capture_output=True, text=True)

@@ -82,7 +82,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "environments, rollout length and input size (needs the dev extra)."),
     )
     policy.add_argument("--config", type=Path, default=Path("configs/policy/default.yaml"),
-                        help="policy config (default configs/policy/default.yaml)")
+                        help="policy config (default configs/policy/default.yaml: the shipped "
+                             "one unless that path exists here)")
     policy.add_argument("--updates", type=positive_int, default=8,
                         help="timed updates per measurement, after a warm-up one (default 8)")
     policy.add_argument("--one-process", action="store_true",

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from evar.cli.parsing import nonnegative_int, positive_int
+from evar.task import SPLITS
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -24,7 +25,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "sampling restricted to it (--category-floor). "
             "The output is written atomically; an existing file is replaced only on success."),
     )
-    make.add_argument("--split", required=True, choices=("train", "val", "test", "test-open"))
+    make.add_argument("--split", required=True, choices=SPLITS)
     make.add_argument("--count", type=positive_int, help="episodes (default: the split's default)")
     make.add_argument("--apartments", type=positive_int,
                       help="apartments to spread them over (default: the split's default)")

@@ -20,6 +20,7 @@ from tqdm import tqdm
 
 from evar.agents.base import Agent, make_agent
 from evar.agents.loop import run_episodes
+from evar.data import portable_path
 from evar.errors import ConfigError, DataFileError
 from evar.evaluation.metrics import fused_by_step, selective_metrics
 from evar.evaluation.rollout import Records, recognise
@@ -118,8 +119,9 @@ def calibrate(episodes_path: Path, agent_name: str, checkpoint: Path, *,
             "objective": "ECE (15 bins) of the fused top projected probability at t = 10",
             "grid": list(W_GRID), "ece_by_w": eces,
             "ece_ds": fused_ece(records, 1.0),
-            "checkpoint": str(checkpoint), "checkpoint_sha256": file_sha256(checkpoint),
-            "episodes": str(episodes_path), "episodes_sha256": file_sha256(episodes_path),
+            "checkpoint": portable_path(checkpoint), "checkpoint_sha256": file_sha256(checkpoint),
+            "episodes": portable_path(episodes_path),
+            "episodes_sha256": file_sha256(episodes_path),
             "episodes_evaluated": len(records.labels), "agent": agent_name, "seed": seed}
 
 

@@ -141,7 +141,7 @@ def fusion_params_for(checkpoints: Sequence[Path], heads: Sequence[str],
             calibration = calibrations[k]
             if calibration is not None and calibration["rule"] == rule:
                 params[-1][rule] = {"params": dict(calibration["params"]),
-                                    "calibration": calibration["path"]}
+                                    "calibration": portable_path(calibration["path"])}
                 continue
             if require:
                 raise ConfigError(f"{rule} needs parameters chosen on val rollouts for "
