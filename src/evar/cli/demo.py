@@ -60,7 +60,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             f"agent ({', '.join(DEMO_AGENTS)}: the heuristics and the shipped PPO policy) "
             f"evaluated on the first {DEMO_EPISODES} "
             "shipped test episodes (on a CPU without native bf16 the first "
-            f"{LIGHT_DEMO_EPISODES}; --full: the whole test split, 2,907) with the shipped "
+            f"{LIGHT_DEMO_EPISODES}; --full: the whole test split) with the shipped "
             "evidential and softmax recognizers, Tables 1 and 2 printed; one hard episode "
             "acted by ours and by fixation, with the recognizer's per-step and fused "
             "opinions and each one's filmstrip; and the "
