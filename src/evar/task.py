@@ -87,9 +87,10 @@ def target_class_index(category: str) -> int:
     return category_index(category)
 
 
-GENERATOR_VERSION = "evar-apartments-2"
-"""The scene generator's version, recorded in episode files and checkpoints; bumped
-whenever the same seed would build a different apartment."""
+GENERATOR_VERSION = "evar-apartments-3"
+"""The world's version, recorded in episode files and checkpoints; bumped whenever the same
+seed would build a different apartment or sample different episodes (3: the agent's body
+radius, 0.18 -> 0.1 m)."""
 
 # -- difficulty (the paper's supplementary) ---------------------------------------------------
 

@@ -14,10 +14,12 @@ from evar.world.sim.kinematics import (
     step_pose,
 )
 
+RADIUS = AgentConfig().radius
+
 
 def _open_pose(apartment, clearance=1.0):
     """A pose in a room centre, facing +x, with ``clearance`` m of free floor ahead."""
-    nav = apartment.grid.navigable(0.18)
+    nav = apartment.grid.navigable(RADIUS)
     res = apartment.grid.resolution
     for room in sorted(apartment.plan.rooms, key=lambda r: -r.area):
         for y in np.arange(room.y0 + 0.5, room.y1 - 0.5, 0.1):
@@ -37,7 +39,7 @@ def test_move_forward_is_quarter_metre_along_heading(apartment):
     for yaw in (0.0, math.radians(30)):
         pose = AgentPose(start.x, start.y, yaw)
         if not apartment.grid.is_navigable(start.x + 0.25 * math.cos(yaw),
-                                           start.y + 0.25 * math.sin(yaw), 0.18):
+                                           start.y + 0.25 * math.sin(yaw), RADIUS):
             continue
         moved, collided = step_pose(pose, "move_forward", apartment.grid)
         assert not collided
@@ -84,7 +86,7 @@ def test_walls_stop_motion(walled_grid):
     moved, collided = step_pose(pose, "move_forward", walled_grid)
     assert collided
     assert moved.y == pose.y and pose.x - 0.25 < moved.x < pose.x
-    assert walled_grid.is_navigable(moved.x, moved.y, 0.18)
+    assert walled_grid.is_navigable(moved.x, moved.y, RADIUS)
     again, collided = step_pose(moved, "move_forward", walled_grid)
     assert collided and again == moved  # touching the wall head-on: nothing left to slide
 
@@ -98,7 +100,7 @@ def test_oblique_move_slides_along_the_wall(walled_grid):
     assert collided
     # the wall takes the x component; the y component (0.25 sin 45 per step) is kept
     assert moved.y - pose.y == pytest.approx(3 * 0.25 * math.sin(yaw), abs=1e-9)
-    assert walled_grid.is_navigable(moved.x, moved.y, 0.18) and moved.x < pose.x
+    assert walled_grid.is_navigable(moved.x, moved.y, RADIUS) and moved.x < pose.x
     without, collided = step_pose(moved, "move_forward", walled_grid,
                                   AgentConfig(sliding=False))
     assert collided and without == moved  # Habitat without allow_sliding: the move is void
@@ -106,12 +108,13 @@ def test_oblique_move_slides_along_the_wall(walled_grid):
 
 def test_grazing_an_obstacle_keeps_most_of_the_move(walled_grid):
     walled_grid.mark_rect(walled_grid.furniture, 1.0, 2.25, 2.5, 2.5)  # a sideboard to the left
-    pose = AgentPose(1.2, 2.02, math.radians(10))  # walking along it, nearly parallel
-    assert walled_grid.is_navigable(pose.x, pose.y, 0.18)
+    # walking along it, nearly parallel, 3 cm further than the body's radius from it
+    pose = AgentPose(1.2, 2.25 - RADIUS - 0.03, math.radians(10))
+    assert walled_grid.is_navigable(pose.x, pose.y, RADIUS)
     moved, collided = step_pose(pose, "move_forward", walled_grid)
     assert collided
     assert math.hypot(moved.x - pose.x, moved.y - pose.y) > 0.2
-    assert walled_grid.is_navigable(moved.x, moved.y, 0.18)
+    assert walled_grid.is_navigable(moved.x, moved.y, RADIUS)
 
 
 def test_furniture_stops_motion(apartment):
@@ -125,7 +128,7 @@ def test_furniture_stops_motion(apartment):
         reach = max(placed.shape.half) + 0.45
         for yaw in (0.0, math.pi / 2, math.pi, -math.pi / 2):
             start = AgentPose(x - reach * math.cos(yaw), y - reach * math.sin(yaw), yaw)
-            if not grid.is_navigable(start.x, start.y, 0.18):
+            if not grid.is_navigable(start.x, start.y, RADIUS):
                 continue
             pose, collided = start, False
             for _ in range(8):  # walk straight at the object's centre

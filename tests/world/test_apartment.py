@@ -5,6 +5,9 @@ from evar.errors import ConfigError
 from evar.task import CATEGORIES
 from evar.world import build_apartment
 from evar.world.scene.layout import WALL_THICKNESS
+from evar.world.sim.kinematics import AgentConfig
+
+RADIUS = AgentConfig().radius
 
 
 def test_same_seed_same_apartment():
@@ -68,4 +71,4 @@ def test_doorways_stay_passable():
             x, y = d.position
             for s in (-0.3, 0.0, 0.3):
                 px, py = (x + s, y) if d.vertical else (x, y + s)
-                assert apartment.grid.is_navigable(px, py, 0.18), (seed, d)
+                assert apartment.grid.is_navigable(px, py, RADIUS), (seed, d)

@@ -8,12 +8,15 @@ import pytest
 from evar.errors import ConfigError
 from evar.world import AgentPose, Renderer, build_apartment, step_pose
 from evar.world.scene.studio import build_studio
+from evar.world.sim.kinematics import AgentConfig
 from evar.world.sim.render import enlarged_fovy
+
+RADIUS = AgentConfig().radius
 
 
 def _poses(apartment, count, seed=0):
     rng = np.random.default_rng(seed)
-    free = np.argwhere(apartment.grid.navigable(0.18))
+    free = np.argwhere(apartment.grid.navigable(RADIUS))
     res = apartment.grid.resolution
     for _ in range(count):
         row, col = free[rng.integers(len(free))]

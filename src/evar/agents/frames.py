@@ -45,7 +45,7 @@ class CollectConfig:
         seed: collection seed; shard k depends only on (seed, k).
     """
 
-    shards: int = 60
+    shards: int = 120
     apartments_per_shard: int = 4
     episodes_per_apartment: int = 12
     height: int = 256

@@ -25,7 +25,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "re-running resumes."),
     )
     collect.add_argument("--out", required=True, type=Path, help="shard directory")
-    collect.add_argument("--shards", type=positive_int, default=60, help="shards (default 60)")
+    collect.add_argument("--shards", type=positive_int, default=120,
+                         help="shards (default 120: about 57,000 frames)")
     collect.add_argument("--apartments-per-shard", type=positive_int, default=4,
                          help="training apartments visited per shard (default 4)")
     collect.add_argument("--episodes-per-apartment", type=positive_int, default=12,

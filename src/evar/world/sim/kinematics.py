@@ -29,8 +29,9 @@ class AgentConfig:
         turn_deg: ``turn_left`` / ``turn_right`` angle (10 deg).
         tilt_deg: ``look_up`` / ``look_down`` angle (10 deg).
         max_tilt_deg: bound on |tilt| (30 deg: three looks either way).
-        radius: body radius for collisions (0.18 m, Habitat's ObjectNav agent on Matterport3D;
-            habitat-sim's bare default is 0.1 m).
+        radius: body radius for collisions (0.1 m, habitat-sim's default agent; Habitat's
+            ObjectNav agent on Matterport3D is 0.18 m, with which the fixation agent's forward
+            moves were blocked 18 % of the time against 11 % at 0.1 m: docs/WORLD.md).
         camera_height: camera above the floor (1.0 m, the paper's).
         hfov_deg: the camera's horizontal field of view (deg; the vertical one follows from
             the image's aspect). Chosen by measurement: docs/WORLD.md.
@@ -42,7 +43,7 @@ class AgentConfig:
     turn_deg: float = 10.0
     tilt_deg: float = 10.0
     max_tilt_deg: float = 30.0
-    radius: float = 0.18
+    radius: float = 0.1
     camera_height: float = 1.0
     hfov_deg: float = 41.8
     sliding: bool = True
