@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
-# benchmark table, in order. Stages (default: all but train, continue and policy):
-#   train     collect the frames (~9 min); on one core the softmax recognizer to its 1200
-#             iterations, on the other the four EDL losses to 300 iterations each (equal
-#             budget, same frames and seed), one after another; resumable           ~45 min
-#   continue  the two best losses by val top-1 at 300 continue to 1200 iterations side by
-#             side; the better at 1200 on val becomes runs/recognizer-evidential; the
-#             runs' validation histories are copied to docs/results/history-*.json  ~35 min
+# benchmark table, in order. Stages (default: all but train, compare and policy):
+#   train     collect the frames (120 shards, ~18 min); the two shipped recognizers side by
+#             side, one core each, to their 2,400 iterations: softmax and the evidential one
+#             with the loss the comparison chose (edl-no-kl); resumable; their validation
+#             histories are copied to docs/results/history-recognizer-*.json       ~110 min
+#   compare   the loss comparison (made on world v2, docs/RESULTS.md): the four EDL losses
+#             to 300 iterations each on one core (equal budget, same frames and seed), then
+#             the two best by val top-1 continued to 1,200 side by side, beside softmax's
+#             val top-1 at 1,200; histories to docs/results/history-compare-*.json  ~80 min
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
@@ -35,6 +37,7 @@ cd "$(dirname "$0")/.."
 EVAR=${EVAR:-.venv/bin/evar}
 PYTHON=${PYTHON:-.venv/bin/python}
 LOSSES=(default edl-no-kl edl-zero-evidence redl)  # configs/recognizer/*.yaml
+config_of_head() { [ "$1" = softmax ] && echo softmax || echo edl-no-kl; }  # shipped recognizers
 init_of() { [ "$1" = scratch ] && echo none || echo bc-fixation; }  # a policy arm's --init
 config_of() {  # a policy arm's config (scratch and bc-fit: the shipped default)
   case $1 in bc) echo configs/policy/bc.yaml ;; bc-dagger) echo configs/policy/dagger.yaml ;;
@@ -52,37 +55,33 @@ for stage in "${stages[@]}"; do
   case $stage in
     train)
       $EVAR recognizer collect --out runs/frames-256x320
-      OMP_NUM_THREADS=1 $EVAR recognizer train --config configs/recognizer/softmax.yaml \
-        --out runs/recognizer-softmax --resume > runs/train-softmax.log 2>&1 &
+      for name in softmax evidential; do  # one core each, side by side
+        OMP_NUM_THREADS=1 $EVAR recognizer train --config "configs/recognizer/$(config_of_head $name).yaml" \
+          --out runs/recognizer-$name --resume > runs/train-$name.log 2>&1 &
+      done
+      wait
+      for name in softmax evidential; do  # the curves RESULTS.md quotes
+        cp runs/recognizer-$name/history.json docs/results/history-recognizer-$name.json
+      done ;;
+    compare)
       (for loss in "${LOSSES[@]}"; do
          OMP_NUM_THREADS=1 $EVAR recognizer train --config configs/recognizer/$loss.yaml \
            --out runs/compare-$loss --iterations 300 --resume
-       done) > runs/compare-losses.log 2>&1 &
-      wait
+       done) > runs/compare-losses.log 2>&1
       $PYTHON benchmarks/loss_comparison.py --at 300 --json docs/results/loss-comparison.json \
-        "${LOSSES[@]/#/runs/compare-}" ;;
-    continue)
+        "${LOSSES[@]/#/runs/compare-}"
       best=$($PYTHON -c "import json; print(' '.join(json.load(open(
         'docs/results/loss-comparison.json'))['best_two']))")
       for run in $best; do
         OMP_NUM_THREADS=1 $EVAR recognizer train --config configs/recognizer/${run#compare-}.yaml \
-          --out runs/$run --resume > runs/continue-$run.log 2>&1 &
+          --out runs/$run --iterations 1200 --resume > runs/continue-$run.log 2>&1 &
       done
       wait
-      finals=(runs/recognizer-softmax)
+      finals=(runs/recognizer-softmax)  # its history holds val top-1 at 1,200 too
       for run in $best; do finals+=("runs/$run"); done
       $PYTHON benchmarks/loss_comparison.py --at 1200 --json docs/results/loss-comparison-1200.json \
         "${finals[@]}"
-      winner=$($PYTHON -c "import json; print(json.load(open(
-        'docs/results/loss-comparison-1200.json'))['best_two'][0])")
-      [ "$winner" != recognizer-softmax ] || winner=$($PYTHON -c "import json; print(json.load(
-        open('docs/results/loss-comparison-1200.json'))['best_two'][1])")
-      if [ -e runs/recognizer-evidential ] && [ ! -L runs/recognizer-evidential ]; then
-        echo "runs/recognizer-evidential is a directory of an earlier run: move it aside" >&2
-        exit 1
-      fi
-      ln -sfn "$winner" runs/recognizer-evidential
-      for run in recognizer-softmax "${LOSSES[@]/#/compare-}"; do  # the curves RESULTS.md quotes
+      for run in "${LOSSES[@]/#/compare-}"; do
         cp runs/$run/history.json docs/results/history-$run.json
       done ;;
     export)
@@ -158,7 +157,7 @@ for stage in "${stages[@]}"; do
         --out docs/results/test-open-report \
         --filmstrips 1 ;;
     *)
-      echo "unknown stage $stage (train, continue, policy, export, bench, calibrate, eval, report)" >&2
+      echo "unknown stage $stage (train, compare, export, bench, calibrate, policy, eval, report)" >&2
       exit 2 ;;
   esac
 done

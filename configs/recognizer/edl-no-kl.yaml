@@ -6,9 +6,9 @@ val_episodes: data/episodes/val.json.gz
 backbone: resnet18
 head: evidential
 input: full
-iterations: 1200        # the budget in optimiser steps (~45 min on one core of an AMX Xeon; sized so that
-                        # frames, the loss comparison, both recognizers and the evaluation fit one
-                        # 3-hour session on 2 cores)
+iterations: 2400        # the budget in optimiser steps (~90 min on one core of an AMX Xeon, the two
+                        # shipped recognizers side by side; world v3: twice world v2's budget on
+                        # twice its frames, since v2's val top-1 still rose at 1,200)
 batch_size: 30          # the paper's
 lr: 0.005               # the paper's SGD
 momentum: 0.9

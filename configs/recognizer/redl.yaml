@@ -9,9 +9,9 @@ val_episodes: data/episodes/val.json.gz
 backbone: resnet18
 head: evidential
 input: full
-iterations: 1200        # the budget in optimiser steps (~45 min on one core of an AMX Xeon; sized so that
-                        # frames, the loss comparison, both recognizers and the evaluation fit one
-                        # 3-hour session on 2 cores)
+iterations: 1200        # the loss comparison's budget (world v2: 300 for all, then the best two to 1,200;
+                        # ~45 min on one core of an AMX Xeon). The shipped recognizers train 2,400
+                        # (edl-no-kl.yaml, softmax.yaml)
 batch_size: 30          # the paper's
 lr: 0.005               # the paper's SGD
 momentum: 0.9
