@@ -8,29 +8,29 @@ from __future__ import annotations
 
 ROOM_PRIORS: dict[str, dict[str, float]] = {
     "living_room": {
-        "sofa": 1.5, "seating": 0.6, "table": 1.5, "chair": 1.5, "cushion": 3.0,
-        "picture": 1.5, "plant": 1.9, "tv_monitor": 0.4, "fireplace": 0.8, "cabinet": 0.7,
+        "sofa": 1.5, "seating": 0.6, "table": 1.5, "chair": 2.1, "cushion": 3.0,
+        "picture": 1.5, "plant": 1.9, "tv_monitor": 0.4, "fireplace": 0.8, "cabinet": 0.55,
         "furniture": 0.08, "window": 1.0, "curtain": 0.6, "mirror": 0.1, "stool": 0.2,
         "counter": 0.15, "chest_of_drawers": 0.1, "gym_equipment": 0.05,
     },
     "kitchen": {
-        "counter": 1.3, "appliances": 0.8, "cabinet": 1.0, "table": 1.2, "chair": 1.3,
+        "counter": 1.3, "appliances": 0.8, "cabinet": 0.8, "table": 1.2, "chair": 1.8,
         "stool": 0.6, "plant": 0.5, "window": 0.8, "picture": 0.4, "curtain": 0.2,
         "sink": 0.15, "tv_monitor": 0.05,
     },
     "bedroom": {
-        "bed": 1.2, "cushion": 1.5, "chest_of_drawers": 0.7, "cabinet": 0.5, "furniture": 0.1,
-        "chair": 1.0, "mirror": 0.2, "picture": 0.9, "window": 0.9, "curtain": 0.6,
+        "bed": 1.2, "cushion": 1.5, "chest_of_drawers": 0.7, "cabinet": 0.4, "furniture": 0.1,
+        "chair": 1.4, "mirror": 0.2, "picture": 0.9, "window": 0.9, "curtain": 0.6,
         "plant": 0.6, "clothes": 0.2, "tv_monitor": 0.15, "seating": 0.3, "table": 0.6,
         "sofa": 0.15, "fireplace": 0.1, "gym_equipment": 0.05, "stool": 0.1,
     },
     "bathroom": {
         "toilet": 0.4, "sink": 0.35, "bathtub": 0.25, "shower": 0.3, "mirror": 0.45,
-        "towel": 0.3, "cabinet": 0.35, "window": 0.3, "plant": 0.3, "appliances": 0.1,
+        "towel": 0.3, "cabinet": 0.3, "window": 0.3, "plant": 0.3, "appliances": 0.1,
         "stool": 0.1, "picture": 0.15, "chair": 0.1,
     },
     "office": {
-        "table": 1.4, "chair": 2.2, "cabinet": 0.7, "furniture": 0.08, "tv_monitor": 0.3,
+        "table": 1.4, "chair": 3.0, "cabinet": 0.55, "furniture": 0.08, "tv_monitor": 0.3,
         "plant": 0.9, "picture": 0.8, "window": 0.8, "chest_of_drawers": 0.2, "curtain": 0.3,
         "seating": 0.2, "sofa": 0.2, "bed": 0.1, "gym_equipment": 0.05, "cushion": 0.2,
     },
@@ -39,7 +39,7 @@ ROOM_PRIORS: dict[str, dict[str, float]] = {
         "stool": 0.3, "towel": 0.1, "picture": 0.3, "chair": 0.3, "tv_monitor": 0.2,
     },
     "hallway": {
-        "picture": 1.2, "plant": 0.5, "cabinet": 0.5, "seating": 0.3, "mirror": 0.2,
+        "picture": 1.2, "plant": 0.5, "cabinet": 0.4, "seating": 0.3, "mirror": 0.2,
         "clothes": 0.1, "furniture": 0.05, "chest_of_drawers": 0.2, "window": 0.2,
         "table": 0.2, "chair": 0.3, "stool": 0.1,
     },
