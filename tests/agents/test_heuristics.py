@@ -133,3 +133,18 @@ def test_overrule_makes_the_stuck_check_ask_about_the_action_carried_out():
     agent.overrule(state, np.array([TURN_LEFT, MOVE_FORWARD]))
     second, _ = agent.act({**_obs(centred, centred), "rgb": frames}, state, np.zeros(2, bool))
     assert second.tolist() == [MOVE_FORWARD, TURN_LEFT]
+
+
+def test_stuck_difference_sets_how_small_a_change_counts_as_blocked():
+    centred = (90, 40, 110, 60)
+    frames = np.zeros((1, 100, 200, 3), np.uint8)
+    nudged = frames + 5  # the frame changed by 5 levels: a move cut short by sliding
+    for threshold, expected in ((3.0, MOVE_FORWARD), (8.0, TURN_LEFT)):
+        agent = FixationAgent(stuck_difference=threshold)
+        state = agent.initial_state(1)
+        first, state = agent.act({**_obs(centred), "rgb": frames}, state, np.ones(1, bool))
+        assert first.tolist() == [MOVE_FORWARD]
+        second, _ = agent.act({**_obs(centred), "rgb": nudged}, state, np.zeros(1, bool))
+        assert second.tolist() == [expected], threshold
+    with pytest.raises(ConfigError, match="stuck_difference must be > 0"):
+        FixationAgent(stuck_difference=0)

@@ -42,6 +42,9 @@ class CollectConfig:
             image fractions). The shipped recognizers' frames used (0.12, 0.12), which makes
             the policy tilt up and down around small vertical offsets (more varied views);
             :class:`FixationAgent`'s evaluation default is (0.129, 0.162).
+        fixation_stuck_difference: the fixation policy's ``stuck_difference``. The shipped
+            recognizers' frames used 3.0, the value before the evaluation default was
+            raised to :data:`~evar.agents.heuristics.STUCK_DIFFERENCE` (world v3).
         seed: collection seed; shard k depends only on (seed, k).
     """
 
@@ -52,6 +55,7 @@ class CollectConfig:
     width: int = 320
     random_forward: float = 0.2
     fixation_tolerance: tuple[float, float] = (0.12, 0.12)
+    fixation_stuck_difference: float = 3.0
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -67,7 +71,8 @@ def collect_shard(config: CollectConfig, index: int) -> dict[str, np.ndarray]:
     parts: dict[str, list[np.ndarray]] = {k: [] for k in FRAME_DTYPES}
     seeds = rng.choice(TRAIN_APARTMENTS, size=config.apartments_per_shard, replace=False)
     agent = FixationAgent(random_forward=config.random_forward,
-                          tolerance=config.fixation_tolerance)
+                          tolerance=config.fixation_tolerance,
+                          stuck_difference=config.fixation_stuck_difference)
     for seed in seeds:
         sampler = EpisodeSampler(build_apartment(int(seed), "train"))
         episodes = [e for k in range(config.episodes_per_apartment)

@@ -69,10 +69,13 @@ def centring_tolerance(body: AgentConfig, height: int, width: int) -> tuple[floa
             CENTRING_MARGIN * math.tan(math.radians(body.tilt_deg)) / (2 * half_v))
 
 
-STUCK_DIFFERENCE = 3.0
-"""Mean absolute change of the frame (0-255 scale) below which a ``move_forward`` made no
-progress: measured on the 41.8 deg camera, a quarter metre changes the frame by far more,
-a move stopped within a few centimetres by far less."""
+STUCK_DIFFERENCE = 8.0
+"""Mean absolute change of the frame (0-255 scale) below which a ``move_forward`` made too
+little progress: a quarter metre in the open changes the 41.8 deg camera's frame by far
+more. Moves slide along what they touch, so a move cut short still changes the frame a
+little; at 3.0 (world v2's value, which only caught moves stopped dead) the fixation agent
+got under half of 16 % of its forward moves over the first 300 world-v3 test episodes, at
+8.0 12 % (docs/WORLD.md)."""
 
 
 @register_agent(default=True)
@@ -85,7 +88,8 @@ class FixationAgent(Agent):
     both directions, it corrects the larger offset first. When a ``move_forward`` left the
     view almost unchanged (:data:`STUCK_DIFFERENCE`) something is in the way: for the rest
     of the episode the centred agent looks around the target instead (turning left and right
-    in turn) rather than walking into it again. With ``random_forward`` > 0, that share of
+    in turn) rather than walking into it again; ``stuck_difference`` (default
+    :data:`STUCK_DIFFERENCE`) is that "almost". With ``random_forward`` > 0, that share of
     steps is a ``move_forward`` regardless (the paper collects recognizer data with 20 %).
     """
 
@@ -93,10 +97,14 @@ class FixationAgent(Agent):
     title = "Fixation"
 
     def __init__(self, rng: np.random.Generator | None = None, *, random_forward: float = 0.0,
-                 tolerance: tuple[float, float] | None = None) -> None:
+                 tolerance: tuple[float, float] | None = None,
+                 stuck_difference: float = STUCK_DIFFERENCE) -> None:
         super().__init__(rng)
         if not 0 <= random_forward <= 1:
             raise ConfigError(f"random_forward must be in [0, 1], got {random_forward}")
+        if not stuck_difference > 0:
+            raise ConfigError(f"stuck_difference must be > 0, got {stuck_difference}")
+        self.stuck_difference = float(stuck_difference)
         tolerance = tolerance or centring_tolerance(AgentConfig(), 4, 5)
         if len(tolerance) != 2 or not all(0 < t < 0.5 for t in tolerance):
             raise ConfigError(f"tolerance must be two fractions in (0, 0.5), got {tolerance}")
@@ -117,7 +125,7 @@ class FixationAgent(Agent):
                 len(frames), bool), left=np.ones(len(frames), bool))
         change = np.abs(frames - memory["frame"]).mean(axis=(1, 2, 3))
         memory["stuck"] = ~done & (memory["stuck"] | ((memory["action"] == MOVE_FORWARD)
-                                                      & (change < STUCK_DIFFERENCE)))
+                                                      & (change < self.stuck_difference)))
         memory["frame"] = frames
         return memory["stuck"]
 
