@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
-# benchmark table, in order. Stages (default: all but train, compare and policy):
+# benchmark table, in order. Stages (default: all but train, compare, arms and policy):
 #   train     collect the frames (120 shards, ~18 min); the two shipped recognizers side by
 #             side, one core each, to their 2,400 iterations: softmax and the evidential one
 #             with the loss the comparison chose (edl-no-kl); resumable; their validation
@@ -12,17 +12,19 @@
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
-#   policy    PPO with the uncertainty reward, five arms at equal PPO budget, two at a time
-#             (one core each): from scratch and from behaviour cloning of the fixation
-#             heuristic (configs/policy/bc.yaml; the cloning adds ~10 min), then cloning plus
-#             DAgger rounds (configs/policy/dagger.yaml) and the closer-fitted cloning plus
-#             DAgger (configs/policy/default.yaml; ~13 min of cloning each), then the latter
-#             with PPO tuned for fine-tuning (configs/policy/finetune.yaml), each evaluated
-#             on the whole val split beside single-view and fixation; the best arm on val is
-#             trained again with the binary reward; both exported fp16 to
+#   arms      the policy comparison (made on world v2, docs/RESULTS.md): PPO with the
+#             uncertainty reward, five arms at equal PPO budget, two at a time (one core
+#             each): from scratch and from behaviour cloning of the fixation heuristic
+#             (configs/policy/bc.yaml; the cloning adds ~10 min), then cloning plus DAgger
+#             rounds (configs/policy/dagger.yaml) and the closer-fitted cloning plus DAgger
+#             (configs/policy/default.yaml; ~13 min of cloning each), then the latter with
+#             PPO tuned for fine-tuning (configs/policy/finetune.yaml), each evaluated on the
+#             whole val split beside single-view and fixation                  ~180 min
+#   policy    the shipped arm (bc-fit: configs/policy/default.yaml, --init bc-fixation)
+#             with the uncertainty and the binary reward side by side, one core each; val
+#             rows of ours and of the heuristics; both exported fp16 to
 #             checkpoints/policy-*.safetensors (checked to act as their runs on >= 99 % of
-#             100 val episodes' steps), curves to
-#             docs/results                                                     ~220 min
+#             100 val episodes' steps), curves to docs/results                   ~60 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
 #             parts of other checkpoints are discarded), then the open-set split with
@@ -44,6 +46,7 @@ config_of() {  # a policy arm's config (scratch and bc-fit: the shipped default)
     bc-finetune) echo configs/policy/finetune.yaml ;; *) echo configs/policy/default.yaml ;;
   esac; }
 ARMS=(scratch bc bc-dagger bc-fit bc-finetune)
+SHIPPED_ARM=bc-fit  # the arm the comparison chose on val (world v2): configs/policy/default.yaml
 train_arm() {  # ARM REWARD: one policy run, resumable, one core
   OMP_NUM_THREADS=1 $EVAR policy train --config "$(config_of "$1")" --reward "$2" \
     --init "$(init_of "$1")" --out "runs/policy/$1-$2" --resume > "runs/policy/$1-$2.log" 2>&1; }
@@ -98,7 +101,7 @@ for stage in "${stages[@]}"; do
       for name in evidential softmax; do
         $EVAR fusion calibrate --episodes val --agent fixation --recognizer $name
       done ;;
-    policy)
+    arms)
       mkdir -p runs/policy
       train_arm scratch uncertainty & train_arm bc uncertainty &
       wait
@@ -113,17 +116,23 @@ for stage in "${stages[@]}"; do
       $EVAR eval --episodes val --agents single-view,fixation --workers 2 \
         --json runs/policy/val-heuristics.json  # the bar on val
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-arms.json \
-        $(for arm in "${ARMS[@]}"; do echo "$arm=runs/policy/val-$arm-uncertainty.json"; done)
-      arm=$($PYTHON -c "import json; print(json.load(open('docs/results/policy-arms.json'))['best'])")
-      train_arm "$arm" binary
+        $(for arm in "${ARMS[@]}"; do echo "$arm=runs/policy/val-$arm-uncertainty.json"; done) ;;
+    policy)
+      mkdir -p runs/policy
+      train_arm $SHIPPED_ARM uncertainty & train_arm $SHIPPED_ARM binary &
+      wait
+      $EVAR eval --episodes val --agents ours --workers 2 \
+        --policy-checkpoint ours=runs/policy/$SHIPPED_ARM-uncertainty/last.safetensors \
+        --json runs/policy/val-$SHIPPED_ARM-uncertainty.json
+      $EVAR eval --episodes val --agents single-view,fixation --workers 2 \
+        --json runs/policy/val-heuristics.json  # the bar on val
       for reward in uncertainty binary; do
-        $EVAR policy export --checkpoint runs/policy/$arm-$reward/last.safetensors \
+        $EVAR policy export --checkpoint runs/policy/$SHIPPED_ARM-$reward/last.safetensors \
           --out checkpoints/policy-$reward.safetensors
         $PYTHON benchmarks/policy_acting.py --episodes 100 --min-agreement 99 --same-actions \
-          runs/policy/$arm-$reward/last.safetensors checkpoints/policy-$reward.safetensors
+          runs/policy/$SHIPPED_ARM-$reward/last.safetensors checkpoints/policy-$reward.safetensors
       done
-      $EVAR policy curves $(for a in "${ARMS[@]}"; do echo "runs/policy/$a-uncertainty"; done) \
-        runs/policy/$arm-binary \
+      $EVAR policy curves runs/policy/$SHIPPED_ARM-uncertainty runs/policy/$SHIPPED_ARM-binary \
         --out docs/results/policy-curves.png ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \
@@ -157,7 +166,7 @@ for stage in "${stages[@]}"; do
         --out docs/results/test-open-report \
         --filmstrips 1 ;;
     *)
-      echo "unknown stage $stage (train, compare, export, bench, calibrate, policy, eval, report)" >&2
+      echo "unknown stage $stage (train, compare, export, bench, calibrate, arms, policy, eval, report)" >&2
       exit 2 ;;
   esac
 done
