@@ -57,8 +57,10 @@ def test_variant_config_errors():
 
 
 def test_the_variant_configs_differ_from_default_only_in_the_loss():
+    """And in the budget where a variant is also a shipped recognizer's config: the
+    comparison sets its budget per run (shipped_results.sh: --iterations 300, then 1200)."""
     default = load_train_config("configs/recognizer/default.yaml")
-    variants = {"edl-no-kl.yaml": {"kl_weight": 0.0},
+    variants = {"edl-no-kl.yaml": {"kl_weight": 0.0, "iterations": 2400},
                 "edl-zero-evidence.yaml": {"zero_evidence_correction": True},
                 "redl.yaml": {"edl_fit": "redl", "prior_weight": 0.1}}
     for name, changes in variants.items():

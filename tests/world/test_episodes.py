@@ -167,6 +167,24 @@ def test_cli_make_and_stats(tmp_path, capsys):
     assert "paper %" in capsys.readouterr().out
 
 
+def _same_record(a: object, b: object) -> bool:
+    """Equal records, floats compared to 1e-9 relative (sampling on another CPU may round a
+    quaternion's last digit differently)."""
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same_record(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return len(a) == len(b) and all(_same_record(x, y) for x, y in zip(a, b, strict=True))
+    return a == b
+
+
+def test_same_record_tolerates_rounding_only():
+    assert _same_record({"q": [0.0, -0.6740071982561733]}, {"q": [0.0, -0.6740071982561732]})
+    assert not _same_record({"q": [0.0, -0.674]}, {"q": [0.0, -0.675]})
+    assert not _same_record({"id": "a"}, {"id": "b"})
+
+
 def test_shipped_splits_are_reproducible_from_their_seeds():
     from collections import Counter
     from pathlib import Path
@@ -179,7 +197,9 @@ def test_shipped_splits_are_reproducible_from_their_seeds():
         assert sum("-t" not in e.episode_id for e in shipped) == natural
         again = sample_apartment_episodes(split, 1, per_apartment, seed=0)
         first = [e for e in shipped if e.apartment_seed == 1 and "-t" not in e.episode_id]
-        assert [e.to_record() for e in again] == [e.to_record() for e in first]
+        assert len(again) == len(first)
+        for a, b in zip(again, first, strict=True):  # floats to rounding: CPUs differ in ulps
+            assert _same_record(a.to_record(), b.to_record()), a.episode_id
     counts = Counter(e.target_category for e in load_episodes(root / "test.json.gz"))
     assert min(counts.values()) >= 40 and len(counts) == 27  # the test split's floor
 
