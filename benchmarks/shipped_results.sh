@@ -11,7 +11,7 @@
 #             val top-1 at 1,200; histories to docs/results/history-compare-*.json  ~80 min
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
-#   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~6 min
+#   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~10 min
 #   arms      the policy comparison (made on world v2, docs/RESULTS.md): PPO with the
 #             uncertainty reward, five arms at equal PPO budget, two at a time (one core
 #             each): from scratch and from behaviour cloning of the fixation heuristic
@@ -31,7 +31,7 @@
 #             single-view and fixation; the policies (ours, ours-binary; greedy, so one
 #             rollout stands for the 3 seeds) into docs/results/test-ours*.json, and
 #             ours' paired difference from fixation episode by episode, and
-#             whether a val-fitted calibration of fixation's fused opinion holds on test ~70 min
+#             whether a val-fitted calibration of fixation's fused opinion holds on test ~50 min
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -153,6 +153,9 @@ for stage in "${stages[@]}"; do
       $PYTHON benchmarks/paired_difference.py docs/results/test-full.json \
         docs/results/test-ours.json --agent-a fixation \
         --json docs/results/paired-ours-fixation.json
+      mkdir -p runs/policy  # the val rollouts the policy stage wrote (resumed or made here)
+      $EVAR eval --episodes val --agents single-view,fixation --workers 2 \
+        --json runs/policy/val-heuristics.json
       $PYTHON benchmarks/calibration_transfer.py runs/policy/val-heuristics.json \
         docs/results/test-full.json --agent fixation \
         --json docs/results/calibration-transfer.json ;;
