@@ -153,6 +153,9 @@ for stage in "${stages[@]}"; do
       $PYTHON benchmarks/paired_difference.py docs/results/test-full.json \
         docs/results/test-ours.json --agent-a fixation \
         --json docs/results/paired-ours-fixation.json
+      $PYTHON benchmarks/paired_difference.py docs/results/test-ours-binary.json \
+        docs/results/test-ours.json --agent-a ours-binary \
+        --json docs/results/paired-ours-binary.json
       mkdir -p runs/policy  # the val rollouts the policy stage wrote (resumed or made here)
       $EVAR eval --episodes val --agents single-view,fixation --workers 2 \
         --json runs/policy/val-heuristics.json
