@@ -47,6 +47,10 @@ config_of() {  # a policy arm's config (scratch and bc-fit: the shipped default)
   esac; }
 ARMS=(scratch bc bc-dagger bc-fit bc-finetune)
 SHIPPED_ARM=bc-fit  # the arm the comparison chose on val (world v2): configs/policy/default.yaml
+VAL_HEURISTICS=runs/policy/val-heuristics.json
+val_heuristics() {  # single-view and fixation on val: the policies' bar, calibration_transfer's val
+  mkdir -p runs/policy  # resumes its chunks when an earlier stage made them
+  $EVAR eval --episodes val --agents single-view,fixation --workers 2 --json $VAL_HEURISTICS; }
 train_arm() {  # ARM REWARD: one policy run, resumable, one core
   OMP_NUM_THREADS=1 $EVAR policy train --config "$(config_of "$1")" --reward "$2" \
     --init "$(init_of "$1")" --out "runs/policy/$1-$2" --resume > "runs/policy/$1-$2.log" 2>&1; }
@@ -113,8 +117,7 @@ for stage in "${stages[@]}"; do
           --policy-checkpoint ours=runs/policy/$arm-uncertainty/last.safetensors \
           --json runs/policy/val-$arm-uncertainty.json
       done
-      $EVAR eval --episodes val --agents single-view,fixation --workers 2 \
-        --json runs/policy/val-heuristics.json  # the bar on val
+      val_heuristics
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-arms.json \
         $(for arm in "${ARMS[@]}"; do echo "$arm=runs/policy/val-$arm-uncertainty.json"; done) ;;
     policy)
@@ -124,8 +127,7 @@ for stage in "${stages[@]}"; do
       $EVAR eval --episodes val --agents ours --workers 2 \
         --policy-checkpoint ours=runs/policy/$SHIPPED_ARM-uncertainty/last.safetensors \
         --json runs/policy/val-$SHIPPED_ARM-uncertainty.json
-      $EVAR eval --episodes val --agents single-view,fixation --workers 2 \
-        --json runs/policy/val-heuristics.json  # the bar on val
+      val_heuristics
       for reward in uncertainty binary; do
         $EVAR policy export --checkpoint runs/policy/$SHIPPED_ARM-$reward/last.safetensors \
           --out checkpoints/policy-$reward.safetensors
@@ -156,10 +158,8 @@ for stage in "${stages[@]}"; do
       $PYTHON benchmarks/paired_difference.py docs/results/test-ours-binary.json \
         docs/results/test-ours.json --agent-a ours-binary \
         --json docs/results/paired-ours-binary.json
-      mkdir -p runs/policy  # the val rollouts the policy stage wrote (resumed or made here)
-      $EVAR eval --episodes val --agents single-view,fixation --workers 2 \
-        --json runs/policy/val-heuristics.json
-      $PYTHON benchmarks/calibration_transfer.py runs/policy/val-heuristics.json \
+      val_heuristics
+      $PYTHON benchmarks/calibration_transfer.py $VAL_HEURISTICS \
         docs/results/test-full.json --agent fixation \
         --json docs/results/calibration-transfer.json ;;
     report)

@@ -9,10 +9,11 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED_LINKS = {"src/evar/_shipped/checkpoints", "src/evar/_shipped/configs",
                  "src/evar/_shipped/data"}
+needs_git = pytest.mark.skipif(shutil.which("git") is None or not (REPO / ".git").exists(),
+                               reason="not a git checkout")
 
 
-@pytest.mark.skipif(shutil.which("git") is None or not (REPO / ".git").exists(),
-                    reason="not a git checkout")
+@needs_git
 def test_the_only_tracked_links_are_the_package_data_links():
     """A committed link in place of an ignored folder (runs, .venv) replaces that folder, and
     deletes its contents, in every checkout that merges it."""
@@ -22,8 +23,7 @@ def test_the_only_tracked_links_are_the_package_data_links():
     assert links == SHIPPED_LINKS
 
 
-@pytest.mark.skipif(shutil.which("git") is None or not (REPO / ".git").exists(),
-                    reason="not a git checkout")
+@needs_git
 @pytest.mark.parametrize("name", ["runs", ".venv", "out"])
 def test_local_folders_are_ignored_even_as_links(name):
     result = subprocess.run(["git", "check-ignore", "--no-index", "-q", name], cwd=REPO)
