@@ -7,10 +7,12 @@ minibatches of ``--batch`` episodes, and every ``--every`` epochs prints the sha
 where the network's most likely action is fixation's, on the cloned and the held-out
 episodes, split by whether the query box was off-centre (beyond fixation's tolerance: the
 heuristic then turns or tilts towards it, a rule of the box alone) or centred (it walks, or
-looks around when blocked).
+looks around when blocked; "stuck" is that last case alone).
 
     python benchmarks/imitation_fit.py --lr 3e-4 --batch 16 --json runs/imitation-fit-3e-4.json
     python benchmarks/imitation_fit.py --lr 2e-3 --batch 8 --json runs/imitation-fit-2e-3.json
+    python benchmarks/imitation_fit.py --lr 2e-3 --batch 8 --frame-change \
+        --json runs/imitation-fit-2e-3-change.json
 """
 
 from __future__ import annotations
@@ -32,13 +34,15 @@ from evar.agents.imitation import (
 )
 from evar.agents.policy_net import PolicyConfig, PolicyNetwork, mask_extent
 from evar.errors import EvarError
+from evar.task import MOVE_FORWARD
 from evar.fileio import atomic_write_json
 
 
 @torch.no_grad()
 def agreement(net: PolicyNetwork, demos: Demonstrations) -> dict[str, float]:
     """Shares of steps whose most likely action is the heuristic's: all, box off-centre,
-    box centred."""
+    box centred, and stuck (centred, yet the heuristic looks around instead of walking:
+    an earlier forward move barely changed its view)."""
     net.eval()
     images, previous, start = demos.batch(torch.arange(len(demos)))
     logits, _, _ = net(images, previous, net.initial_hidden(len(demos)), start)
@@ -46,9 +50,11 @@ def agreement(net: PolicyNetwork, demos: Demonstrations) -> dict[str, float]:
     extent = mask_extent(demos.masks.flatten(0, 1).float()).view(*demos.labels.shape, 4)
     tol_x, tol_y = FixationAgent().tolerance
     off = (extent[..., 0].abs() > tol_x) | (extent[..., 1].abs() > tol_y)
+    stuck = ~off & (demos.labels != MOVE_FORWARD)  # centred, yet fixation does not walk
     return {"all": float(hits.float().mean()), "off_centre": float(hits[off].float().mean()),
             "centred": float(hits[~off].float().mean()), "off_centre_share":
-            float(off.float().mean())}
+            float(off.float().mean()), "stuck": float(hits[stuck].float().mean()),
+            "stuck_share": float(stuck.float().mean())}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -61,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--batch", type=int, default=16, help="episodes per minibatch (16)")
     parser.add_argument("--box-features", action="store_true",
                         help="the network with PolicyConfig.box_features")
+    parser.add_argument("--frame-change", action="store_true",
+                        help="the network with PolicyConfig.frame_change")
     parser.add_argument("--seed", type=int, default=1, help="episode order and init (1)")
     parser.add_argument("--json", type=Path, help="write the curve here")
     args = parser.parse_args(argv)
@@ -68,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         if min(args.episodes, args.held, args.epochs, args.every, args.batch) < 1:
             raise EvarError("--episodes, --held, --epochs, --every and --batch must be >= 1")
         torch.manual_seed(0)
-        net = PolicyNetwork(PolicyConfig(box_features=args.box_features))
+        net = PolicyNetwork(PolicyConfig(box_features=args.box_features,
+                                         frame_change=args.frame_change))
         chosen = training_episodes(args.episodes + args.held, args.seed)
         began = time.perf_counter()
         cloned = demonstrations(chosen[:args.episodes], net, height=256, width=320)
@@ -87,10 +96,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"epoch {done:3d}  agreement cloned {point['cloned']['all']:.3f} "
               f"(off-centre {point['cloned']['off_centre']:.3f})  held-out "
               f"{point['held_out']['all']:.3f} (off-centre "
-              f"{point['held_out']['off_centre']:.3f})", flush=True)
+              f"{point['held_out']['off_centre']:.3f}, stuck {point['held_out']['stuck']:.3f})",
+              flush=True)
     if args.json:
         atomic_write_json(args.json, {"lr": args.lr, "batch_episodes": args.batch,
                                       "box_features": args.box_features,
+                                      "frame_change": args.frame_change,
                                       "episodes": args.episodes, "held_out": args.held,
                                       "seed": args.seed, "curve": curve})
     return 0

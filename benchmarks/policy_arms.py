@@ -1,12 +1,16 @@
-"""The PPO initialisation comparison (docs/RESULTS.md, "The learned policy").
+"""The PPO initialisation comparison (docs/RESULTS.md, "The learned policy"), and the choice
+between a run's checkpoints.
 
-Reads one `evar eval` JSON per training arm, each evaluating that arm's policy as agent
-``ours`` on the **val** split, and tabulates the evidential recognizer's ds-fused top-1 at
+Reads one `evar eval` JSON per training arm (or per checkpoint of one run), each evaluating
+that policy as agent ``ours`` on the **val** split, and tabulates the evidential recognizer's ds-fused top-1 at
 T = 10 by difficulty, with the binomial standard error of All over the episodes; the arm
 with the higher val top-1 (All) is the one shipped. Writes the table and the choice as JSON.
 
     python benchmarks/policy_arms.py --json docs/results/policy-arms.json \
         scratch=runs/policy/val-scratch-uncertainty.json bc=runs/policy/val-bc-uncertainty.json
+    python benchmarks/policy_arms.py --json docs/results/policy-checkpoint-uncertainty.json \
+        last=runs/policy/bc-fit-uncertainty-val-last.json \
+        best=runs/policy/bc-fit-uncertainty-val-best.json
 """
 
 from __future__ import annotations

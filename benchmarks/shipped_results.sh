@@ -22,9 +22,11 @@
 #             whole val split beside single-view and fixation                  ~180 min
 #   policy    the shipped arm (bc-fit: configs/policy/default.yaml, --init bc-fixation)
 #             with the uncertainty and the binary reward side by side, one core each; val
-#             rows of ours and of the heuristics; both exported fp16 to
-#             checkpoints/policy-*.safetensors (checked to act as their runs on >= 99 % of
-#             100 val episodes' steps), curves to docs/results                   ~60 min
+#             rows of the heuristics; of each run, its last checkpoint and its best
+#             validation's (100 val episodes during training) evaluated on the whole val
+#             split, the higher exported fp16 to checkpoints/policy-*.safetensors (checked
+#             to act as its run on >= 99 % of 100 val episodes' steps; the choice in
+#             docs/results/policy-checkpoint-*.json), curves to docs/results      ~75 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
 #             parts of other checkpoints are discarded), then the open-set split with
@@ -124,15 +126,21 @@ for stage in "${stages[@]}"; do
       mkdir -p runs/policy
       train_arm $SHIPPED_ARM uncertainty & train_arm $SHIPPED_ARM binary &
       wait
-      $EVAR eval --episodes val --agents ours --workers 2 \
-        --policy-checkpoint ours=runs/policy/$SHIPPED_ARM-uncertainty/last.safetensors \
-        --json runs/policy/val-$SHIPPED_ARM-uncertainty.json
       val_heuristics
-      for reward in uncertainty binary; do
-        $EVAR policy export --checkpoint runs/policy/$SHIPPED_ARM-$reward/last.safetensors \
+      for reward in uncertainty binary; do  # ship last or best (of training's validations)
+        run=runs/policy/$SHIPPED_ARM-$reward
+        for kept in last best; do  # ... whichever scores higher on the whole val split
+          $EVAR eval --episodes val --agents ours --workers 2 \
+            --policy-checkpoint ours=$run/$kept.safetensors --json $run-val-$kept.json
+        done
+        $PYTHON benchmarks/policy_arms.py --json docs/results/policy-checkpoint-$reward.json \
+          last=$run-val-last.json best=$run-val-best.json
+        kept=$($PYTHON -c "import json; print(json.load(open(
+          'docs/results/policy-checkpoint-$reward.json'))['best'])")
+        $EVAR policy export --checkpoint $run/$kept.safetensors \
           --out checkpoints/policy-$reward.safetensors
         $PYTHON benchmarks/policy_acting.py --episodes 100 --min-agreement 99 --same-actions \
-          runs/policy/$SHIPPED_ARM-$reward/last.safetensors checkpoints/policy-$reward.safetensors
+          $run/$kept.safetensors checkpoints/policy-$reward.safetensors
       done
       $EVAR policy curves runs/policy/$SHIPPED_ARM-uncertainty runs/policy/$SHIPPED_ARM-binary \
         --out docs/results/policy-curves.png ;;

@@ -27,6 +27,14 @@ height: 256
 width: 320
 policy_height: 64
 policy_width: 80
+# Not in the paper: the frame change since the last step joins the GRU's input
+# (docs/POLICY.md). Without it a clone cannot learn fixation's stuck rule (stop walking once a
+# forward move barely changed the view). Cloning 400 episodes for 20 epochs
+# (benchmarks/imitation_fit.py --lr 2e-3 --batch 8 [--frame-change],
+# docs/results/imitation-fit-v3-*.json), the clone matched fixation on 200 held-out
+# episodes' steps 87.0 % of the time with it, 84.7 % without; on the steps where fixation was
+# stuck (centred but looking around: 22 % of steps) 79.6 % against 72.7 %.
+frame_change: true
 recognizer: checkpoints/recognizer-evidential.safetensors
 reward: uncertainty
 val_episodes: val

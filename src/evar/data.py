@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from evar.errors import DataFileError
-from evar.task import SHIPPED_SPLITS
+from evar.task import SPLITS
 
 _PACKAGE = Path(__file__).resolve().parent
 _ROOTS = (_PACKAGE.parents[1], _PACKAGE / "_shipped")
@@ -63,7 +63,7 @@ def episodes_path(name_or_path: str | os.PathLike[str]) -> Path:
     """A split name (``val``, ``test``, ``train``) as its shipped file, else the path (a
     repository path such as ``data/episodes/val.json.gz`` that does not exist here is the
     shipped file: :func:`recorded_file`)."""
-    if isinstance(name_or_path, str) and name_or_path in SHIPPED_SPLITS:
+    if isinstance(name_or_path, str) and name_or_path in SPLITS:
         return split_file(name_or_path)
     return recorded_file(name_or_path)
 

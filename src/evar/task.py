@@ -63,15 +63,13 @@ at T."""
 
 SPLITS: tuple[str, ...] = ("train", "val", "test", "test-open")
 """Split names: disjoint apartments. ``test-open`` has the test split's style and also
-holds objects of :data:`OPEN_SET_CATEGORIES`."""
+holds objects of :data:`OPEN_SET_CATEGORIES`. Each has an episodes file under
+``data/episodes/`` (train: the pre-sampled pool that training resets draw from)."""
 
 TEST_SPLITS: tuple[str, ...] = ("test", "test-open")
 """Splits that measure results: nothing is chosen or tuned on them (fusion calibration and
 training validation refuse their episodes)."""
 
-SHIPPED_SPLITS: tuple[str, ...] = ("train", "val", "test", "test-open")
-"""Splits with an episodes file under ``data/episodes/`` (train: the pre-sampled pool that
-training resets draw from)."""
 
 OPEN_SET_CATEGORIES: tuple[str, ...] = ("piano", "bicycle", "guitar", "ladder", "suitcase",
                                         "globe")

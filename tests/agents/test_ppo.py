@@ -10,13 +10,30 @@ import pytest
 import torch
 
 import evar.agents.ppo as ppo
-from evar.agents.policy_net import PolicyConfig, PolicyNetwork, make_optimizer, policy_inputs
+from evar.agents.policy_net import (
+    CHANGE_SCALE,
+    PolicyConfig,
+    PolicyNetwork,
+    frame_changes,
+    make_optimizer,
+    policy_inputs,
+)
 from evar.agents.ppo import PPOConfig, compute_gae, read_policy, train_policy, validation
 from evar.agents.rewards import known_targets, step_reward
 from evar.errors import ConfigError, UnknownNameError
 from evar.fileio import FP16_MAX, file_sha256
 
 REPO = Path(__file__).resolve().parents[2]
+
+
+def test_best_validation_prefers_top1_then_belief_then_the_earlier_update():
+    history = [{"update": 0, "top1": 50.0, "b_y_final": 0.4},
+               {"update": 50, "top1": 55.0, "b_y_final": 0.3},
+               {"update": 100, "top1": 55.0, "b_y_final": 0.5},
+               {"update": 150, "top1": 55.0, "b_y_final": 0.5}]
+    assert ppo.best_validation(history)["update"] == 100
+    assert ppo.best_validation(history[:2])["update"] == 50
+    assert ppo.best_validation(history[:1])["update"] == 0
 
 
 def test_gae_by_hand():
@@ -168,6 +185,49 @@ def test_box_features_reach_the_actor_and_old_checkpoints_load_without_them(tmp_
     assert PPOConfig().policy_config().box_features is False
 
 
+def test_frame_changes_by_hand():
+    views = torch.zeros(3, 2, 3, 2, 2)
+    views[1, 0] = 0.5            # env 0: the view changes by 0.5 everywhere at step 1
+    views[2, 0] = 0.5            # ... and not at step 2
+    views[2, 1, 0, 0, 0] = 1.0   # env 1: one of 12 values changes by 1 at step 2
+    done = torch.tensor([[True, True], [False, False], [False, False]])
+    change = frame_changes(views, done)
+    torch.testing.assert_close(change, torch.tensor(
+        [[0.0, 0.0], [0.5 * CHANGE_SCALE, 0.0], [0.0, CHANGE_SCALE / 12]]))
+    done[1, 0] = True  # a new episode starts: its first step has no change
+    assert frame_changes(views, done)[1, 0] == 0
+    last = torch.full((2, 3, 2, 2), 0.25)
+    continued = frame_changes(views[1:], done[1:] & False, last)
+    torch.testing.assert_close(continued[0], torch.tensor([0.25, 0.25]) * CHANGE_SCALE)
+    with pytest.raises(ValueError, match="needs last_view"):
+        frame_changes(views[1:], done[1:] & False)
+
+
+def test_frame_change_acting_step_by_step_matches_the_learner_and_matters():
+    """The acting path (one step at a time, the last view carried over) computes what the
+    learner computes on the whole episode; a view that stopped changing changes the logits."""
+    torch.manual_seed(0)
+    config = PolicyConfig(16, 16, channels=4, hidden=8, frame_change=True)
+    net = PolicyNetwork(config).eval()
+    assert net.gru.input_size == PolicyNetwork(
+        PolicyConfig(16, 16, channels=4, hidden=8)).gru.input_size + 1
+    images = torch.rand(4, 2, 7, 16, 16)
+    previous = torch.randint(0, 6, (4, 2))
+    done = torch.zeros(4, 2, dtype=torch.bool)
+    done[0] = True
+    logits, _, _ = net(images, previous, net.initial_hidden(2), done)
+    h, last, steps = net.initial_hidden(2), None, []
+    for t in range(4):
+        out, _, h = net(images[t:t + 1], previous[t:t + 1], h, done[t:t + 1], last)
+        last = images[t, :, 3:6]
+        steps.append(out)
+    torch.testing.assert_close(logits, torch.cat(steps))
+    # the same step after a move that changed nothing: only the frame change differs
+    moved, _, _ = net(images[3:4], previous[3:4], h, done[3:4], images[2, :, 3:6])
+    unmoved, _, _ = net(images[3:4], previous[3:4], h, done[3:4], images[3, :, 3:6])
+    assert not torch.allclose(moved, unmoved)
+
+
 def test_network_resets_memory_at_episode_starts():
     torch.manual_seed(0)
     net = PolicyNetwork(PolicyConfig(16, 16, channels=4, hidden=8)).eval()
@@ -218,8 +278,11 @@ def test_training_resumes_identically_after_a_kill(tiny_run, monkeypatch):
     result = train_policy(config, full, validate=validation(config), progress=False)
     assert result["updates"] == 3 and result["env_steps"] == 54
     history = json.loads((full / "history.json").read_text())
-    assert [h["update"] for h in history] == [2, 3]
+    assert [h["update"] for h in history] == [0, 2, 3]  # update 0: the initialisation
     assert all(0 <= h["top1"] <= 100 for h in history)
+    best = read_policy(full / ppo.BEST)[1]
+    assert best["update"] == ppo.best_validation(history)["update"]
+    assert best["history"] == history[:[h["update"] for h in history].index(best["update"]) + 1]
     assert any((full / "tensorboard").iterdir())
     killed = root / "killed"
     original = ppo.ppo_update

@@ -38,3 +38,30 @@ def test_bench_policy_json(tmp_path, capsys):
     assert result["vector"] == "sync" and result["updates"] == 1
     assert set(Path(tempfile.gettempdir()).glob("SB3-*")) == sb3_folders  # no logger litter
     assert "sb3-contrib RecurrentPPO" in capsys.readouterr().out
+
+
+def test_policy_observation_carries_the_frame_change():
+    """sb3's learner sees what ours does: with ``frame_change`` the wrapper adds the change of
+    the current view since the last step (0 right after a reset)."""
+    import numpy as np
+
+    from evar.agents.policy_net import CHANGE_SCALE, pool_views
+    from evar.bench.policy import PolicyObservation
+    from evar.task import TURN_LEFT
+    from evar.world.env import make_env
+
+    config = PPOConfig(height=64, width=80, policy_height=16, policy_width=16,
+                       frame_change=True)
+    env = PolicyObservation(make_env(split="val", height=64, width=80, seed=0,
+                                     render_mode="rgb_array"), config)
+    obs, _ = env.reset(seed=0)
+    assert obs["image"].shape == (16, 16, 7) and obs["change"].tolist() == [0.0]
+    before = pool_views(env.render()[None], config.policy_config())
+    obs, *_ = env.step(TURN_LEFT)  # the view moves
+    after = pool_views(env.render()[None], config.policy_config())
+    expected = float((after - before).abs().mean()) * CHANGE_SCALE
+    assert obs["change"].dtype == np.float32 and obs["change"][0] > 0
+    np.testing.assert_allclose(obs["change"][0], expected, rtol=1e-5)
+    plain = PolicyObservation(make_env(split="val", height=64, width=80, seed=0),
+                              dataclasses.replace(config, frame_change=False))
+    assert set(plain.reset(seed=0)[0]) == {"image"}

@@ -49,8 +49,9 @@ class PolicyAgent(Agent):
         return not self.greedy
 
     def initial_memory(self, batch: int) -> dict[str, Any]:
-        """No first view yet, a zero hidden state, the start token as previous action."""
-        return {"first": None, "hidden": self.net.initial_hidden(batch),
+        """No first or last view yet, a zero hidden state, the start token as previous
+        action."""
+        return {"first": None, "view": None, "hidden": self.net.initial_hidden(batch),
                 "previous": torch.full((batch,), START_ACTION, dtype=torch.long)}
 
     def act(self, observations: Observations, state: AgentState, done: np.ndarray
@@ -69,7 +70,9 @@ class PolicyAgent(Agent):
                           self.net.config)
         with torch.no_grad():
             logits, _, memory["hidden"] = self.net(x[None], memory["previous"][None],
-                                                   memory["hidden"], fresh[None])
+                                                   memory["hidden"], fresh[None],
+                                                   memory["view"])
+        memory["view"] = x[:, 3:6]
         probs = logits[0].softmax(-1).double().numpy()
         if self.greedy:
             actions = probs.argmax(-1)

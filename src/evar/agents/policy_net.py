@@ -9,7 +9,11 @@ embedded and concatenated; a one-layer GRU; a linear actor over the 5 actions an
 critic (supplementary, "Policy"). With ``box_features`` the query mask's extent (centre and
 size, read off the mask channel) joins the GRU's input as 4 numbers: max-pooling discards
 where within a pooled cell the box lies, and cloning fixation showed that the encoder alone
-does not learn where the box is precisely enough to centre it (docs/POLICY.md).
+does not learn where the box is precisely enough to centre it (docs/POLICY.md). With
+``frame_change`` the mean absolute change of the current view since the previous step joins
+it as one number (:func:`frame_changes`): the fixation heuristic stops walking when a forward
+move barely changed its frame, and a network that sees only v^1, v^t and the previous action
+cannot tell a move that went nowhere from one that did (docs/POLICY.md).
 
 BatchNorm runs on its running statistics whenever actions or losses are computed, so that
 the acting policy and the learner's policy are the same function; the trainer refreshes the
@@ -34,6 +38,10 @@ from evar.task import ACTIONS
 START_ACTION = len(ACTIONS)
 """The "previous action" at an episode's first step (an embedding of its own)."""
 
+CHANGE_SCALE = 32.0
+"""The frame-change feature is the views' mean absolute change (in [0, 1]) times this, so that
+the fixation heuristic's stuck threshold (8 on the 0-255 scale, 0.031) is about 1."""
+
 
 @dataclass(frozen=True)
 class PolicyConfig:
@@ -47,6 +55,8 @@ class PolicyConfig:
         hidden: the GRU's hidden size.
         box_features: also feed the GRU the query mask's centre and size
             (:func:`mask_extent`); off in the paper's network.
+        frame_change: also feed the GRU how much the current view changed since the
+            previous step (:func:`frame_changes`); off in the paper's network.
     """
 
     height: int = 64
@@ -55,6 +65,7 @@ class PolicyConfig:
     action_embedding: int = 16
     hidden: int = 256
     box_features: bool = False
+    frame_change: bool = False
 
     def __post_init__(self) -> None:
         check_field_types(self)
@@ -107,6 +118,19 @@ def mask_extent(masks: Tensor) -> Tensor:
     return torch.stack([cx, cy, covered_x / width, covered_y / height], dim=-1)
 
 
+def frame_changes(views: Tensor, done: Tensor, last_view: Tensor | None = None) -> Tensor:
+    """[T, B] mean absolute change of views [T, B, 3, h, w] from the step before, times
+    :data:`CHANGE_SCALE`; 0 at episode starts (``done`` [T, B]). The view before step 0 is
+    ``last_view`` [B, 3, h, w]; without it step 0 must start every episode."""
+    if last_view is None:
+        if not bool(done[0].all()):
+            raise ValueError("frame_changes needs last_view where step 0 continues an episode")
+        last_view = views[0]
+    before = torch.cat([last_view[None].to(views.dtype), views[:-1]])
+    change = (views - before).abs().mean(dim=(2, 3, 4)) * CHANGE_SCALE
+    return change.masked_fill(done, 0.0)
+
+
 def policy_inputs(first: np.ndarray | Tensor, current: np.ndarray, boxes: np.ndarray,
                   config: PolicyConfig) -> Tensor:
     """The network's image input [B, 7, h, w] in [0, 1] from uint8 frames [B, H, W, 3] (first
@@ -119,9 +143,11 @@ def policy_inputs(first: np.ndarray | Tensor, current: np.ndarray, boxes: np.nda
 
 
 class PolicyNetwork(nn.Module):
-    """``forward(images[T, B, 7, h, w], previous[T, B], hidden[B, H], done[T, B])`` ->
-    ``(logits[T, B, 5], values[T, B], hidden[B, H])``. ``done[t, b]`` marks the first step
-    of an episode: the hidden state is zeroed there before the step.
+    """``forward(images[T, B, 7, h, w], previous[T, B], hidden[B, H], done[T, B],
+    last_view[B, 3, h, w] | None)`` -> ``(logits[T, B, 5], values[T, B], hidden[B, H])``.
+    ``done[t, b]`` marks the first step of an episode: the hidden state is zeroed there
+    before the step. ``last_view`` is the current view of the step before ``images[0]``,
+    needed with ``frame_change`` where step 0 continues an episode (acting step by step).
 
     The encoder runs channels_last, under bf16 autocast where ``bf16`` (default
     :func:`~evar.recognition.precision.default_bf16`: where the CPU has native bf16); its
@@ -142,6 +168,7 @@ class PolicyNetwork(nn.Module):
         self.encoder.to(memory_format=torch.channels_last)
         features = c * (self.config.height // 16) * (self.config.width // 16)
         features += 4 if self.config.box_features else 0
+        features += 1 if self.config.frame_change else 0
         self.previous_action = nn.Embedding(len(ACTIONS) + 1, self.config.action_embedding)
         self.gru = nn.GRU(features + self.config.action_embedding, self.config.hidden)
         self.actor = nn.Linear(self.config.hidden, len(ACTIONS))
@@ -164,12 +191,15 @@ class PolicyNetwork(nn.Module):
             return torch.cat([features.float(), mask_extent(images[:, 6].float())], dim=-1)
         return features.float()
 
-    def forward(self, images: Tensor, previous: Tensor, hidden: Tensor, done: Tensor
-                ) -> tuple[Tensor, Tensor, Tensor]:
+    def forward(self, images: Tensor, previous: Tensor, hidden: Tensor, done: Tensor,
+                last_view: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
         """Logits and values for a sequence of T steps of B environments."""
         steps, batch = images.shape[:2]
         features = self.encode(images.flatten(0, 1)).view(steps, batch, -1)
-        x = torch.cat([features, self.previous_action(previous)], dim=-1)
+        parts = [features, self.previous_action(previous)]
+        if self.config.frame_change:
+            parts.append(frame_changes(images[:, :, 3:6], done, last_view)[..., None])
+        x = torch.cat(parts, dim=-1)
         # one GRU call per stretch of steps without an episode start after its first
         cuts = [0, *(torch.nonzero(done[1:].any(dim=1))[:, 0] + 1).tolist(), steps]
         outputs = []

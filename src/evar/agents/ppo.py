@@ -70,6 +70,9 @@ if TYPE_CHECKING:
 
 FORMAT = "evar-policy-1"
 LAST = "last.safetensors"
+BEST = "best.safetensors"
+"""The checkpoint of the validation with the highest val top-1 so far (ties: the higher final
+belief in the true class; the first such), update 0 (the initialisation) included."""
 INITS: tuple[str, ...] = ("none", "bc-fixation")
 """How a new run initialises its policy: at random, or by behaviour cloning the fixation
 heuristic (:mod:`evar.agents.imitation`)."""
@@ -95,8 +98,8 @@ class PPOConfig:
         policy_coef, value_coef, entropy_coef: loss weights (paper 1 / 0.5 / 0.01).
         max_grad_norm: gradient clipping norm.
         height, width: the environment's render size (the recognizer's resolution).
-        policy_height, policy_width, channels, action_embedding, hidden, box_features: the
-            :class:`~evar.agents.policy_net.PolicyConfig`.
+        policy_height, policy_width, channels, action_embedding, hidden, box_features,
+            frame_change: the :class:`~evar.agents.policy_net.PolicyConfig`.
         recognizer: the frozen recognizer's checkpoint (the reward's source).
         reward: ``uncertainty`` (r = b_y) or ``binary`` (1 when the top class is right).
         compile: ``torch.compile`` the recognizer (``auto``, ``on``, ``off``).
@@ -144,6 +147,7 @@ class PPOConfig:
     action_embedding: int = 16
     hidden: int = 256
     box_features: bool = False
+    frame_change: bool = False
     recognizer: str = "checkpoints/recognizer-evidential.safetensors"
     reward: str = "uncertainty"
     compile: str = "auto"
@@ -190,7 +194,8 @@ class PPOConfig:
     def policy_config(self) -> PolicyConfig:
         """The network's architecture."""
         return PolicyConfig(self.policy_height, self.policy_width, self.channels,
-                            self.action_embedding, self.hidden, self.box_features)
+                            self.action_embedding, self.hidden, self.box_features,
+                            self.frame_change)
 
     @property
     def steps_per_update(self) -> int:
@@ -295,7 +300,9 @@ def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed:
         for t in range(steps):
             x = policy_inputs(first, obs["rgb"], obs["query_box"], policy)
             with torch.no_grad():
-                logits, value, hidden = net(x[None], prev[None], hidden, done[None])
+                logits, value, hidden = net(x[None], prev[None], hidden, done[None],
+                                            None if t == 0 else last_view)
+            last_view = x[:, 3:6]
             dist_t = torch.distributions.Categorical(logits=logits[0])
             action = torch.multinomial(dist_t.probs, 1, generator=generator)[:, 0]
             for key, item in zip(keys, (x, prev, action, dist_t.log_prob(action), value[0]),
@@ -651,7 +658,9 @@ def _initialise(init: str, record: dict[str, Any] | None, out: Path, config: PPO
 def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | None = None,
                  resume: bool = False, progress: bool = True, init: str = "none"
                  ) -> dict[str, Any]:
-    """Train (or resume) a policy; the checkpoint is ``out/last.safetensors``.
+    """Train (or resume) a policy; the checkpoint is ``out/last.safetensors``, and with
+    ``validate`` (run before the first update too) the best validation's is
+    ``out/best.safetensors`` (:data:`BEST`).
 
     ``init="bc-fixation"`` starts a new run by behaviour cloning the fixation heuristic
     (:func:`evar.agents.imitation.clone_fixation`, on rank 0; the other ranks receive its
@@ -690,6 +699,9 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     restart: tuple[list[int], int] | None = (walk_seeds(config, rank),
                                              update * config.episodes_per_rollout)
     try:
+        if rank == 0 and writer is not None and validate is not None and not history:
+            _validate(validate, net, writer, out, history, update=update, env_steps=env_steps,
+                      config=config, record=record, recognizer_sha256=recognizer_sha256)
         while update < total_updates:
             seed = _update_seed(config, rank, update)
             rollout = collect(env, net, config, seed, restart=restart)
@@ -706,12 +718,9 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
                      env_steps, update, config)
                 if validate is not None and (update % config.eval_every == 0
                                              or update == total_updates):
-                    metrics = validate(net) | {"update": update, "env_steps": env_steps}
-                    history.append(metrics)
-                    for key, value in metrics.items():
-                        if isinstance(value, float):
-                            writer.add_scalar(f"val/{key}", value, env_steps)
-                    atomic_write_json(out / "history.json", history)
+                    _validate(validate, net, writer, out, history, update=update,
+                              env_steps=env_steps, config=config, record=record,
+                              recognizer_sha256=recognizer_sha256)
                 if update % config.checkpoint_every == 0 or update == total_updates:
                     save_policy(out / LAST, net, config=config, update=update,
                                 env_steps=env_steps, history=history,
@@ -726,6 +735,29 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
         _check_ranks_agree(net)
     return {"updates": update, "env_steps": env_steps, "history": history, "returns": returns,
             "init": record}
+
+
+def _validate(validate: Validate, net: PolicyNetwork, writer: SummaryWriter, out: Path,
+              history: list[dict[str, Any]], *, update: int, env_steps: int,
+              config: PPOConfig, record: dict[str, Any] | None, recognizer_sha256: str
+              ) -> None:
+    """Validate ``net``, append the metrics to ``history`` (TensorBoard, ``history.json``)
+    and, where they are the best so far, write :data:`BEST`."""
+    metrics = validate(net) | {"update": update, "env_steps": env_steps}
+    history.append(metrics)
+    for key, value in metrics.items():
+        if isinstance(value, float):
+            writer.add_scalar(f"val/{key}", value, env_steps)
+    atomic_write_json(out / "history.json", history)
+    if best_validation(history) is metrics:
+        save_policy(out / BEST, net, config=config, update=update, env_steps=env_steps,
+                    history=history, recognizer_sha256=recognizer_sha256, init=record)
+
+
+def best_validation(history: list[dict[str, Any]]) -> dict[str, Any]:
+    """The entry of ``history`` with the highest val top-1, ties broken by the higher final
+    belief in the true class, then by the earlier update."""
+    return max(history, key=lambda h: (h["top1"], h["b_y_final"], -h["update"]))
 
 
 def _check_ranks_agree(net: PolicyNetwork) -> None:

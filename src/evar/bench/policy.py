@@ -7,7 +7,7 @@ subprocess each, the recognizer scoring one step's views while the next step ren
 (b) The learner alone: the same environments, in-process, and policy input with a zero reward
 instead of the recognizer, beside sb3-contrib's ``RecurrentPPO`` (``MultiInputLstmPolicy``,
 in-process ``DummyVecEnv``) given the same observation (the policy's 7-channel 64x80 input as
-an image), the same number of environments, rollout length and number of steps. sb3-contrib
+an image, and its frame change where the policy has one), the same number of environments, rollout length and number of steps. sb3-contrib
 is a development dependency (the ``dev`` extra); the library never imports it.
 """
 
@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from evar.agents.policy_net import make_optimizer, policy_inputs
+from evar.agents.policy_net import frame_changes, make_optimizer, policy_inputs
 from evar.agents.ppo import (
     PPOConfig,
     collect,
@@ -103,28 +103,39 @@ def _two_processes(config: PPOConfig, updates: int) -> float:
 
 
 class PolicyObservation(gym.ObservationWrapper):
-    """The policy's own input as one image observation, for another library's learner:
-    ``image`` uint8[h, w, 7] (first view, current view, query mask)."""
+    """The policy's own input as observations for another library's learner: ``image``
+    uint8[h, w, 7] (first view, current view, query mask) and, where the policy has
+    ``frame_change``, ``change`` float32[1] (:func:`~evar.agents.policy_net.frame_changes`)."""
 
     def __init__(self, env: gym.Env, config: PPOConfig) -> None:
         super().__init__(env)
         self.policy = config.policy_config()
         self.first: np.ndarray | None = None
-        self.observation_space = gym.spaces.Dict({"image": gym.spaces.Box(
-            0, 255, (self.policy.height, self.policy.width, 7), np.uint8)})
+        self.last_view: torch.Tensor | None = None
+        spaces: dict[str, gym.Space] = {"image": gym.spaces.Box(
+            0, 255, (self.policy.height, self.policy.width, 7), np.uint8)}
+        if self.policy.frame_change:
+            spaces["change"] = gym.spaces.Box(0, np.inf, (1,), np.float32)
+        self.observation_space = gym.spaces.Dict(spaces)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         """Remember the first view."""
         obs, info = self.env.reset(**kwargs)
-        self.first = obs["rgb"].copy()
+        self.first, self.last_view = obs["rgb"].copy(), None
         return self.observation(obs), info
 
     def observation(self, observation: dict[str, Any]) -> dict[str, np.ndarray]:
-        """The 7 channels, scaled back to uint8."""
+        """The 7 channels, scaled back to uint8 (and the frame change)."""
         assert self.first is not None
         x = policy_inputs(self.first[None], observation["rgb"][None],
-                          observation["query_box"][None], self.policy)[0]
-        return {"image": (x.permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)}
+                          observation["query_box"][None], self.policy)
+        out = {"image": (x[0].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)}
+        if self.policy.frame_change:
+            view = x[:, 3:6]
+            start = torch.tensor([[self.last_view is None]])
+            out["change"] = frame_changes(view[None], start, self.last_view)[0].numpy()
+            self.last_view = view
+        return out
 
 
 def _sb3_rate(config: PPOConfig, updates: int) -> float:
