@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
-# benchmark table, in order. Stages (default: all but train, compare, arms and policy):
+# benchmark table, in order. Stages (default: all but train, compare, colour, arms and policy):
 #   train     collect the frames (120 shards, ~18 min); the two shipped recognizers side by
 #             side, one core each, to their 2,400 iterations: softmax and the evidential one
 #             with the loss the comparison chose (edl-no-kl); resumable; their validation
@@ -9,6 +9,11 @@
 #             to 300 iterations each on one core (equal budget, same frames and seed), then
 #             the two best by val top-1 continued to 1,200 side by side, beside softmax's
 #             val top-1 at 1,200; histories to docs/results/history-compare-*.json  ~80 min
+#   colour    the colour-augmentation comparison (configs/recognizer/*-colour.yaml, against the
+#             test split's held-out palettes): both heads to the shipped budget side by side,
+#             one core each, resumable; val metrics beside the shipped recognizers'. Decided
+#             before it ran: the colour pair replaces the shipped one only if neither head
+#             loses more than 1.0 point of val top-1 (the gain it is for is on test)  ~110 min
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~10 min
@@ -92,6 +97,16 @@ for stage in "${stages[@]}"; do
         "${finals[@]}"
       for run in "${LOSSES[@]/#/compare-}"; do
         cp runs/$run/history.json docs/results/history-$run.json
+      done ;;
+    colour)
+      for name in softmax evidential; do  # one core each, side by side
+        OMP_NUM_THREADS=1 $EVAR recognizer train --config "configs/recognizer/$(config_of_head $name)-colour.yaml" \
+          --out runs/recognizer-$name-colour --resume > runs/train-$name-colour.log 2>&1 &
+      done
+      wait
+      for name in softmax evidential; do
+        $EVAR recognizer eval --checkpoint runs/recognizer-$name-colour/last.safetensors \
+          --episodes data/episodes/val.json.gz --json docs/results/$name-colour-val.json
       done ;;
     export)
       for name in evidential softmax; do
@@ -180,7 +195,7 @@ for stage in "${stages[@]}"; do
         --out docs/results/test-open-report \
         --filmstrips 1 ;;
     *)
-      echo "unknown stage $stage (train, compare, export, bench, calibrate, arms, policy, eval, report)" >&2
+      echo "unknown stage $stage (train, compare, colour, export, bench, calibrate, arms, policy, eval, report)" >&2
       exit 2 ;;
   esac
 done

@@ -103,3 +103,12 @@ def test_a_checkpoint_saved_before_the_prior_weight_loads_with_lambda_1(tmp_path
     save_file(load_file(str(good)), str(old), metadata=meta | {"model_config": json.dumps(config)})
     model, _ = load_recognizer(old)
     assert model.config.prior_weight == 1.0 and model.head.prior_weight == 1.0
+
+
+@pytest.mark.parametrize("base", ["edl-no-kl", "softmax"])
+def test_the_colour_configs_differ_from_the_shipped_ones_only_in_colour(base):
+    shipped = load_train_config(f"configs/recognizer/{base}.yaml")
+    colour = load_train_config(f"configs/recognizer/{base}-colour.yaml")
+    differ = {k: v for k, v in vars(colour).items() if vars(shipped)[k] != v}
+    assert differ == {"hue_jitter": 0.08, "saturation_jitter": 0.3}
+    assert (shipped.hue_jitter, shipped.saturation_jitter) == (0.0, 0.0)

@@ -16,7 +16,7 @@ from evar.recognition.checkpoint import load_recognizer, read_checkpoint, save_c
 from evar.recognition.config import TrainConfig, load_train_config
 from evar.recognition.model import build_recognizer
 from evar.recognition.shards import load_manifest, open_frames, read_shard
-from evar.recognition.train import augment, train
+from evar.recognition.train import LUMA, augment, shift_colours, train
 from tests.recognition.conftest import TINY
 
 
@@ -278,3 +278,42 @@ def test_bad_checkpoint_metadata_is_one_line(tmp_path, capsys, edit, message, va
                  str(val_file), "--json", str(tmp_path / "m.json")])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and message in err, err
+
+
+def test_shift_colours_keeps_greys_and_luminance_and_desaturates_to_luminance():
+    x = torch.rand(3, 3, 4, 4)
+    x[:, :, 0, 0] = 0.5  # a grey pixel
+    before = x.clone()
+    luma = torch.tensor(LUMA)
+    same = shift_colours(x, hue=np.zeros(3), saturation=np.ones(3))
+    torch.testing.assert_close(same, x)
+    turned = shift_colours(x, hue=np.array([1.0, -1.0, 0.0]), saturation=None)  # full turns
+    torch.testing.assert_close(turned, x)
+    rotated = shift_colours(x, hue=np.array([0.25, 0.5, -0.1]), saturation=None)
+    torch.testing.assert_close(rotated[:, :, 0, 0], torch.full((3, 3), 0.5))
+    assert not torch.allclose(rotated, x)
+    inside = (rotated > 0) & (rotated < 1)  # where nothing was clamped, luminance is kept
+    kept = inside.all(dim=1)
+    torch.testing.assert_close(torch.einsum("c,bchw->bhw", luma, rotated)[kept],
+                               torch.einsum("c,bchw->bhw", luma, x)[kept], atol=2e-3, rtol=0)
+    grey = shift_colours(x, hue=None, saturation=np.zeros(3))  # saturation 0: luminance
+    expected = torch.einsum("c,bchw->bhw", luma, x)
+    for c in range(3):
+        torch.testing.assert_close(grey[:, c], expected)
+    assert torch.equal(x, before)  # the input is left as it was
+
+
+def test_colour_jitter_is_drawn_only_when_on():
+    """Off (the default), hue and saturation draw nothing, so older runs repeat exactly."""
+    images = np.random.default_rng(1).integers(0, 256, (3, 8, 10, 3), dtype=np.uint8)
+    boxes = np.array([[1, 1, 5, 5]] * 3, np.float32)
+    plain = augment(images, boxes, np.random.default_rng(0), TrainConfig())
+    rng = np.random.default_rng(0)
+    again = augment(images, boxes, rng, TrainConfig(hue_jitter=0.0, saturation_jitter=0.0))
+    torch.testing.assert_close(plain, again)
+    shifted = augment(images, boxes, np.random.default_rng(0),
+                      TrainConfig(hue_jitter=0.1, saturation_jitter=0.3))
+    torch.testing.assert_close(shifted[1], plain[1])  # boxes unchanged
+    assert not torch.allclose(shifted[0], plain[0])
+    with pytest.raises(ConfigError, match="hue_jitter must be in"):
+        TrainConfig(hue_jitter=0.7)

@@ -49,6 +49,9 @@ class TrainConfig:
             (no lower clamp: docs/RESULTS.md).
         hflip, box_jitter, color_jitter: augmentation (flip chance; box scale/shift as a
             fraction of its size; brightness/contrast amplitude).
+        hue_jitter, saturation_jitter: colour augmentation against the test split's held-out
+            palettes (each image's hue rotated by up to this fraction of the colour circle,
+            at most 0.5; its saturation scaled by 1 +- up to this); 0: off, the paper's.
         eval_every, checkpoint_every, log_every: in iterations.
         channels_last, bf16: CPU speed-ups (bf16 autocast on the forward pass).
         threads: torch threads (0: torch's default).
@@ -83,6 +86,8 @@ class TrainConfig:
     hflip: float = 0.5
     box_jitter: float = 0.1
     color_jitter: float = 0.2
+    hue_jitter: float = 0.0
+    saturation_jitter: float = 0.0
     eval_every: int = 1000
     checkpoint_every: int = 250
     log_every: int = 20
@@ -111,6 +116,9 @@ class TrainConfig:
         require_fields(self, ("max_shards",), at_least=0)
         if not 0 <= self.hflip <= 1 or self.box_jitter < 0 or self.color_jitter < 0:
             raise ConfigError("hflip must be in [0, 1]; box_jitter and color_jitter >= 0")
+        if not 0 <= self.hue_jitter <= 0.5 or not 0 <= self.saturation_jitter <= 1:
+            raise ConfigError(f"hue_jitter must be in [0, 0.5] and saturation_jitter in [0, 1], "
+                              f"got {self.hue_jitter} and {self.saturation_jitter}")
         if not 0 <= self.momentum < 1 or self.weight_decay < 0:
             raise ConfigError(f"momentum must be in [0, 1) and weight_decay >= 0, got "
                               f"{self.momentum} and {self.weight_decay}")

@@ -37,7 +37,8 @@ LAST = "last.safetensors"
 def augment(images: np.ndarray, boxes: np.ndarray, rng: np.random.Generator,
             config: TrainConfig, model: QueryBoxRecognizer | None = None
             ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Flip, colour-jitter and box-jitter a batch, keeping boxes consistent with images.
+    """Flip, colour-jitter (hue and saturation, then brightness and contrast) and box-jitter a
+    batch, keeping boxes consistent with images.
 
     For a ``crop``-input ``model`` the frames are cut around the jittered boxes first
     (:meth:`~QueryBoxRecognizer.crop_frames`) and the crops are flipped and jittered: the same
@@ -57,6 +58,9 @@ def augment(images: np.ndarray, boxes: np.ndarray, rng: np.random.Generator,
     bias = torch.from_numpy(rng.uniform(-1, 1, (batch, 1, 1, 1)) * jitter / 2) if jitter else None
     noise = (torch.from_numpy(rng.uniform(-1, 1, (batch, 4)).astype(np.float32))
              if config.box_jitter else None)
+    hue = rng.uniform(-1, 1, batch) * config.hue_jitter if config.hue_jitter else None
+    saturation = (1 + rng.uniform(-1, 1, batch) * config.saturation_jitter
+                  if config.saturation_jitter else None)
     b = torch.from_numpy(boxes.astype(np.float32).copy())
     if model is not None and model.config.input == "crop":
         if noise is not None:
@@ -68,10 +72,45 @@ def augment(images: np.ndarray, boxes: np.ndarray, rng: np.random.Generator,
         x, b = _flip(x, b, flip)
         if noise is not None:
             b = _jitter_boxes(b, noise, config.box_jitter, height, width)
+    if hue is not None or saturation is not None:
+        x = shift_colours(x, hue, saturation)
     if gain is not None and bias is not None:
         mean = x.mean(dim=(1, 2, 3), keepdim=True)
         x = ((x - mean) * gain.float() + mean + bias.float()).clamp(0, 1)
     return x, b
+
+
+LUMA = (0.213, 0.715, 0.072)
+"""Red, green and blue weights of luminance in the colour matrices of :func:`shift_colours`
+(W3C Filter Effects, ``hueRotate`` and ``saturate``)."""
+
+
+def colour_matrices(hue: np.ndarray, saturation: np.ndarray) -> torch.Tensor:
+    """[B, 3, 3] RGB matrices that scale saturation by ``saturation[b]`` and then rotate hue
+    by ``hue[b]`` turns about the grey axis (W3C Filter Effects' ``saturate`` and
+    ``hueRotate``); every row sums to 1, so greys stay grey."""
+    w = torch.tensor(LUMA, dtype=torch.float64)
+    grey = w.expand(3, 3)                      # each row: the luminance weights
+    eye = torch.eye(3, dtype=torch.float64)
+    angle = torch.from_numpy(np.asarray(hue, np.float64)) * 2 * np.pi
+    cos, sin = angle.cos()[:, None, None], angle.sin()[:, None, None]
+    rotate_sin = torch.tensor([[-0.213, -0.715, 0.928], [0.143, 0.140, -0.283],
+                               [-0.787, 0.715, 0.072]], dtype=torch.float64)
+    rotation = grey + cos * (eye - grey) + sin * rotate_sin
+    s = torch.from_numpy(np.asarray(saturation, np.float64))[:, None, None]
+    return (rotation @ (grey + s * (eye - grey))).float()
+
+
+def shift_colours(x: torch.Tensor, hue: np.ndarray | None, saturation: np.ndarray | None
+                  ) -> torch.Tensor:
+    """Images [B, 3, H, W] in [0, 1] with each one's saturation scaled by ``saturation[b]``
+    and its hue rotated by ``hue[b]`` (a fraction of the colour circle) by one colour matrix
+    per image (:func:`colour_matrices`), clamped to [0, 1]. An apartment style is a
+    palette, so this teaches colour-invariance."""
+    batch = len(x)
+    matrices = colour_matrices(np.zeros(batch) if hue is None else hue,
+                               np.ones(batch) if saturation is None else saturation)
+    return torch.einsum("bij,bjhw->bihw", matrices, x).clamp_(0, 1)
 
 
 def _flip(x: torch.Tensor, b: torch.Tensor, flip: torch.Tensor

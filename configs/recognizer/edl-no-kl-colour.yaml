@@ -1,0 +1,29 @@
+# configs/recognizer/edl-no-kl.yaml with colour augmentation against the test split's held-out
+# palettes (docs/WORLD.md, "Style shift"): each training image's hue rotated by up to 0.08 of
+# the colour circle (29 deg) and its saturation scaled by 1 +- 0.3. The same for both heads,
+# so they compare at equal training.
+# evar recognizer train --config configs/recognizer/edl-no-kl-colour.yaml --out runs/recognizer-evidential-colour
+data: runs/frames-256x320
+val_episodes: data/episodes/val.json.gz
+backbone: resnet18
+head: evidential
+input: full
+iterations: 2400        # the budget in optimiser steps (~90 min on one core of an AMX Xeon, the two
+                        # shipped recognizers side by side; world v3: twice world v2's budget on
+                        # twice its frames, since v2's val top-1 still rose at 1,200)
+batch_size: 30          # the paper's
+lr: 0.005               # the paper's SGD
+momentum: 0.9
+weight_decay: 0.0005
+lr_step: 5000           # StepLR 5000 / 0.9 as the paper
+lr_gamma: 0.9
+kl_annealing_steps: 20000 # λ_kl <= 0.06 in the budget: from scratch, a larger weight degraded
+                          # val top-1 on world v1 (docs/RESULTS.md)
+eval_every: 300         # the loss comparison reads val top-1 at 300
+checkpoint_every: 250
+channels_last: true
+bf16: true
+seed: 0
+kl_weight: 0.0            # no KL term
+hue_jitter: 0.08          # colour augmentation (TrainConfig)
+saturation_jitter: 0.3
