@@ -27,13 +27,14 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def test_best_validation_prefers_top1_then_belief_then_the_earlier_update():
-    history = [{"update": 0, "top1": 50.0, "b_y_final": 0.4},
+    history = [{"update": 0, "top1": 60.0, "b_y_final": 0.4},  # the initialisation: never
                {"update": 50, "top1": 55.0, "b_y_final": 0.3},
                {"update": 100, "top1": 55.0, "b_y_final": 0.5},
                {"update": 150, "top1": 55.0, "b_y_final": 0.5}]
     assert ppo.best_validation(history)["update"] == 100
     assert ppo.best_validation(history[:2])["update"] == 50
-    assert ppo.best_validation(history[:1])["update"] == 0
+    with pytest.raises(ValueError, match="after update 0"):
+        ppo.best_validation(history[:1])
 
 
 def test_gae_by_hand():

@@ -71,8 +71,9 @@ if TYPE_CHECKING:
 FORMAT = "evar-policy-1"
 LAST = "last.safetensors"
 BEST = "best.safetensors"
-"""The checkpoint of the validation with the highest val top-1 so far (ties: the higher final
-belief in the true class; the first such), update 0 (the initialisation) included."""
+"""The checkpoint of PPO's validation with the highest val top-1 so far (ties: the higher
+final belief in the true class; the first such). The initialisation's validation (update 0)
+is in the history but never the best: a shipped policy is one PPO trained."""
 INITS: tuple[str, ...] = ("none", "bc-fixation")
 """How a new run initialises its policy: at random, or by behaviour cloning the fixation
 heuristic (:mod:`evar.agents.imitation`)."""
@@ -749,15 +750,18 @@ def _validate(validate: Validate, net: PolicyNetwork, writer: SummaryWriter, out
         if isinstance(value, float):
             writer.add_scalar(f"val/{key}", value, env_steps)
     atomic_write_json(out / "history.json", history)
-    if best_validation(history) is metrics:
+    if update > 0 and best_validation(history) is metrics:
         save_policy(out / BEST, net, config=config, update=update, env_steps=env_steps,
                     history=history, recognizer_sha256=recognizer_sha256, init=record)
 
 
 def best_validation(history: list[dict[str, Any]]) -> dict[str, Any]:
-    """The entry of ``history`` with the highest val top-1, ties broken by the higher final
-    belief in the true class, then by the earlier update."""
-    return max(history, key=lambda h: (h["top1"], h["b_y_final"], -h["update"]))
+    """The entry of ``history`` after update 0 with the highest val top-1, ties broken by the
+    higher final belief in the true class, then by the earlier update."""
+    trained = [h for h in history if h["update"] > 0]
+    if not trained:
+        raise ValueError("no validation after update 0")
+    return max(trained, key=lambda h: (h["top1"], h["b_y_final"], -h["update"]))
 
 
 def _check_ranks_agree(net: PolicyNetwork) -> None:
