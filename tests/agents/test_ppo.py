@@ -229,6 +229,31 @@ def test_frame_change_acting_step_by_step_matches_the_learner_and_matters():
     assert not torch.allclose(moved, unmoved)
 
 
+def test_frame_change_agent_acts_as_its_network_on_the_whole_episode(episodes):
+    """The agent's step-by-step memory (first view, last view, hidden state) gives the
+    actions the network picks from the recorded episode in one pass, with two episodes in
+    lockstep so that a reset happens mid-batch."""
+    from evar.agents.learned import OursAgent
+    from evar.agents.loop import run_episodes
+    from evar.agents.policy_net import START_ACTION
+
+    torch.manual_seed(0)
+    net = PolicyNetwork(PolicyConfig(16, 16, channels=4, hidden=8, frame_change=True)).eval()
+    rollout = run_episodes(episodes[:4], OursAgent(None, network=net), height=64, width=80,
+                           batch=2)
+    count, steps = rollout.actions.shape
+    images = torch.stack([policy_inputs(rollout.images[:, 0], rollout.images[:, t],
+                                        rollout.boxes[:, t], net.config)
+                          for t in range(steps)])
+    actions = torch.from_numpy(rollout.actions.astype(np.int64)).T
+    previous = torch.cat([torch.full((1, count), START_ACTION), actions[:-1]])
+    done = torch.zeros(steps, count, dtype=torch.bool)
+    done[0] = True
+    with torch.no_grad():
+        logits, _, _ = net(images, previous, net.initial_hidden(count), done)
+    assert torch.equal(logits.argmax(-1), actions)
+
+
 def test_network_resets_memory_at_episode_starts():
     torch.manual_seed(0)
     net = PolicyNetwork(PolicyConfig(16, 16, channels=4, hidden=8)).eval()
