@@ -478,9 +478,11 @@ def test_curves_plots_runs_and_prints_their_last_validation(tiny_run, tmp_path, 
     assert main(["policy", "curves", str(full), str(full / "last.safetensors"),
                  "--out", str(png)]) == 0
     assert png.read_bytes().startswith(b"\x89PNG")
-    top1 = read_policy(full / "last.safetensors")[1]["history"][-1]["top1"]
+    history = read_policy(full / "last.safetensors")[1]["history"]
+    best = ppo.best_validation(history)
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| full")]
-    assert len(rows) == 1 and f"| 54 | none | {top1:.1f} |" in rows[0]
+    assert len(rows) == 1 and f"| 54 | none | {history[-1]['top1']:.1f} |" in rows[0]
+    assert rows[0].endswith(f"| {best['top1']:.1f} ({best['update']}) |")
     assert main(["policy", "curves", str(tmp_path / "nothing"), "--out", str(png)]) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "nothing" in err[0]

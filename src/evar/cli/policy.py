@@ -26,7 +26,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "config's total_env_steps. Checkpoints OUT/last.safetensors atomically every "
             "checkpoint_every updates; --resume continues a killed run exactly (at the "
             "policy encoder's recorded precision: bf16 or fp32, EVAR_BF16). Logs to "
-            "OUT/tensorboard and validates on a fixed val subset into OUT/history.json. "
+            "OUT/tensorboard and validates on a fixed val subset (the initialisation too, "
+            "before the first update) into OUT/history.json, keeping PPO's best validation's "
+            "checkpoint as OUT/best.safetensors. "
             "Under torchrun each process collects its own rollouts and gradients are "
             "averaged (DD-PPO)."),
     )
@@ -89,7 +91,7 @@ def run_train(args: argparse.Namespace) -> int:
 
 def run_curves(args: argparse.Namespace) -> int:
     """Plot the learning curves of several runs and print their last validations."""
-    from evar.agents.ppo import LAST, read_policy
+    from evar.agents.ppo import LAST, best_validation, read_policy
     from evar.evaluation.figures import learning_curves
 
     runs = []
@@ -97,12 +99,16 @@ def run_curves(args: argparse.Namespace) -> int:
         path, label = (run / LAST, run.name) if run.is_dir() else (run, run.stem)
         runs.append((label, read_policy(path)[1]))
     learning_curves(runs, args.out)
-    print("| run | env steps | init | val top-1 (last) | first view | b_y at T |\n"
-          "|---|---|---|---|---|---|")
+    print("| run | env steps | init | val top-1 (last) | first view | b_y at T | "
+          "best val top-1 (update) |\n|---|---|---|---|---|---|---|")
     for label, meta in runs:
-        last = meta["history"][-1] if meta["history"] else {}
+        history = meta["history"]
+        last = history[-1] if history else {}
         cells = [f"{last[key]:{spec}}" if key in last else "-" for key, spec in
                  (("top1", ".1f"), ("top1_first_view", ".1f"), ("b_y_final", ".3f"))]
+        trained = [h for h in history if h["update"] > 0]
+        best = best_validation(trained) if trained else None
+        cells.append(f"{best['top1']:.1f} ({best['update']})" if best else "-")
         print(f"| {label} | {meta['env_steps']} | {meta['init']['kind']} | "
               + " | ".join(cells) + " |")
     print(f"wrote {args.out}")
