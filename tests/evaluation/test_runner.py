@@ -29,6 +29,10 @@ def test_parts_are_tied_to_the_checkpoint_contents_and_episode_count(tiny, tmp_p
     old_records = file_sha256(part)
     again = _fixation(episodes, checkpoint, parts)  # resumed from the same parts
     assert json.dumps(again) == json.dumps(first) and file_sha256(part) == old_records
+    moved = tmp_path / "elsewhere"  # the same files in another checkout resume too
+    moved.mkdir()
+    _fixation(shutil.copy(episodes, moved), shutil.copy(checkpoint, moved), parts)
+    assert file_sha256(part) == old_records
     with pytest.raises(ConfigError, match="parts of another evaluation"):
         _fixation(episodes, checkpoint, parts, limit=2)  # other chunks
     torch.manual_seed(5)  # a retrained model written over the same path

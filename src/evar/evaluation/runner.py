@@ -151,18 +151,30 @@ def fusion_params_for(checkpoints: Sequence[Path], heads: Sequence[str],
     return params
 
 
+def _identity(manifest: dict[str, Any]) -> Any:
+    """What ties parts to an evaluation: the manifest without its paths."""
+    try:
+        return (manifest["episodes"]["sha256"], manifest["episodes_evaluated"],
+                [c["sha256"] for c in manifest["checkpoints"]], manifest["policies"],
+                manifest["records_version"])
+    except (KeyError, TypeError):
+        return None
+
+
 def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
                      checkpoints: Sequence[Path], policies: Mapping[str, Path], *,
                      discard_stale: bool) -> None:
     """Tie ``parts_dir`` to this evaluation (the episodes file and how many of its episodes,
     which fix the chunks, and the checkpoints' contents): a checkpoint rewritten at the same
-    path must not be credited with its predecessor's records. Another evaluation's parts are
-    refused, or deleted when ``discard_stale``."""
+    path must not be credited with its predecessor's records. The files' contents decide,
+    not where they lie (the paths are recorded for reading only), so a moved or fresh
+    checkout resumes the same evaluation. Another evaluation's parts are refused, or deleted
+    when ``discard_stale``."""
     manifest = parts_dir / MANIFEST
-    wanted = {"episodes": {"path": str(Path(episodes_path).resolve()),
+    wanted = {"episodes": {"path": portable_path(episodes_path),
                            "sha256": file_sha256(episodes_path)},
               "episodes_evaluated": count,
-              "checkpoints": [{"path": str(Path(c).resolve()), "sha256": file_sha256(c)}
+              "checkpoints": [{"path": portable_path(c), "sha256": file_sha256(c)}
                               for c in checkpoints],
               "policies": {name: file_sha256(path) for name, path in sorted(policies.items())},
               "records_version": RECORDS_VERSION}
@@ -171,7 +183,7 @@ def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
             held = json.loads(manifest.read_text())
         except (OSError, ValueError):
             held = None
-        if held == wanted:
+        if held is not None and _identity(held) == _identity(wanted):
             return
         if not discard_stale:
             raise ConfigError(f"{parts_dir} holds the parts of another evaluation (other "
