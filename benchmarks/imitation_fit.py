@@ -34,8 +34,8 @@ from evar.agents.imitation import (
 )
 from evar.agents.policy_net import PolicyConfig, PolicyNetwork, mask_extent
 from evar.errors import EvarError
-from evar.task import MOVE_FORWARD
 from evar.fileio import atomic_write_json
+from evar.task import MOVE_FORWARD
 
 
 @torch.no_grad()

@@ -2,9 +2,10 @@
 between a run's checkpoints.
 
 Reads one `evar eval` JSON per training arm (or per checkpoint of one run), each evaluating
-that policy as agent ``ours`` on the **val** split, and tabulates the evidential recognizer's ds-fused top-1 at
-T = 10 by difficulty, with the binomial standard error of All over the episodes; the arm
-with the higher val top-1 (All) is the one shipped. Writes the table and the choice as JSON.
+that policy as agent ``ours`` on the **val** split, and tabulates the evidential
+recognizer's ds-fused top-1 at T = 10 by difficulty, with the binomial standard error of All
+over the episodes; the arm with the higher val top-1 (All) is the one shipped. Writes the
+table and the choice as JSON.
 
     python benchmarks/policy_arms.py --json docs/results/policy-arms.json \
         scratch=runs/policy/val-scratch-uncertainty.json bc=runs/policy/val-bc-uncertainty.json

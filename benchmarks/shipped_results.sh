@@ -17,7 +17,9 @@
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~10 min
-#   arms      the policy comparison (made on world v2, docs/RESULTS.md): PPO with the
+#   arms      the policy comparison (made on world v2 before the policy's frame change, which
+#             configs/policy/default.yaml now has and the other arms' configs do not;
+#             docs/RESULTS.md): PPO with the
 #             uncertainty reward, five arms at equal PPO budget, two at a time (one core
 #             each): from scratch and from behaviour cloning of the fixation heuristic
 #             (configs/policy/bc.yaml; the cloning adds ~10 min), then cloning plus DAgger

@@ -297,12 +297,13 @@ def collect(env: RecognitionReward, net: PolicyNetwork, config: PPOConfig, seed:
         hidden = net.initial_hidden(n)
         prev = torch.full((n,), START_ACTION, dtype=torch.long)
         done = torch.ones(n, dtype=torch.bool)
+        last_view: torch.Tensor | None = None  # the view before step t (frame_change)
         steps_of: dict[str, list[torch.Tensor]] = {key: [] for key in keys}
         for t in range(steps):
             x = policy_inputs(first, obs["rgb"], obs["query_box"], policy)
             with torch.no_grad():
                 logits, value, hidden = net(x[None], prev[None], hidden, done[None],
-                                            None if t == 0 else last_view)
+                                            last_view)
             last_view = x[:, 3:6]
             dist_t = torch.distributions.Categorical(logits=logits[0])
             action = torch.multinomial(dist_t.probs, 1, generator=generator)[:, 0]

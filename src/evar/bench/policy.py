@@ -7,8 +7,9 @@ subprocess each, the recognizer scoring one step's views while the next step ren
 (b) The learner alone: the same environments, in-process, and policy input with a zero reward
 instead of the recognizer, beside sb3-contrib's ``RecurrentPPO`` (``MultiInputLstmPolicy``,
 in-process ``DummyVecEnv``) given the same observation (the policy's 7-channel 64x80 input as
-an image, and its frame change where the policy has one), the same number of environments, rollout length and number of steps. sb3-contrib
-is a development dependency (the ``dev`` extra); the library never imports it.
+an image, and its frame change where the policy has one), the same number of environments,
+rollout length and number of steps. sb3-contrib is a development dependency (the ``dev``
+extra); the library never imports it.
 """
 
 from __future__ import annotations

@@ -58,8 +58,9 @@ def augment(images: np.ndarray, boxes: np.ndarray, rng: np.random.Generator,
     bias = torch.from_numpy(rng.uniform(-1, 1, (batch, 1, 1, 1)) * jitter / 2) if jitter else None
     noise = (torch.from_numpy(rng.uniform(-1, 1, (batch, 4)).astype(np.float32))
              if config.box_jitter else None)
-    hue = rng.uniform(-1, 1, batch) * config.hue_jitter if config.hue_jitter else None
-    saturation = (1 + rng.uniform(-1, 1, batch) * config.saturation_jitter
+    hue = (np.asarray(rng.uniform(-1, 1, batch)) * config.hue_jitter
+           if config.hue_jitter else None)
+    saturation = (1 + np.asarray(rng.uniform(-1, 1, batch)) * config.saturation_jitter
                   if config.saturation_jitter else None)
     b = torch.from_numpy(boxes.astype(np.float32).copy())
     if model is not None and model.config.input == "crop":
