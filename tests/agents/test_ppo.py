@@ -567,7 +567,15 @@ def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer(
         assert shipped | {"reward": committed["reward"]} == committed  # only --reward
         assert meta["config"]["reward"] == reward
         assert meta["recognizer_sha256"] == recognizer
-        assert meta["env_steps"] >= committed["total_env_steps"]
+        # the end of a run of the committed budget, or PPO's best validation in it: the
+        # policy stage ships whichever scored higher on the whole val split
+        choice = json.loads((REPO / f"docs/results/policy-checkpoint-{reward}.json")
+                            .read_text())["best"]
+        if choice == "last":
+            assert meta["env_steps"] >= committed["total_env_steps"]
+        else:
+            assert choice == "best" and meta["history"][-1]["update"] == meta["update"] > 0
+            assert ppo.best_validation(meta["history"])["update"] == meta["update"]
         assert meta["init"]["kind"] == "bc-fixation"  # the arm chosen on val
         # fp16, except a tensor beyond fp16's range (kept fp32 so that it stays finite)
         assert all(t.dtype == torch.int64 or t.dtype == torch.float16
