@@ -151,8 +151,9 @@ def fusion_params_for(checkpoints: Sequence[Path], heads: Sequence[str],
     return params
 
 
-def _identity(manifest: dict[str, Any]) -> Any:
-    """What ties parts to an evaluation: the manifest without its paths."""
+def _identity(manifest: Any) -> Any:
+    """What ties parts to an evaluation: the manifest without its paths (None for an
+    unreadable one)."""
     try:
         return (manifest["episodes"]["sha256"], manifest["episodes_evaluated"],
                 [c["sha256"] for c in manifest["checkpoints"]], manifest["policies"],
@@ -183,7 +184,7 @@ def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
             held = json.loads(manifest.read_text())
         except (OSError, ValueError):
             held = None
-        if held is not None and _identity(held) == _identity(wanted):
+        if _identity(held) == _identity(wanted):
             return
         if not discard_stale:
             raise ConfigError(f"{parts_dir} holds the parts of another evaluation (other "
