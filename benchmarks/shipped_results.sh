@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
-# benchmark table, in order. Stages (default: all but train, compare, colour, arms and policy):
+# benchmark table, in order. Stages (default: all but train, compare, colour, arms, policy
+# and group):
 #   train     collect the frames (120 shards, ~18 min); the two shipped recognizers side by
 #             side, one core each, to their 2,400 iterations: softmax and the evidential one
 #             with the loss the comparison chose (edl-no-kl); resumable; their validation
@@ -34,6 +35,10 @@
 #             split, the higher exported fp16 to checkpoints/policy-*.safetensors (checked
 #             to act as its run on >= 99 % of 100 val episodes' steps; the choice in
 #             docs/results/policy-checkpoint-*.json), curves to docs/results      ~75 min
+#   group     group-relative PPO (configs/policy/group*.yaml, docs/POLICY.md) from the shipped
+#             uncertainty policy, at the paper's lr and at 1e-4, side by side, one core
+#             each; each run's last and best checkpoints and the shipped policy on the whole
+#             val split (docs/results/policy-group.json); nothing is shipped   ~60 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
 #             parts of other checkpoints are discarded), then the open-set split with
@@ -161,6 +166,27 @@ for stage in "${stages[@]}"; do
       done
       $EVAR policy curves runs/policy/$SHIPPED_ARM-uncertainty runs/policy/$SHIPPED_ARM-binary \
         --out docs/results/policy-curves.png ;;
+    group)
+      mkdir -p runs/policy
+      for arm in group group-lr1e-4; do  # one core each, side by side
+        OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/$arm.yaml \
+          --reward uncertainty --init-from checkpoints/policy-uncertainty.safetensors \
+          --out runs/policy/$arm-uncertainty --resume > runs/policy/$arm-uncertainty.log 2>&1 &
+      done
+      wait
+      $EVAR eval --episodes val --agents ours --workers 2 --json runs/policy/shipped-val.json
+      compared=(shipped=runs/policy/shipped-val.json)
+      for arm in group group-lr1e-4; do
+        for kept in last best; do
+          $EVAR eval --episodes val --agents ours --workers 2 \
+            --policy-checkpoint ours=runs/policy/$arm-uncertainty/$kept.safetensors \
+            --json runs/policy/$arm-uncertainty-val-$kept.json
+          compared+=("$arm-$kept=runs/policy/$arm-uncertainty-val-$kept.json")
+        done
+      done
+      $PYTHON benchmarks/policy_arms.py --json docs/results/policy-group.json "${compared[@]}"
+      $EVAR policy curves runs/policy/group-uncertainty runs/policy/group-lr1e-4-uncertainty \
+        --out docs/results/policy-group-curves.png ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-full.json \
@@ -197,7 +223,7 @@ for stage in "${stages[@]}"; do
         --out docs/results/test-open-report \
         --filmstrips 1 ;;
     *)
-      echo "unknown stage $stage (train, compare, colour, export, bench, calibrate, arms, policy, eval, report)" >&2
+      echo "unknown stage $stage (train, compare, colour, export, bench, calibrate, arms, policy, group, eval, report)" >&2
       exit 2 ;;
   esac
 done

@@ -51,6 +51,55 @@ def test_gae_by_hand():
     np.testing.assert_allclose(ret, expected + values)
 
 
+def test_group_advantages_by_hand():
+    # two groups of two plays of one episode each, three steps
+    rewards = np.array([[1.0, 0.0, 2.0, 2.0],
+                        [0.0, 1.0, 2.0, 2.0],
+                        [1.0, 1.0, 0.0, 4.0]])
+    adv = ppo.group_advantages(rewards, 2, gamma=0.5)
+    # rewards-to-go (r_s + 0.5 r_s+1 + 0.25 r_s+2): [1.25, 0.75, 3, 4], [0.5, 1.5, 2, 4],
+    # [1, 1, 0, 4]; each minus its partner's
+    np.testing.assert_allclose(adv, np.array([[0.5, -0.5, -1.0, 1.0],
+                                              [-1.0, 1.0, -2.0, 2.0],
+                                              [0.0, 0.0, -4.0, 4.0]]))
+    np.testing.assert_allclose(adv[:, :2].sum(1), 0)  # a pair's advantages cancel
+    # three plays: each is compared with the mean of the other two
+    three = ppo.group_advantages(np.array([[3.0, 0.0, 6.0]]), 3, 1.0)
+    np.testing.assert_allclose(three, [[0.0, -4.5, 4.5]])
+    with pytest.raises(ValueError, match="divide"):
+        ppo.group_advantages(rewards, 3, 0.5)
+
+
+def test_group_members_play_the_same_episodes_and_their_advantages_drive_the_update(
+        tiny_run, monkeypatch):
+    """group_size 2 with 2 envs: both environments walk one episode sequence, so their first
+    views are the same and their sampled actions differ; the update uses group_advantages."""
+    _, config = tiny_run
+    run = dataclasses.replace(config, group_size=2, episodes_per_rollout=2)
+    assert ppo.walk_seeds(run, 0) == [0, 0] and ppo.walk_seeds(config, 0) == [0, 1]
+    torch.manual_seed(0)
+    net = PolicyNetwork(run.policy_config())
+    env = ppo.make_training_env(run, rank=0)
+    try:
+        rollout = ppo.collect(env, net, run, 3, restart=(ppo.walk_seeds(run, 0), 0))
+    finally:
+        env.close()
+    images = rollout.images[0, :, :6]  # first and current view of the first step
+    assert torch.equal(images[0], images[1]) and torch.equal(images[2], images[3])
+    assert not torch.equal(images[0], images[2])  # the next round is the next episode
+    np.testing.assert_allclose(rollout.belief_true[0, 0], rollout.belief_true[0, 1])
+    calls = []
+    original = ppo.group_advantages
+
+    def spy(*args, **kwargs):
+        calls.append(args[1])
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(ppo, "group_advantages", spy)
+    ppo.ppo_update(net, make_optimizer(net, run.lr, run.adam_eps), rollout, run, 0, 1)
+    assert calls == [2]
+
+
 def test_rewards_on_hand_made_opinions():
     belief = np.array([[0.6, 0.1, 0.1], [0.05, 0.05, 0.1], [0.2, 0.5, 0.1]])  # u = 0.2, .8, .2
     labels = np.array([0, 2, 0])
@@ -411,6 +460,44 @@ def test_walk_continues_and_fast_forwards(tiny_run):
     assert torch.equal(second.actions, resumed.actions)
 
 
+def test_init_from_starts_a_run_from_a_checkpoints_network(tiny_run, tmp_path):
+    root, config = tiny_run
+    source = root / "full" / "last.safetensors"
+    run = dataclasses.replace(config, total_env_steps=18, group_size=2)
+    result = train_policy(run, tmp_path / "run", progress=False, init_from=source)
+    assert result["init"] == {"kind": "checkpoint", "path": str(source),
+                              "sha256": file_sha256(source), "update": 3,
+                              "source_init": {"kind": "none"}}
+    trained, meta = read_policy(tmp_path / "run" / "last.safetensors")
+    assert meta["init"] == result["init"] and meta["update"] == 1
+    start = read_policy(source)[0]
+    assert any(not torch.equal(start[k], trained[k]) for k in start if k.startswith("model."))
+    with pytest.raises(ConfigError, match="started with --init checkpoint"):
+        train_policy(run, tmp_path / "run", resume=True, progress=False, init="bc-fixation")
+    with pytest.raises(ConfigError, match="another architecture"):
+        train_policy(dataclasses.replace(run, hidden=8), tmp_path / "other", progress=False,
+                     init_from=source)
+    with pytest.raises(ConfigError, match="cannot be combined"):
+        train_policy(run, tmp_path / "other", progress=False, init="bc-fixation",
+                     init_from=source)
+
+
+def test_init_from_loads_the_source_weights_at_update_zero(tiny_run, tmp_path, monkeypatch):
+    root, config = tiny_run
+    source = root / "full" / "last.safetensors"
+
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt  # after the update-0 checkpoint, before PPO moves anything
+
+    monkeypatch.setattr(ppo, "ppo_update", stop)
+    with pytest.raises(KeyboardInterrupt):
+        train_policy(config, tmp_path / "run", progress=False, init_from=source)
+    start, _ = read_policy(source)
+    saved, meta = read_policy(tmp_path / "run" / "last.safetensors")
+    assert meta["update"] == 0
+    assert all(torch.equal(start[k], saved[k]) for k in start if k.startswith("model."))
+
+
 def test_trained_policy_is_an_agent(tiny_run):
     from evar.agents import make_agent, run_episodes
     from evar.agents.learned import OursAgent
@@ -441,6 +528,8 @@ def test_trained_policy_is_an_agent(tiny_run):
     ({"policy_width": 70}, "multiples of 16"),
     ({"lr": float("inf")}, "PPOConfig.lr must be float"),
     ({"critic_warmup_updates": -1}, "critic_warmup_updates"),
+    ({"group_size": 3}, "group_size \\(3\\) must divide num_envs"),
+    ({"group_size": 0}, "group_size"),
 ])
 def test_bad_config(change, message):
     with pytest.raises(ConfigError, match=message):

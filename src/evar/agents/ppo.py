@@ -123,6 +123,14 @@ class PPOConfig:
             as they are), so that a cloned policy's first advantages do not come from an
             untrained critic (0: none, the paper's).
         critic_warmup_lr: the critic head's learning rate during the warm-up.
+        group_size: environments per group (it divides ``num_envs``). A group's environments
+            walk the same episodes (one walk seed) and sample their own actions; with more
+            than one, each step's advantage is its reward-to-go minus the mean reward-to-go
+            of the group's other episodes at the same step (a leave-one-out baseline, as in
+            RLOO and GRPO; :func:`group_advantages`) instead of GAE, so that how hard an
+            episode is cancels out of the gradient. These advantages are not standardised
+            per minibatch (that would blow the small differences between near-identical
+            plays up to full-size steps). The critic still trains. 1: GAE, the paper's.
     """
 
     total_env_steps: int = 40_000
@@ -168,13 +176,15 @@ class PPOConfig:
     dagger_epochs: int = 3
     critic_warmup_updates: int = 0
     critic_warmup_lr: float = 1e-3
+    group_size: int = 1
 
     def __post_init__(self) -> None:
         check_field_types(self)
         require_fields(self, ("total_env_steps", "num_envs", "episodes_per_rollout", "epochs",
                               "minibatches", "height", "width", "val_limit", "eval_every",
                               "checkpoint_every", "log_every", "bc_episodes", "bc_epochs",
-                              "bc_batch_episodes", "dagger_episodes", "dagger_epochs"),
+                              "bc_batch_episodes", "dagger_episodes", "dagger_epochs",
+                              "group_size"),
                        at_least=1)
         require_fields(self, ("lr", "adam_eps", "clip", "max_grad_norm", "bc_lr",
                               "critic_warmup_lr"))
@@ -190,6 +200,9 @@ class PPOConfig:
         if self.minibatches > self.num_envs * self.episodes_per_rollout:
             raise ConfigError("minibatches must not exceed the episodes per rollout "
                               f"({self.num_envs * self.episodes_per_rollout})")
+        if self.num_envs % self.group_size:
+            raise ConfigError(f"group_size ({self.group_size}) must divide num_envs "
+                              f"({self.num_envs})")
         self.policy_config()  # validates the architecture
 
     def policy_config(self) -> PolicyConfig:
@@ -234,6 +247,32 @@ def compute_gae(rewards: np.ndarray, values: np.ndarray, terminated: np.ndarray,
         running = delta + gamma * lam * alive * running
         advantages[s] = running
     return advantages, advantages + values
+
+
+def group_advantages(rewards: np.ndarray, group_size: int, gamma: float) -> np.ndarray:
+    """Leave-one-out advantages of whole episodes played in groups.
+
+    Args:
+        rewards: [S, E], one whole episode per column; columns ``g * group_size`` to
+            ``(g + 1) * group_size - 1`` are the same episode played ``group_size`` times.
+        group_size: episodes per group (at least 2; it divides E).
+        gamma: discount of the reward-to-go.
+
+    Returns:
+        [S, E]: the reward-to-go of step s minus the mean reward-to-go at step s of the
+        group's other episodes.
+    """
+    if group_size < 2 or rewards.shape[1] % group_size:
+        raise ValueError(f"group_size {group_size} must be at least 2 and divide the "
+                         f"{rewards.shape[1]} episodes")
+    to_go = np.zeros_like(rewards, dtype=np.float64)
+    running = np.zeros(rewards.shape[1], np.float64)
+    for s in reversed(range(len(rewards))):
+        running = rewards[s] + gamma * running
+        to_go[s] = running
+    grouped = to_go.reshape(len(rewards), -1, group_size)
+    others = (grouped.sum(-1, keepdims=True) - grouped) / (group_size - 1)
+    return (grouped - others).reshape(to_go.shape)
 
 
 @dataclass
@@ -341,6 +380,8 @@ def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Ro
                                       rollout.terminated,
                                       np.zeros(rollout.values.shape[1], np.float32),
                                       config.gamma, config.gae_lambda)
+    if config.group_size > 1:  # each round's columns are its environments, in group order
+        advantages = group_advantages(rollout.rewards, config.group_size, config.gamma)
     adv = torch.from_numpy(advantages).float()
     ret = torch.from_numpy(returns).float()
     episodes = rollout.actions.shape[1]
@@ -362,7 +403,8 @@ def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Ro
             logp = dist_t.log_prob(rollout.actions[:, index])
             ratio = (logp - rollout.logprobs[:, index]).exp()
             a = adv[:, index]
-            a = (a - a.mean()) / (a.std() + 1e-8) if a.numel() > 1 else a
+            if config.group_size == 1 and a.numel() > 1:  # GAE's, standardised as CleanRL's
+                a = (a - a.mean()) / (a.std() + 1e-8)
             policy_loss = torch.max(-a * ratio,
                                     -a * ratio.clamp(1 - config.clip, 1 + config.clip)).mean()
             value_loss = 0.5 * ((values - ret[:, index]) ** 2).mean()
@@ -587,10 +629,10 @@ def validation(config: PPOConfig, *, greedy: bool = True) -> Validate:
 
 
 def walk_seeds(config: PPOConfig, rank: int) -> list[int]:
-    """The seeds of this rank's environments' episode walks (consecutive, as
-    ``make_vector_env`` seeds them)."""
+    """The seeds of this rank's environments' episode walks: consecutive, one per group of
+    ``group_size`` environments (one per environment by default)."""
     first = config.seed * 1000 + rank * config.num_envs
-    return [first + i for i in range(config.num_envs)]
+    return [first + i // config.group_size for i in range(config.num_envs)]
 
 
 def training_recognizer(config: PPOConfig) -> QueryBoxRecognizer:
@@ -638,28 +680,52 @@ def make_training_env(config: PPOConfig, rank: int) -> RecognitionReward:
 
 def _initialise(init: str, record: dict[str, Any] | None, out: Path, config: PPOConfig,
                 net: PolicyNetwork, optimizer: torch.optim.Optimizer, recognizer_sha256: str,
-                lead: bool, progress: bool) -> dict[str, Any]:
-    """The run's init record: a resumed run's own (``init`` must agree with it, or be
-    ``none``); for a new one with ``bc-fixation``, behaviour cloning on the lead rank,
-    checkpointed at update 0."""
+                lead: bool, progress: bool, init_from: Path | None) -> dict[str, Any]:
+    """The run's init record: a resumed run's own (``init`` and ``init_from`` must agree
+    with it, or be left out); for a new one with ``bc-fixation``, behaviour cloning on the
+    lead rank, or with ``init_from`` that policy checkpoint's network, checkpointed at
+    update 0."""
+    kind = "checkpoint" if init_from is not None else init
     if record is not None:
-        if init not in ("none", record["kind"]):
+        if kind not in ("none", record["kind"]):
             raise ConfigError(f"{out / LAST} was started with --init {record['kind']}; "
-                              "resume it without --init or with the same one")
+                              "resume it without --init or --init-from, or with the same one")
         return record
-    if init == "bc-fixation" and lead:
+    if not lead:
+        return {"kind": kind}
+    if init_from is not None:
+        record = _load_initial_policy(net, config, init_from)
+    elif init == "bc-fixation":
         from evar.agents.imitation import clone_fixation
 
         record = clone_fixation(net, config, progress=progress)
-        save_policy(out / LAST, net, config=config, update=0, env_steps=0, history=[],
-                    recognizer_sha256=recognizer_sha256, optimizer=optimizer, init=record)
-        return record
-    return {"kind": init}
+    else:
+        return {"kind": init}
+    save_policy(out / LAST, net, config=config, update=0, env_steps=0, history=[],
+                recognizer_sha256=recognizer_sha256, optimizer=optimizer, init=record)
+    return record
+
+
+def _load_initial_policy(net: PolicyNetwork, config: PPOConfig, path: Path
+                         ) -> dict[str, Any]:
+    """Load a policy checkpoint's network into ``net``; the init record names the file, its
+    sha256, its update and its own init record.
+
+    Raises:
+        ConfigError: for a network of another architecture than ``config``'s.
+    """
+    source, meta = load_policy(path)
+    if source.config != config.policy_config():
+        raise ConfigError(f"{path} holds a policy of another architecture than the config's "
+                          f"({source.config} against {config.policy_config()})")
+    net.load_state_dict(source.state_dict())
+    return {"kind": "checkpoint", "path": str(path), "sha256": file_sha256(path),
+            "update": meta["update"], "source_init": meta["init"]}
 
 
 def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | None = None,
-                 resume: bool = False, progress: bool = True, init: str = "none"
-                 ) -> dict[str, Any]:
+                 resume: bool = False, progress: bool = True, init: str = "none",
+                 init_from: str | Path | None = None) -> dict[str, Any]:
     """Train (or resume) a policy; the checkpoint is ``out/last.safetensors``, and with
     ``validate`` (run before the first update too) the best validation's is
     ``out/best.safetensors`` (:data:`BEST`).
@@ -667,13 +733,17 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     ``init="bc-fixation"`` starts a new run by behaviour cloning the fixation heuristic
     (:func:`evar.agents.imitation.clone_fixation`, on rank 0; the other ranks receive its
     parameters), checkpointed with its record before PPO's first update, so a resumed run
-    never repeats it.
+    never repeats it. ``init_from`` (a policy checkpoint, e.g. a shipped policy, of the
+    config's architecture) starts a new run from that network instead.
 
     Returns the updates, env steps, val history, returns (rank 0's rollouts: env steps and
     mean episode return per update) and init record of the run.
     """
     if init not in INITS:
         raise ConfigError(f"init must be one of {', '.join(INITS)}, got {init!r}")
+    if init_from is not None and init != "none":
+        raise ConfigError("init_from starts from a checkpoint; it cannot be combined with "
+                          f"init {init!r}")
     out = Path(out)
     rank, world = rank_and_world()
     if config.threads:
@@ -686,7 +756,7 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     update, env_steps, history, returns, record = _restore(out, config, net, optimizer,
                                                            recognizer_sha256, resume)
     record = _initialise(init, record, out, config, net, optimizer, recognizer_sha256,
-                         rank == 0, progress)
+                         rank == 0, progress, None if init_from is None else Path(init_from))
     if world > 1:  # every rank starts from rank 0's parameters
         for tensor in net.state_dict().values():
             dist.broadcast(tensor, 0)

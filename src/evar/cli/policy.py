@@ -50,6 +50,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
              "actions, then dagger_rounds DAgger rounds where the clone drives and fixation "
              "labels; about 13 min on one core at the shipped config), checkpoint that with "
              "its record, then continue with PPO. A resumed run never repeats it")
+    train.add_argument(
+        "--init-from", type=Path, metavar="CHECKPOINT",
+        help="start a new run from a policy checkpoint's network instead (e.g. "
+             "checkpoints/policy-uncertainty.safetensors, to continue training a shipped "
+             "policy under another config); its architecture must be the config's")
     train.set_defaults(func=run_train)
     curves = actions.add_parser(
         "curves", help="plot and tabulate the learning curves of policy runs",
@@ -80,7 +85,7 @@ def run_train(args: argparse.Namespace) -> int:
     config = load_ppo_config(args.config, reward=args.reward,
                              total_env_steps=args.total_env_steps)
     result = train_policy(config, args.out, validate=validation(config), resume=args.resume,
-                          init=args.init)
+                          init=args.init, init_from=args.init_from)
     if os.environ.get("RANK", "0") == "0":
         last = result["history"][-1] if result["history"] else {}
         print(f"{result['env_steps']} env steps in {result['updates']} updates; val top-1 "
