@@ -5,7 +5,7 @@ Reads one `evar eval` JSON per training arm (or per checkpoint of one run), each
 that policy as agent ``ours`` on the **val** split, and tabulates the evidential
 recognizer's ds-fused top-1 at T = 10 by difficulty, with the binomial standard error of All
 over the episodes; the arm with the higher val top-1 (All) is the one shipped. Writes the
-table and the choice as JSON.
+table and the choice as JSON (``rows``, and ``chosen``: the arm with the higher val top-1).
 
     python benchmarks/policy_arms.py --json docs/results/policy-arms.json \
         scratch=runs/policy/val-scratch-uncertainty.json bc=runs/policy/val-bc-uncertainty.json
@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     best = max(rows, key=lambda r: r["top1"]["all"])
     print("shipped arm (best val top-1):", best["arm"])
     if args.json:
-        atomic_write_json(args.json, {"rows": rows, "best": best["arm"]})
+        atomic_write_json(args.json, {"rows": rows, "chosen": best["arm"]})
     return 0
 
 

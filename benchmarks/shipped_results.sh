@@ -158,7 +158,7 @@ for stage in "${stages[@]}"; do
         $PYTHON benchmarks/policy_arms.py --json docs/results/policy-checkpoint-$reward.json \
           last=$run-val-last.json best=$run-val-best.json
         kept=$($PYTHON -c "import json; print(json.load(open(
-          'docs/results/policy-checkpoint-$reward.json'))['best'])")
+          'docs/results/policy-checkpoint-$reward.json'))['chosen'])")
         $EVAR policy export --checkpoint $run/$kept.safetensors \
           --out checkpoints/policy-$reward.safetensors
         $PYTHON benchmarks/policy_acting.py --episodes 100 --min-agreement 99 --same-actions \

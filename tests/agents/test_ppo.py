@@ -659,7 +659,7 @@ def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer(
         # the end of a run of the committed budget, or PPO's best validation in it: the
         # policy stage ships whichever scored higher on the whole val split
         choice = json.loads((REPO / f"docs/results/policy-checkpoint-{reward}.json")
-                            .read_text())["best"]
+                            .read_text())["chosen"]
         if choice == "last":
             assert meta["env_steps"] >= committed["total_env_steps"]
         else:

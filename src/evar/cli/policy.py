@@ -111,9 +111,11 @@ def run_curves(args: argparse.Namespace) -> int:
         last = history[-1] if history else {}
         cells = [f"{last[key]:{spec}}" if key in last else "-" for key, spec in
                  (("top1", ".1f"), ("top1_first_view", ".1f"), ("b_y_final", ".3f"))]
-        trained = [h for h in history if h["update"] > 0]
-        best = best_validation(trained) if trained else None
-        cells.append(f"{best['top1']:.1f} ({best['update']})" if best else "-")
+        try:
+            best = best_validation(history)
+            cells.append(f"{best['top1']:.1f} ({best['update']})")
+        except ValueError:  # no validation after update 0
+            cells.append("-")
         print(f"| {label} | {meta['env_steps']} | {meta['init']['kind']} | "
               + " | ".join(cells) + " |")
     print(f"wrote {args.out}")
