@@ -38,7 +38,8 @@
 #   group     group-relative PPO (configs/policy/group*.yaml, docs/POLICY.md) from the shipped
 #             uncertainty policy, at the paper's lr and at 1e-4, side by side, one core
 #             each; each run's last and best checkpoints and the shipped policy on the whole
-#             val split (docs/results/policy-group.json); nothing is shipped   ~60 min
+#             val split (docs/results/policy-group.json, and each best against the
+#             shipped one episode by episode: paired-group*-val.json); nothing is shipped ~40 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
 #             with both recognizers on the same rollouts (resumes fixation's chunks;
 #             parts of other checkpoints are discarded), then the open-set split with
@@ -185,6 +186,10 @@ for stage in "${stages[@]}"; do
         done
       done
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-group.json "${compared[@]}"
+      for arm in group group-lr1e-4; do  # episode by episode against the shipped policy
+        $PYTHON benchmarks/paired_difference.py runs/policy/shipped-val.json \
+          runs/policy/$arm-uncertainty-val-best.json --json docs/results/paired-$arm-val.json
+      done
       $EVAR policy curves runs/policy/group-uncertainty runs/policy/group-lr1e-4-uncertainty \
         --out docs/results/policy-group-curves.png ;;
     eval)

@@ -11,7 +11,8 @@
 #   --init-from checkpoints/policy-uncertainty.safetensors --out runs/policy/group-lr1e-4-uncertainty
 # Adam at lr 1e-4 (configs/policy/finetune.yaml's), the arm that asks whether the
 # cleaner advantages allow the larger step that GAE's did not.
-total_env_steps: 40000
+total_env_steps: 20000  # half the shipped budget: it starts from a PPO-trained policy, and the
+                        # shipped run's best validation came 3,600 env-steps after cloning
 num_envs: 4
 vector: async
 episodes_per_rollout: 4

@@ -10,7 +10,8 @@
 # evar policy train --config configs/policy/group.yaml --reward uncertainty \
 #   --init-from checkpoints/policy-uncertainty.safetensors --out runs/policy/group-uncertainty
 # The paper's learning rate.
-total_env_steps: 40000
+total_env_steps: 20000  # half the shipped budget: it starts from a PPO-trained policy, and the
+                        # shipped run's best validation came 3,600 env-steps after cloning
 num_envs: 4
 vector: async
 episodes_per_rollout: 4
