@@ -37,7 +37,7 @@
 #             docs/results/policy-checkpoint-*.json), curves to docs/results      ~75 min
 #   group     group-relative PPO (configs/policy/group*.yaml, docs/POLICY.md) from the shipped
 #             uncertainty policy, at the paper's lr and at 1e-4, side by side, one core
-#             each; each run's last and best checkpoints and the shipped policy on the whole
+#             each; each run's best validation's checkpoint and the shipped policy on the whole
 #             val split (docs/results/policy-group.json, and each best against the
 #             shipped one episode by episode: paired-group*-val.json); nothing is shipped ~40 min
 #   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
@@ -177,13 +177,11 @@ for stage in "${stages[@]}"; do
       wait
       $EVAR eval --episodes val --agents ours --workers 2 --json runs/policy/shipped-val.json
       compared=(shipped=runs/policy/shipped-val.json)
-      for arm in group group-lr1e-4; do
-        for kept in last best; do
-          $EVAR eval --episodes val --agents ours --workers 2 \
-            --policy-checkpoint ours=runs/policy/$arm-uncertainty/$kept.safetensors \
-            --json runs/policy/$arm-uncertainty-val-$kept.json
-          compared+=("$arm-$kept=runs/policy/$arm-uncertainty-val-$kept.json")
-        done
+      for arm in group group-lr1e-4; do  # each run's best validation (100 val episodes)
+        $EVAR eval --episodes val --agents ours --workers 2 \
+          --policy-checkpoint ours=runs/policy/$arm-uncertainty/best.safetensors \
+          --json runs/policy/$arm-uncertainty-val-best.json
+        compared+=("$arm=runs/policy/$arm-uncertainty-val-best.json")
       done
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-group.json "${compared[@]}"
       for arm in group group-lr1e-4; do  # episode by episode against the shipped policy
