@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
-# benchmark table, in order. Stages (default: all but train, compare, colour, arms, policy
-# and group):
+# benchmark table, in order. Stages (default: all but train, compare, colour, shift, arms,
+# policy and group):
 #   train     collect the frames (120 shards, ~18 min); the two shipped recognizers side by
 #             side, one core each, to their 2,400 iterations: softmax and the evidential one
 #             with the loss the comparison chose (edl-no-kl); resumable; their validation
@@ -15,6 +15,10 @@
 #             one core each, resumable; val metrics beside the shipped recognizers'. Decided
 #             before it ran: the colour pair replaces the shipped one only if neither head
 #             loses more than 1.0 point of val top-1 (the gain it is for is on test)  ~110 min
+#   shift     both pairs of recognizers (shipped and colour) on val-shift, the validation split
+#             in a style of its own (data/episodes/val-shift.json.gz), and after the colour
+#             decision on test; single-view and fixation on val-shift, and whether an evidence
+#             map chosen there holds on test (calibration-transfer-shift.json)     ~15 min
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~10 min
@@ -116,6 +120,23 @@ for stage in "${stages[@]}"; do
         $EVAR recognizer eval --checkpoint runs/recognizer-$name-colour/last.safetensors \
           --episodes data/episodes/val.json.gz --json docs/results/$name-colour-val.json
       done ;;
+    shift)
+      for name in softmax evidential; do
+        for kind in shipped colour; do
+          checkpoint=checkpoints/recognizer-$name.safetensors suffix=""
+          [ $kind = colour ] && checkpoint=runs/recognizer-$name-colour/last.safetensors \
+            suffix=-colour
+          for split in val-shift test; do
+            $EVAR recognizer eval --checkpoint $checkpoint --episodes $split \
+              --json docs/results/$name$suffix-$split.json
+          done
+        done
+      done
+      $EVAR eval --episodes val-shift --agents single-view,fixation \
+        --recognizer evidential,softmax --workers 2 --json docs/results/val-shift-heuristics.json
+      $PYTHON benchmarks/calibration_transfer.py docs/results/val-shift-heuristics.json \
+        docs/results/test-full.json --agent fixation \
+        --json docs/results/calibration-transfer-shift.json ;;
     export)
       for name in evidential softmax; do
         $EVAR recognizer export --checkpoint runs/recognizer-$name/last.safetensors \
@@ -226,7 +247,7 @@ for stage in "${stages[@]}"; do
         --out docs/results/test-open-report \
         --filmstrips 1 ;;
     *)
-      echo "unknown stage $stage (train, compare, colour, export, bench, calibrate, arms, policy, group, eval, report)" >&2
+      echo "unknown stage $stage (train, compare, colour, shift, export, bench, calibrate, arms, policy, group, eval, report)" >&2
       exit 2 ;;
   esac
 done
