@@ -55,12 +55,12 @@ def recorded_file(path: str | os.PathLike[str]) -> Path:
 
 
 def split_file(split: str) -> Path:
-    """The shipped episodes file of ``split`` (``val``, ``test``, ``train``: the pool)."""
+    """The shipped episodes file of ``split`` (e.g. ``val``, ``test``; ``train``: the pool)."""
     return shipped_file(f"data/episodes/{split}.json.gz")
 
 
 def episodes_path(name_or_path: str | os.PathLike[str]) -> Path:
-    """A split name (``val``, ``test``, ``train``) as its shipped file, else the path (a
+    """A split name (one of :data:`evar.task.SPLITS`) as its shipped file, else the path (a
     repository path such as ``data/episodes/val.json.gz`` that does not exist here is the
     shipped file: :func:`recorded_file`)."""
     if isinstance(name_or_path, str) and name_or_path in SPLITS:

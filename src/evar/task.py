@@ -61,9 +61,11 @@ at T."""
 
 # -- splits -----------------------------------------------------------------------------------
 
-SPLITS: tuple[str, ...] = ("train", "val", "test", "test-open")
+SPLITS: tuple[str, ...] = ("train", "val", "test", "test-open", "val-shift")
 """Split names: disjoint apartments. ``test-open`` has the test split's style and also
-holds objects of :data:`OPEN_SET_CATEGORIES`. Each has an episodes file under
+holds objects of :data:`OPEN_SET_CATEGORIES`. ``val-shift`` is a validation split in a style
+of its own, held out from both train's and test's, for choosing what must hold under a style
+shift (augmentation, calibration) without looking at test. Each has an episodes file under
 ``data/episodes/`` (train: the pre-sampled pool that training resets draw from)."""
 
 TEST_SPLITS: tuple[str, ...] = ("test", "test-open")

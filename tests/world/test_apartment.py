@@ -24,6 +24,23 @@ def test_splits_are_disjoint_and_test_has_its_own_style():
     assert not np.array_equal(train.model.tex_data[:1000], test.model.tex_data[:1000])
 
 
+def test_val_shift_style_shares_no_colour_with_train_or_test():
+    from dataclasses import fields
+
+    from evar.world.scene.materials import SHIFT_STYLE, STYLES, TEST_STYLE, TRAIN_STYLE
+
+    assert STYLES["val-shift"] is SHIFT_STYLE and STYLES["val"] is TRAIN_STYLE
+    for field in fields(SHIFT_STYLE):
+        ours = getattr(SHIFT_STYLE, field.name)
+        if isinstance(ours, tuple):  # palettes: no colour (or tile pair) of another style
+            for other in (TRAIN_STYLE, TEST_STYLE):
+                assert not set(ours) & set(getattr(other, field.name)), field.name
+    shifted = build_apartment(3, "val-shift")
+    assert shifted.split == "val-shift"
+    assert not np.array_equal(build_apartment(3, "val").model.tex_data[:1000],
+                              shifted.model.tex_data[:1000])
+
+
 def test_objects_are_inside_their_rooms_and_indexed(apartment):
     assert np.all(apartment.geom_object[apartment.geom_object >= 0] < len(apartment.objects))
     for placed in apartment.objects:

@@ -192,7 +192,8 @@ def test_shipped_splits_are_reproducible_from_their_seeds():
     from evar.world.episodes.sampling import sample_apartment_episodes
 
     root = Path(__file__).resolve().parents[2] / "data" / "episodes"
-    for split, per_apartment, natural in (("test", 30, 2700), ("val", 20, 1000)):
+    for split, per_apartment, natural in (("test", 30, 2700), ("val", 20, 1000),
+                                          ("val-shift", 20, 1000)):
         shipped = load_episodes(root / f"{split}.json.gz")
         assert sum("-t" not in e.episode_id for e in shipped) == natural
         again = sample_apartment_episodes(split, 1, per_apartment, seed=0)

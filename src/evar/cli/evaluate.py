@@ -34,8 +34,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "written atomically at the end."),
     )
     parser.add_argument("--episodes", default="test",
-                        help="a shipped split (val, test, test-open) or an episodes file "
-                             "(default test)")
+                        help="a shipped split (val, val-shift, test, test-open) or an "
+                             "episodes file (default test)")
     parser.add_argument("--agents", default=",".join(agent_names(default_only=True)),
                         help=f"comma-separated agents of {', '.join(agent_names())} (default "
                              f"{','.join(agent_names(default_only=True))})")

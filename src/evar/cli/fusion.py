@@ -25,7 +25,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "recognizer checkpoint's sha256 (atomically), which `evar eval` reads."),
     )
     calibrate.add_argument("--episodes", default="val",
-                           help="a shipped split (val) or an episodes file (default val)")
+                           help="a shipped split (val, val-shift) or an episodes file "
+                                "(default val)")
     calibrate.add_argument("--agent", default="fixation",
                            help="the moving agent whose rollouts are fused (default "
                                 "fixation)")

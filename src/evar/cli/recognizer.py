@@ -68,7 +68,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     evaluate.add_argument("--checkpoint", type=Path,
                           help="checkpoint (default: the shipped evidential recognizer)")
     evaluate.add_argument("--episodes", required=True,
-                          help="a shipped split (val, test) or an episodes file")
+                          help="a shipped split (val, val-shift, test) or an episodes file")
     evaluate.add_argument("--limit", type=positive_int, help="first N episodes only")
     evaluate.add_argument("--json", required=True, type=Path, help="output JSON")
     evaluate.set_defaults(func=run_eval)

@@ -35,10 +35,12 @@ from evar.world.sim.kinematics import AgentConfig, AgentPose
 from evar.world.sim.render import Renderer
 
 SPLIT_DEFAULTS: dict[str, tuple[int, int]] = {"test": (90, 30), "val": (50, 20),
-                                               "train": (500, 10), "test-open": (60, 20)}
+                                               "train": (500, 10), "test-open": (60, 20),
+                                               "val-shift": (50, 20)}
 """Default (apartments, episodes per apartment) of each split."""
 
-CATEGORY_FLOORS: dict[str, int] = {"test": 40, "val": 0, "train": 0, "test-open": 0}
+CATEGORY_FLOORS: dict[str, int] = {"test": 40, "val": 0, "train": 0, "test-open": 0,
+                                   "val-shift": 0}
 """Default minimum of episodes per category of each split (see the module docstring)."""
 
 TOP_UP_PER_APARTMENT = 3

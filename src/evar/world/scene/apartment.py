@@ -339,7 +339,7 @@ def world_aabb(model: mujoco.MjModel, data: mujoco.MjData,
 
 def build_apartment(seed: int, split: str = "train",
                     config: ApartmentConfig | None = None) -> Apartment:
-    """Build apartment ``seed`` of ``split`` (``train``, ``val`` or ``test``).
+    """Build apartment ``seed`` of ``split`` (one of :data:`evar.task.SPLITS`).
 
     Raises:
         ConfigError: for an unknown split, a negative seed or an impossible config.

@@ -4,7 +4,8 @@ Materials are pooled across categories so that colour does not name an object: o
 (tables, chests, stools, doors, cabinets, frames), one paint pool (white and grey cabinets,
 appliances, doors, window frames, chairs) and one fabric pool (curtains, towels, clothes, sofas,
 cushions, beds). The test split uses a held-out style (other palettes, tile patterns and wood
-tones), a style shift like the paper's HM3D-train / MP3D-test.
+tones), a style shift like the paper's HM3D-train / MP3D-test; the val-shift split a third
+style, held out from both, to choose on under a shift without looking at test.
 """
 
 from __future__ import annotations
@@ -64,8 +65,23 @@ TEST_STYLE = Style(
     tile_checker=False,
 )
 
+SHIFT_STYLE = Style(
+    name="val-shift",
+    woods=((0.48, 0.3, 0.22), (0.75, 0.58, 0.4), (0.22, 0.15, 0.1)),
+    paints=((0.9, 0.92, 0.95), (0.6, 0.58, 0.55), (0.38, 0.42, 0.48), (0.8, 0.75, 0.62)),
+    fabrics=((0.7, 0.35, 0.3), (0.3, 0.5, 0.35), (0.45, 0.4, 0.65), (0.85, 0.8, 0.7),
+             (0.4, 0.42, 0.45), (0.95, 0.75, 0.45), (0.3, 0.2, 0.25)),
+    walls=((0.92, 0.86, 0.78), (0.7, 0.75, 0.68), (0.78, 0.72, 0.8), (0.86, 0.84, 0.8)),
+    floor_tiles=(((0.88, 0.86, 0.8), (0.3, 0.28, 0.3)), ((0.8, 0.85, 0.82), (0.45, 0.55, 0.5))),
+    stones=((0.8, 0.78, 0.72), (0.33, 0.33, 0.36)),
+    leaves=((0.28, 0.52, 0.22), (0.2, 0.45, 0.25)),
+    tile_checker=True,
+)
+"""val-shift's style: its own woods, paints, fabrics, walls, tiles, stones and leaves (none
+of train's or test's), tiles laid as train's: a shift in colour, not in layout."""
+
 STYLES: dict[str, Style] = {"train": TRAIN_STYLE, "val": TRAIN_STYLE, "test": TEST_STYLE,
-                            "test-open": TEST_STYLE}
+                            "test-open": TEST_STYLE, "val-shift": SHIFT_STYLE}
 
 
 def _scaled(color: Color, factor: float) -> Color:
@@ -73,7 +89,8 @@ def _scaled(color: Color, factor: float) -> Color:
 
 
 def style_for_split(split: str) -> Style:
-    """The style of a split: ``train`` and ``val`` share one, ``test`` is held out."""
+    """The style of a split: ``train`` and ``val`` share one; ``test`` (and ``test-open``)
+    and ``val-shift`` have their own."""
     try:
         return STYLES[split]
     except KeyError:
