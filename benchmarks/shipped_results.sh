@@ -119,6 +119,8 @@ for stage in "${stages[@]}"; do
       for name in softmax evidential; do
         $EVAR recognizer eval --checkpoint runs/recognizer-$name-colour/last.safetensors \
           --episodes data/episodes/val.json.gz --json docs/results/$name-colour-val.json
+        cp runs/recognizer-$name-colour/history.json \
+          docs/results/history-recognizer-$name-colour.json
       done ;;
     shift)
       for name in softmax evidential; do
