@@ -3,7 +3,7 @@
 # environments play the same training episodes, each sampling its own actions, and a step's
 # advantage is its reward-to-go minus the mean of the other three plays' at that step,
 # instead of GAE. In the shipped run the episode's difficulty dominated the return and a
-# critic had to guess it (value loss 5.2 over the first 100 updates, 1.5 at the end, and PPO
+# critic had to guess it (value loss 5.2 over the first 50 updates, 1.6 over the last 50; PPO
 # moved the clone down: val top-1 on 100 episodes 74 -> 71-73); plays of one episode cancel it.
 # 4 rounds per update (4 distinct episodes, 16 plays, 144 env-steps), 4 minibatches.
 # Started from the shipped policy, not cloned again:

@@ -265,11 +265,9 @@ def group_advantages(rewards: np.ndarray, group_size: int, gamma: float) -> np.n
     if group_size < 2 or rewards.shape[1] % group_size:
         raise ValueError(f"group_size {group_size} must be at least 2 and divide the "
                          f"{rewards.shape[1]} episodes")
-    to_go = np.zeros_like(rewards, dtype=np.float64)
-    running = np.zeros(rewards.shape[1], np.float64)
-    for s in reversed(range(len(rewards))):
-        running = rewards[s] + gamma * running
-        to_go[s] = running
+    episodes = rewards.shape[1]  # GAE with no critic and lambda 1 is the reward-to-go
+    to_go, _ = compute_gae(rewards, np.zeros(rewards.shape), np.zeros(rewards.shape, bool),
+                           np.zeros(episodes), gamma, 1.0)
     grouped = to_go.reshape(len(rewards), -1, group_size)
     others = (grouped.sum(-1, keepdims=True) - grouped) / (group_size - 1)
     return (grouped - others).reshape(to_go.shape)
