@@ -31,7 +31,7 @@ def test_valid_defaults_pass():
     ("batch_size: 2.5", "TrainConfig.batch_size must be int, got 2.5"),
     ("seed: abc", "TrainConfig.seed must be int, got 'abc'"),
     ("threads: -1", "threads and seed must be >= 0"),
-    ('bf16: "false"', "TrainConfig.bf16 must be bool, got 'false'"),
+    ('bf16: "false"', "TrainConfig.bf16 must be bool | None, got 'false'"),
     ("iterations: 1e3", "TrainConfig.iterations must be int, got '1e3'"),
 ])
 def test_yaml_values_are_checked_not_coerced(tmp_path, line, message, capsys):

@@ -19,5 +19,5 @@ kl_annealing_steps: 20000 # as default.yaml
 eval_every: 400
 checkpoint_every: 250
 channels_last: true
-bf16: true
+bf16: null              # bf16 autocast where the CPU has native bf16 (AMX, AVX512-BF16), else fp32
 seed: 0

@@ -20,6 +20,6 @@ kl_annealing_steps: 20000 # λ_kl <= 0.06 in the budget: from scratch, a larger 
 eval_every: 300         # the loss comparison reads val top-1 at 300
 checkpoint_every: 250
 channels_last: true
-bf16: true
+bf16: null              # bf16 autocast where the CPU has native bf16 (AMX, AVX512-BF16), else fp32
 seed: 0
 kl_weight: 0.0            # no KL term

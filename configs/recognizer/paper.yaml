@@ -16,5 +16,5 @@ kl_annealing_steps: 5000
 eval_every: 2000
 checkpoint_every: 500
 channels_last: true
-bf16: true
+bf16: null              # bf16 autocast where the CPU has native bf16 (AMX, AVX512-BF16), else fp32
 seed: 0

@@ -23,7 +23,7 @@ kl_annealing_steps: 20000 # λ_kl <= 0.06 in the budget: from scratch, a larger 
 eval_every: 300         # the loss comparison reads val top-1 at 300
 checkpoint_every: 250
 channels_last: true
-bf16: true
+bf16: null              # bf16 autocast where the CPU has native bf16 (AMX, AVX512-BF16), else fp32
 seed: 0
 edl_fit: redl
 prior_weight: 0.1         # lambda: R-EDL's choice for classification

@@ -21,7 +21,7 @@ kl_annealing_steps: 4000  # unused by the softmax head (cross-entropy)
 eval_every: 300         # the loss comparison reads val top-1 at 300
 checkpoint_every: 250
 channels_last: true
-bf16: true
+bf16: null              # bf16 autocast where the CPU has native bf16 (AMX, AVX512-BF16), else fp32
 seed: 0
 hue_jitter: 0.08          # colour augmentation (TrainConfig)
 saturation_jitter: 0.3

@@ -317,3 +317,13 @@ def test_colour_jitter_is_drawn_only_when_on():
     assert not torch.allclose(shifted[0], plain[0])
     with pytest.raises(ConfigError, match="hue_jitter must be in"):
         TrainConfig(hue_jitter=0.7)
+
+
+@pytest.mark.parametrize("mode,expected", [("on", True), ("off", False)])
+def test_unset_bf16_follows_the_cpu_and_the_checkpoint_records_it(
+        frames_dir, val_file, tmp_path, monkeypatch, mode, expected):
+    monkeypatch.setenv("EVAR_BF16", mode)  # what default_bf16() answers on this CPU
+    out = tmp_path / mode
+    train(_config(frames_dir, val_file, bf16=None, iterations=1), out, progress=False)
+    _, meta = read_checkpoint(out / "last.safetensors")
+    assert meta["train_config"]["config"]["bf16"] is expected

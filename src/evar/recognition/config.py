@@ -53,7 +53,11 @@ class TrainConfig:
             palettes (each image's hue rotated by up to this fraction of the colour circle,
             at most 0.5; its saturation scaled by 1 +- up to this); 0: off, the paper's.
         eval_every, checkpoint_every, log_every: in iterations.
-        channels_last, bf16: CPU speed-ups (bf16 autocast on the forward pass).
+        channels_last: the channels-last memory format (faster on every CPU measured).
+        bf16: bf16 autocast on the forward pass; None (the default): where the CPU computes
+            bf16 natively (AMX, AVX512-BF16; :func:`~evar.recognition.precision.default_bf16`,
+            so ``$EVAR_BF16`` overrides it), fp32 elsewhere, where emulated bf16 trained 11x
+            slower (an AVX2 AMD EPYC core: 130 s against 12 s per batch of 30 at 256x320).
         threads: torch threads (0: torch's default).
         seed: data order, augmentation and initialisation.
     """
@@ -92,7 +96,7 @@ class TrainConfig:
     checkpoint_every: int = 250
     log_every: int = 20
     channels_last: bool = True
-    bf16: bool = True
+    bf16: bool | None = None
     threads: int = 0
     seed: int = 0
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,7 @@ from evar.recognition.checkpoint import read_checkpoint, restore_optimizer, save
 from evar.recognition.config import TrainConfig
 from evar.recognition.evaluate import evaluate_views
 from evar.recognition.model import QueryBoxRecognizer, build_recognizer
+from evar.recognition.precision import default_bf16
 from evar.recognition.shards import FrameSet, open_frames
 
 LAST = "last.safetensors"
@@ -249,6 +250,8 @@ def train(config: TrainConfig, out: str | Path, *, val_views: ValViews | None = 
     ``val_views`` gives the views validated on every ``eval_every`` iterations (into
     ``history.json`` and TensorBoard); without it nothing is validated."""
     out = Path(out)
+    if config.bf16 is None:  # resolved here, so the checkpoint records what ran
+        config = replace(config, bf16=default_bf16())
     rank, world = rank_and_world()
     if config.batch_size % world:
         raise ConfigError(f"batch_size {config.batch_size} must divide by {world} processes")
