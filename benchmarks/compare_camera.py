@@ -1,13 +1,15 @@
-"""Compare camera fields of view on the same sampled apartments (docs/WORLD.md, "Camera").
+"""Compare cameras (field of view x start tilts) on the same apartments (docs/WORLD.md, "Camera").
 
-For each horizontal FOV, val and test episodes are sampled in the same apartments with the
-same seeds (the sampler's acceptance depends on the view, so the episodes themselves differ),
-then measured: the test episodes' difficulty mix, the fixation agent's motion on them
-(blocked and colliding forward moves, identical frames), the shortcut audit (k-NN on the
-query box, and on box + visible colour, fitted on val, scored on test) and where the floor
-first appears in a level view.
+For each horizontal FOV and each set of start tilts (the camera tilts an episode may start
+at), val and test episodes are sampled in the same apartments with the same seeds (the
+sampler's acceptance depends on the view, so the episodes themselves differ), then measured:
+the test episodes' difficulty mix, the fixation agent's motion on them (blocked and colliding
+forward moves, identical frames), the shortcut audit (k-NN on the query box, and on box +
+visible colour, fitted on val, scored on test) and where the floor first appears in a level
+view.
 
-    python benchmarks/compare_fov.py --json benchmarks/results/fov.json
+    python benchmarks/compare_camera.py --fov 36 41.8 --start-tilts=0 --start-tilts=-10,0 \
+        --start-tilts=-10,0,10 --json benchmarks/results/camera.json
 """
 
 from __future__ import annotations
@@ -28,14 +30,28 @@ from evar.world.episodes.stats import episode_stats
 from evar.world.sim.kinematics import AgentConfig
 from evar.world.sim.render import vertical_fov
 
-FOVS = (41.8, 60.0, 90.0)
-"""Horizontal FOVs compared: the first design's (34 deg vertical), 60 and Habitat's 90."""
+FOVS = (36.0, 41.8)
+"""Horizontal FOVs compared by default: world v4's and v3's (34 deg vertical); world v2 also
+measured 60 and Habitat's 90 (benchmarks/results/fov.json)."""
+
+START_TILTS = ((0.0,), (-10.0, 0.0), (-10.0, 0.0, 10.0))
+"""Start-tilt sets compared by default: level, level or one look down, or one look either way."""
 
 
-def measure(hfov: float, *, val_apartments: int, test_apartments: int, per_apartment: int,
-            height: int, width: int, workers: int) -> dict[str, Any]:
-    """Every measure of one field of view."""
-    body = AgentConfig(hfov_deg=hfov)
+def parse_tilts(text: str) -> tuple[float, ...]:
+    """``"-10,0"`` -> ``(-10.0, 0.0)``."""
+    try:
+        return tuple(float(t) for t in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"start tilts must be comma-separated degrees, got "
+                                         f"{text!r}") from None
+
+
+def measure(hfov: float, tilts: tuple[float, ...], *, val_apartments: int,
+            test_apartments: int, per_apartment: int, height: int, width: int,
+            workers: int) -> dict[str, Any]:
+    """Every measure of one camera."""
+    body = AgentConfig(hfov_deg=hfov, start_tilts_deg=tilts)
     val = make_episodes("val", count=val_apartments * per_apartment,
                         apartments=val_apartments, workers=workers, agent=body)
     test = make_episodes("test", count=test_apartments * per_apartment,
@@ -43,7 +59,7 @@ def measure(hfov: float, *, val_apartments: int, test_apartments: int, per_apart
                          category_floor=0)  # the natural mix
     audit = shortcut_audit(val, test, height=height, width=width, body=body, progress=True)
     vfov = vertical_fov(hfov, height, width)
-    return {"hfov_deg": hfov, "vfov_deg": vfov,
+    return {"hfov_deg": hfov, "vfov_deg": vfov, "start_tilts_deg": list(tilts),
             "floor_visible_from_m": body.camera_height / math.tan(math.radians(vfov) / 2),
             "val_episodes": len(val), "test_episodes": len(test),
             "difficulty_percent": {level: 100 * share for level, share
@@ -55,14 +71,17 @@ def measure(hfov: float, *, val_apartments: int, test_apartments: int, per_apart
 
 def table(rows: list[dict[str, Any]]) -> str:
     """The comparison as a Markdown table."""
-    lines = ["| horizontal / vertical FOV | floor seen from | easy / moderate / hard | "
-             "blocked forward | touching | identical frames | box k-NN | box+colour k-NN |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| horizontal / vertical FOV | start tilts | floor seen from | "
+             "easy / moderate / hard | blocked forward | touching | identical frames | "
+             "box k-NN | box+colour k-NN |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         mix = " / ".join(f"{r['difficulty_percent'][k]:.0f}"
                          for k in ("easy", "moderate", "hard"))
         lines.append(
-            f"| {r['hfov_deg']:.1f} / {r['vfov_deg']:.1f} deg | {r['floor_visible_from_m']:.2f} m "
+            f"| {r['hfov_deg']:.1f} / {r['vfov_deg']:.1f} deg "
+            f"| {', '.join(f'{t:g}' for t in r['start_tilts_deg'])} deg "
+            f"| {r['floor_visible_from_m']:.2f} m "
             f"| {mix} % | {100 * r['blocked_forward_rate']:.1f} % "
             f"| {100 * r['collided_forward_rate']:.1f} % | {100 * r['identical_frame_rate']:.1f} % "
             f"| {r['box_top1']:.1f} % | {r['box_colour_top1']:.1f} % |")
@@ -73,6 +92,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--fov", type=float, nargs="+", default=list(FOVS),
                         help="horizontal FOVs to compare (deg)")
+    parser.add_argument("--start-tilts", type=parse_tilts, action="append",
+                        help="a set of start tilts (deg, comma-separated; repeat for several "
+                             "sets; a set starting with '-' needs --start-tilts=-10,0); "
+                             "default: 0 | -10,0 | -10,0,10")
     parser.add_argument("--val-apartments", type=int, default=20)
     parser.add_argument("--test-apartments", type=int, default=20)
     parser.add_argument("--per-apartment", type=int, default=20,
@@ -82,10 +105,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", help="write the measures here")
     args = parser.parse_args(argv)
-    rows = [measure(fov, val_apartments=args.val_apartments,
+    rows = [measure(fov, tilts, val_apartments=args.val_apartments,
                     test_apartments=args.test_apartments, per_apartment=args.per_apartment,
                     height=args.height, width=args.width, workers=args.workers)
-            for fov in args.fov]
+            for fov in args.fov for tilts in args.start_tilts or START_TILTS]
     print(table(rows))
     if args.json:
         atomic_write_json(args.json, {"cpu": cpu_model(), "generator": GENERATOR_VERSION,

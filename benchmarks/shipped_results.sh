@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
-# benchmark table, in order. Stages (default: all but train, compare, colour, shift, arms,
-# policy and group):
+# benchmark table, in order. Stages (default: all but world, train, compare, colour, shift,
+# arms, policy and group):
+#   world     the five splits (data/episodes/*.json.gz, seed 0, 2 workers), their statistics,
+#             the shortcut audit (docs/results/world-audit.json), the render benchmark at both
+#             resolutions, the camera comparison (benchmarks/results/camera.json) and the
+#             preview images (docs/images); run it alone, on a quiet machine       ~40 min
 #   train     collect the frames (120 shards, ~18 min); the two shipped recognizers side by
 #             side, one core each, to their 2,400 iterations: softmax and the evidential one
 #             with the loss the comparison chose (edl-no-kl); resumable; their validation
@@ -79,6 +83,17 @@ stages=("$@")
 for stage in "${stages[@]}"; do
   echo "== $stage =="
   case $stage in
+    world)
+      for split in train test val val-shift test-open; do
+        $EVAR episodes make --split $split --seed 0 --workers 2 --out data/episodes/$split.json.gz
+      done
+      $EVAR episodes stats data/episodes/test.json.gz --json docs/results/test-split-stats.json
+      $EVAR world audit --json docs/results/world-audit.json
+      $EVAR bench world --json benchmarks/results/world_256x320.json
+      $EVAR bench world --height 128 --width 160 --json benchmarks/results/world_128x160.json
+      $PYTHON benchmarks/compare_camera.py --fov 36 41.8 --start-tilts=0 --start-tilts=-10,0 \
+        --start-tilts=-10,0,10 --json benchmarks/results/camera.json
+      $EVAR world preview --out docs/images ;;
     train)
       $EVAR recognizer collect --out runs/frames-256x320
       for name in softmax evidential; do  # one core each, side by side

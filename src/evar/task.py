@@ -91,10 +91,11 @@ def target_class_index(category: str) -> int:
     return category_index(category)
 
 
-GENERATOR_VERSION = "evar-apartments-3"
+GENERATOR_VERSION = "evar-apartments-4"
 """The world's version, recorded in episode files and checkpoints; bumped whenever the same
 seed would build a different apartment or sample different episodes (3: the agent's body
-radius, 0.18 -> 0.1 m)."""
+radius, 0.18 -> 0.1 m; 4: episodes start level or one look down, a 36 deg camera, cushions on
+seats and beds instead of the floor, three val-shift styles)."""
 
 # -- difficulty (the paper's supplementary) ---------------------------------------------------
 

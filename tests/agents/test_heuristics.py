@@ -91,6 +91,8 @@ def test_centring_tolerance_is_over_half_a_turn_of_the_view():
     # tan(10 deg) / (2 tan(20.9 deg)) of the width is one turn's shift; 0.56 of it
     assert centring_tolerance(AgentConfig(hfov_deg=41.8), 4, 5) == pytest.approx(
         (0.1293, 0.1616), abs=1e-4)
+    # the shipped 36 deg camera: tan(10) / (2 tan(18)) = 0.2713 of the width, 0.56 of it
+    assert centring_tolerance(AgentConfig(), 4, 5) == pytest.approx((0.1520, 0.1899), abs=1e-4)
     wide = centring_tolerance(AgentConfig(hfov_deg=90.0), 4, 5)
     assert wide == pytest.approx((0.56 * 0.17633 / 2, 0.56 * 0.17633 / 1.6), abs=1e-4)
 

@@ -24,21 +24,33 @@ def test_splits_are_disjoint_and_test_has_its_own_style():
     assert not np.array_equal(train.model.tex_data[:1000], test.model.tex_data[:1000])
 
 
-def test_val_shift_style_shares_no_colour_with_train_or_test():
+def test_val_shift_styles_share_no_colour_with_train_test_or_each_other():
     from dataclasses import fields
 
-    from evar.world.scene.materials import SHIFT_STYLE, STYLES, TEST_STYLE, TRAIN_STYLE
+    from evar.world.scene.materials import SHIFT_STYLES, TEST_STYLE, TRAIN_STYLE, style_of
 
-    assert STYLES["val-shift"] is SHIFT_STYLE and STYLES["val"] is TRAIN_STYLE
-    for field in fields(SHIFT_STYLE):
-        ours = getattr(SHIFT_STYLE, field.name)
-        if isinstance(ours, tuple):  # palettes: no colour (or tile pair) of another style
-            for other in (TRAIN_STYLE, TEST_STYLE):
-                assert not set(ours) & set(getattr(other, field.name)), field.name
+    assert style_of("val", 7) is TRAIN_STYLE and style_of("test-open", 7) is TEST_STYLE
+    assert [style_of("val-shift", seed) for seed in range(4)] == [*SHIFT_STYLES, SHIFT_STYLES[0]]
+    assert [s.tile_checker for s in SHIFT_STYLES] == [True, True, False]
+    for k, style in enumerate(SHIFT_STYLES):
+        for field in fields(style):
+            ours = getattr(style, field.name)
+            if isinstance(ours, tuple):  # palettes: no colour (or tile pair) of another style
+                for other in (TRAIN_STYLE, TEST_STYLE, *SHIFT_STYLES[k + 1:]):
+                    assert not set(ours) & set(getattr(other, field.name)), (style.name,
+                                                                             field.name)
     shifted = build_apartment(3, "val-shift")
     assert shifted.split == "val-shift"
     assert not np.array_equal(build_apartment(3, "val").model.tex_data[:1000],
                               shifted.model.tex_data[:1000])
+
+
+def test_unknown_split_has_no_style():
+    from evar.errors import UnknownNameError
+    from evar.world.scene.materials import style_of
+
+    with pytest.raises(UnknownNameError, match="val-shift"):
+        style_of("vall", 0)
 
 
 def test_objects_are_inside_their_rooms_and_indexed(apartment):
@@ -72,6 +84,25 @@ def test_windows_on_outer_walls_and_doors_in_doorways():
             near = min(np.hypot(x - d.position[0], y - d.position[1]) for d in plan.doorways)
             outer = min(abs(x), abs(x - plan.width), abs(y), abs(y - plan.depth))
             assert near <= 1.0 or outer <= 0.2
+
+
+def test_cushions_sit_on_seats_and_beds_never_on_the_floor():
+    from evar.world.scene.priors import SURFACE_HOSTS
+
+    hosts = {}
+    for seed in range(6):
+        apartment = build_apartment(seed, "train")
+        for placed in apartment.objects:
+            if placed.category != "cushion":
+                continue
+            assert placed.shape.mount == "surface" and placed.pose.z > 0.3, (seed, placed)
+            under = [o for o in apartment.objects if o.category in SURFACE_HOSTS["cushion"]
+                     and abs(o.pose.x - placed.pose.x) < max(o.shape.half) + 0.05
+                     and abs(o.pose.y - placed.pose.y) < max(o.shape.half) + 0.05]
+            assert under, (seed, placed)
+            hosts.setdefault(under[0].category, 0)
+            hosts[under[0].category] += 1
+    assert sum(hosts.values()) >= 10 and {"sofa", "bed"} <= set(hosts)
 
 
 @pytest.mark.parametrize("split,seed", [("dev", 0), ("train", -1)])

@@ -60,6 +60,13 @@ def test_episode_has_ten_observations(env, episodes):
         env.step(0)
 
 
+def test_reset_starts_at_the_episode_tilt(env, episodes):
+    for episode in episodes:
+        _, info = env.reset(options={"episode_id": episode.episode_id})
+        assert info["pose"][3] == pytest.approx(np.radians(episode.start_tilt_deg))
+    assert {e.start_tilt_deg for e in episodes} == {-10.0, 0.0}  # both drawn in 6 episodes
+
+
 def test_box_is_held_when_target_leaves_view(env, episodes):
     obs, _ = env.reset(options={"episode_id": episodes[1].episode_id})
     assert obs["target_visible"] == 1

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from evar.cli.main import main
-from evar.errors import DataFileError
+from evar.errors import ConfigError, DataFileError
 from evar.task import difficulty_level, difficulty_score
 from evar.world.episodes.records import (
     episode_from_record,
@@ -17,6 +17,7 @@ from evar.world.episodes.records import (
     yaw_to_quaternion,
 )
 from evar.world.episodes.sampling import make_episodes, target_distance
+from evar.world.sim.kinematics import AgentConfig
 from evar.world.sim.render import Renderer
 
 SHOWER = {  # the paper's released sample record (docs/WORLD.md), misspelling kept
@@ -82,7 +83,8 @@ def test_recorded_pixels_agree_with_a_rerender(sampled):
     e = sampled[0]
     apartment = build_apartment(e.apartment_seed, e.split)
     renderer = Renderer(apartment, 640, 800)
-    pose = AgentPose(e.start_position[0], e.start_position[1], e.start_yaw, 0.0)
+    pose = AgentPose(e.start_position[0], e.start_position[1], e.start_yaw,
+                     math.radians(e.start_tilt_deg))
     renderer.set_target(e.target_id)
     mask = renderer.render(pose, target_mask=True).target_mask
     assert abs(int(mask.sum()) - e.obs_pixels_unocc) <= max(3, 0.002 * e.obs_pixels_unocc)
@@ -109,6 +111,28 @@ def test_file_round_trip_and_reproducible_bytes(tmp_path, sampled):
         assert x.episode_id == y.episode_id and x.target_id == y.target_id
         assert np.allclose(x.start_position, y.start_position)
         assert x.start_yaw == pytest.approx(y.start_yaw)
+        assert x.start_tilt_deg == y.start_tilt_deg
+
+
+def test_start_tilts_are_drawn_from_the_body_and_read_as_level_when_absent(sampled):
+    assert {e.start_tilt_deg for e in sampled} <= {-10.0, 0.0}
+    level = make_episodes("val", count=4, apartments=1, seed=3, progress=False,
+                          agent=AgentConfig(start_tilts_deg=(0.0,)))
+    assert {e.start_tilt_deg for e in level} == {0.0}
+    record = sampled[0].to_record()
+    assert record["start_tilt_deg"] == sampled[0].start_tilt_deg
+    del record["start_tilt_deg"]
+    assert episode_from_record(record).start_tilt_deg == 0.0
+    with pytest.raises(DataFileError, match="start_tilt_deg"):
+        episode_from_record(dict(sampled[0].to_record(), start_tilt_deg="down"))
+    assert episode_from_record(SHOWER).start_tilt_deg == 0.0
+
+
+def test_start_tilts_must_lie_within_the_tilt_bound():
+    with pytest.raises(ConfigError, match="start_tilts_deg"):
+        AgentConfig(start_tilts_deg=(-40.0,))
+    with pytest.raises(ConfigError, match="start_tilts_deg"):
+        AgentConfig(start_tilts_deg=())
 
 
 def test_bad_files_name_the_file_and_field(tmp_path, sampled):
@@ -165,6 +189,21 @@ def test_cli_make_and_stats(tmp_path, capsys):
     stats = json.loads((tmp_path / "s.json").read_text())
     assert stats["episodes"] == 4 and sum(stats["by_difficulty"].values()) == 4
     assert "paper %" in capsys.readouterr().out
+
+
+def test_stats_split_difficulty_by_start_tilt(sampled):
+    from dataclasses import replace
+
+    from evar.world.episodes.stats import episode_stats, format_stats
+
+    base = sampled[0]
+    made = [replace(base, episode_id=str(k), start_tilt_deg=tilt, difficulty=level)
+            for k, (tilt, level) in enumerate([(0.0, 0), (0.0, 2), (-10.0, 2), (-10.0, 1),
+                                               (-10.0, 2)])]
+    stats = episode_stats(made)
+    assert stats["by_start_tilt"] == {"-10": {"easy": 0, "moderate": 1, "hard": 2},
+                                      "0": {"easy": 1, "moderate": 0, "hard": 1}}
+    assert "-10                     3   0 / 33 / 67" in format_stats(stats)
 
 
 def _same_record(a: object, b: object) -> bool:

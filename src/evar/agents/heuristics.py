@@ -61,8 +61,8 @@ one action never carries a box from outside the tolerance to outside it on the o
 def centring_tolerance(body: AgentConfig, height: int, width: int) -> tuple[float, float]:
     """(horizontal, vertical) :class:`FixationAgent` tolerances for a camera: the image-centre
     shift of one turn and of one tilt, as fractions of the image, times
-    :data:`CENTRING_MARGIN`. For the 41.8 deg camera (34 deg vertical) they are
-    (0.129, 0.161)."""
+    :data:`CENTRING_MARGIN`. For the shipped 36 deg camera (29.1 deg vertical) they are
+    (0.152, 0.190); for world v3's 41.8 deg one (0.129, 0.161)."""
     half_h = math.tan(math.radians(body.hfov_deg) / 2)
     half_v = half_h * height / width
     return (CENTRING_MARGIN * math.tan(math.radians(body.turn_deg)) / (2 * half_h),
@@ -71,7 +71,7 @@ def centring_tolerance(body: AgentConfig, height: int, width: int) -> tuple[floa
 
 STUCK_DIFFERENCE = 8.0
 """Mean absolute change of the frame (0-255 scale) below which a ``move_forward`` made too
-little progress: a quarter metre in the open changes the 41.8 deg camera's frame by far
+little progress: a quarter metre in the open changes the camera's frame by far
 more. Moves slide along what they touch, so a move cut short still changes the frame a
 little; at 3.0 (world v2's value, which only caught moves stopped dead) the fixation agent
 got under half of 16 % of its forward moves over the first 300 world-v3 test episodes, at

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -131,6 +131,15 @@ class TrainConfig:
                               f"{self.seed}")
         if self.time_budget_min is not None and self.time_budget_min <= 0:
             raise ConfigError(f"time_budget_min must be > 0, got {self.time_budget_min}")
+
+    def with_precision(self) -> TrainConfig:
+        """This config with ``bf16`` decided: an unset one becomes
+        :func:`~evar.recognition.precision.default_bf16` (native bf16 on this CPU)."""
+        if self.bf16 is not None:
+            return self
+        from evar.recognition.precision import default_bf16
+
+        return replace(self, bf16=default_bf16())
 
 
 def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:

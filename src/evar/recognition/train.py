@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,6 @@ from evar.recognition.checkpoint import read_checkpoint, restore_optimizer, save
 from evar.recognition.config import TrainConfig
 from evar.recognition.evaluate import evaluate_views
 from evar.recognition.model import QueryBoxRecognizer, build_recognizer
-from evar.recognition.precision import default_bf16
 from evar.recognition.shards import FrameSet, open_frames
 
 LAST = "last.safetensors"
@@ -212,7 +211,7 @@ def _step(net: torch.nn.Module, model: QueryBoxRecognizer, frames: FrameSet,
     labels = torch.from_numpy(frames.labels[index].astype(np.int64))
     if config.channels_last:
         images = images.contiguous(memory_format=torch.channels_last)
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bool(config.bf16)):
         output = net(images, boxes, cropped=model.config.input == "crop")
     loss = loss_fn(model, output.logits.float(), labels, iteration, config)
     optimizer.zero_grad(set_to_none=True)
@@ -250,8 +249,7 @@ def train(config: TrainConfig, out: str | Path, *, val_views: ValViews | None = 
     ``val_views`` gives the views validated on every ``eval_every`` iterations (into
     ``history.json`` and TensorBoard); without it nothing is validated."""
     out = Path(out)
-    if config.bf16 is None:  # resolved here, so the checkpoint records what ran
-        config = replace(config, bf16=default_bf16())
+    config = config.with_precision()  # so that the checkpoint records what ran
     rank, world = rank_and_world()
     if config.batch_size % world:
         raise ConfigError(f"batch_size {config.batch_size} must divide by {world} processes")

@@ -6,6 +6,7 @@ Registered as ``evar/ActiveRecognition-v0`` (:func:`register_envs`, also run thr
 
 from __future__ import annotations
 
+import math
 import os
 from collections import OrderedDict
 from collections.abc import Iterator, Sequence
@@ -252,7 +253,8 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         renderer.set_target(episode.target_id)
         self._scene = (apartment, renderer)  # fixed for the episode: no lookup per step
         x, y, _ = episode.start_position
-        self._pose = AgentPose(x, y, episode.start_yaw, 0.0)
+        self._pose = AgentPose(x, y, episode.start_yaw,
+                               math.radians(episode.start_tilt_deg))
         self._step = 0
         self._box = np.zeros(4, dtype=np.float32)
         return self._observe(renderer, apartment, collided=False)

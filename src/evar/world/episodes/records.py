@@ -70,7 +70,8 @@ class Episode:
 
     ``start_position`` is the agent's floor position; ``target_center`` the centre of the
     target's bounding box; ``euclidean_distance`` the distance between them (m). Pixel counts
-    are at ``reference_resolution``.
+    are at ``reference_resolution``. ``start_tilt_deg`` is the camera's starting tilt (deg,
+    positive up; 0 for records that lack it, such as the paper's release).
     """
 
     episode_id: str
@@ -92,6 +93,7 @@ class Episode:
     difficulty_score: float
     generator: str
     reference_resolution: tuple[int, int] = REFERENCE_RESOLUTION
+    start_tilt_deg: float = 0.0
 
     @property
     def target_category_index(self) -> int:
@@ -207,6 +209,8 @@ def episode_from_record(record: dict[str, Any], where: str = "record") -> Episod
                                           difficulty_score(vis, distance, pixels[0]))),
         generator=generator,
         reference_resolution=(int(resolution[0]), int(resolution[1])),
+        start_tilt_deg=_number(record, "start_tilt_deg", where, -90.0, 90.0)
+        if "start_tilt_deg" in record else 0.0,
     )
 
 

@@ -1,6 +1,7 @@
 """Sampling episodes as the paper did: random start pose, then a random qualifying target.
 
-A start pose (random navigable position, random heading, level camera) is kept when at least
+A start pose (random navigable position, random heading, a camera tilt drawn from
+``AgentConfig.start_tilts_deg``: level or one look down) is kept when at least
 one object of the 27 categories is 3-6 m away and has >= 300 visible pixels at 640x800; one of
 those is chosen uniformly, so category frequencies follow the apartments. A split may ask for a
 floor of episodes per category (the test split: 40): categories short of it are topped up by
@@ -115,7 +116,9 @@ class EpisodeSampler:
             candidates = self._candidates(x, y, yaw, allowed)
             if not candidates:
                 continue
-            pose = AgentPose(x, y, yaw, 0.0)
+            tilts = self.agent.start_tilts_deg
+            tilt = float(tilts[rng.integers(len(tilts))])
+            pose = AgentPose(x, y, yaw, math.radians(tilt))
             self.renderer.set_target(None)
             segmentation = self.renderer.render_segmentation(pose)
             counts = np.bincount(segmentation[segmentation >= 0],
@@ -147,6 +150,7 @@ class EpisodeSampler:
             apartment_seed=self.apartment.seed,
             start_position=(pose.x, pose.y, 0.0),
             start_yaw=pose.yaw,
+            start_tilt_deg=round(math.degrees(pose.tilt), 6),
             target_id=object_index,
             target_category=category,
             target_center=(float(target.center[0]), float(target.center[1]),

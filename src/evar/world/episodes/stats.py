@@ -31,8 +31,8 @@ def _shares(counts: Sequence[int | float]) -> list[float]:
 
 
 def episode_stats(episodes: Sequence[Episode]) -> dict[str, Any]:
-    """Counts by category and difficulty, distance and visibility histograms, with the
-    paper's shares beside ours."""
+    """Counts by category and difficulty (and difficulty by start tilt), distance and
+    visibility histograms, with the paper's shares beside ours."""
     by_category = Counter(e.target_category for e in episodes)
     by_level = Counter(LEVELS[e.difficulty] for e in episodes)
     names = CATEGORIES + tuple(c for c in OPEN_SET_CATEGORIES if c in by_category)
@@ -45,6 +45,9 @@ def episode_stats(episodes: Sequence[Episode]) -> dict[str, Any]:
                        bins=np.linspace(0, 1, 11))[0].tolist()
     unocc = np.histogram(np.clip([e.unocc_percent for e in episodes], 0, 1 - 1e-9),
                          bins=np.linspace(0, 1, 11))[0].tolist()
+    by_tilt: dict[str, list[int]] = {}
+    for e in sorted(episodes, key=lambda e: e.start_tilt_deg):
+        by_tilt.setdefault(f"{e.start_tilt_deg:g}", [0, 0, 0])[e.difficulty] += 1
     counts = [by_category.get(c, 0) for c in names]
     present = [n for n in counts if n]
     return {
@@ -61,6 +64,8 @@ def episode_stats(episodes: Sequence[Episode]) -> dict[str, Any]:
         "by_difficulty": {level: by_level.get(level, 0) for level in LEVELS},
         "difficulty_share": dict(zip(LEVELS, _shares([by_level.get(lv, 0) for lv in LEVELS]),
                                      strict=True)),
+        "by_start_tilt": {tilt: dict(zip(LEVELS, levels, strict=True))
+                          for tilt, levels in by_tilt.items()},
         "paper_difficulty_share": dict(zip(LEVELS, _shares(list(PAPER_DIFFICULTY.values())),
                                            strict=True)),
         "distance_bins_m": [3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0],
@@ -92,6 +97,13 @@ def format_stats(stats: dict[str, Any]) -> str:
         lines.append(f"{level:<18}{stats['by_difficulty'][level]:>7}"
                      f"{100 * stats['difficulty_share'][level]:>8.1f}"
                      f"{100 * stats['paper_difficulty_share'][level]:>9.1f}")
+
+    if len(stats["by_start_tilt"]) > 1:
+        lines += ["", f"{'start tilt (deg)':<18}{'count':>7}   easy / moderate / hard %"]
+        for tilt, levels in stats["by_start_tilt"].items():
+            count = sum(levels.values())
+            shares = " / ".join(f"{100 * levels[lv] / count:.0f}" for lv in LEVELS)
+            lines.append(f"{tilt:<18}{count:>7}   {shares}")
 
     def hist(title: str, labels: list[str], ours: list[int], paper: list[float]) -> None:
         lines.extend(["", f"{title:<18}{'count':>7}{'ours %':>8}{'paper %':>9}"])

@@ -21,7 +21,7 @@ from evar.world.scene.layout import (
     Room,
     generate_floor_plan,
 )
-from evar.world.scene.materials import MaterialLibrary, style_for_split
+from evar.world.scene.materials import MaterialLibrary, style_of
 from evar.world.scene.objects import (
     CATEGORY_BUILDERS,
     CLUTTER_KINDS,
@@ -135,7 +135,7 @@ class _Builder:
         self.spec = mujoco.MjSpec()
         self.spec.modelname = f"{split}-{seed:05d}"
         self._visual_settings()
-        self.materials = MaterialLibrary(self.spec, style_for_split(split), self.rng)
+        self.materials = MaterialLibrary(self.spec, style_of(split, seed), self.rng)
         self.placer = Placer(self.plan, self.grid, self.rng)
         self.objects: list[PlacedObject] = []
         self.structure_room: dict[str, int] = {}

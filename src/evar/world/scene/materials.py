@@ -4,8 +4,8 @@ Materials are pooled across categories so that colour does not name an object: o
 (tables, chests, stools, doors, cabinets, frames), one paint pool (white and grey cabinets,
 appliances, doors, window frames, chairs) and one fabric pool (curtains, towels, clothes, sofas,
 cushions, beds). The test split uses a held-out style (other palettes, tile patterns and wood
-tones), a style shift like the paper's HM3D-train / MP3D-test; the val-shift split a third
-style, held out from both, to choose on under a shift without looking at test.
+tones), a style shift like the paper's HM3D-train / MP3D-test; the val-shift split three
+more styles, held out from both, to choose on under a shift without looking at test.
 """
 
 from __future__ import annotations
@@ -65,36 +65,71 @@ TEST_STYLE = Style(
     tile_checker=False,
 )
 
-SHIFT_STYLE = Style(
-    name="val-shift",
-    woods=((0.48, 0.3, 0.22), (0.75, 0.58, 0.4), (0.22, 0.15, 0.1)),
-    paints=((0.9, 0.92, 0.95), (0.6, 0.58, 0.55), (0.38, 0.42, 0.48), (0.8, 0.75, 0.62)),
-    fabrics=((0.7, 0.35, 0.3), (0.3, 0.5, 0.35), (0.45, 0.4, 0.65), (0.85, 0.8, 0.7),
-             (0.4, 0.42, 0.45), (0.95, 0.75, 0.45), (0.3, 0.2, 0.25)),
-    walls=((0.92, 0.86, 0.78), (0.7, 0.75, 0.68), (0.78, 0.72, 0.8), (0.86, 0.84, 0.8)),
-    floor_tiles=(((0.88, 0.86, 0.8), (0.3, 0.28, 0.3)), ((0.8, 0.85, 0.82), (0.45, 0.55, 0.5))),
-    stones=((0.8, 0.78, 0.72), (0.33, 0.33, 0.36)),
-    leaves=((0.28, 0.52, 0.22), (0.2, 0.45, 0.25)),
-    tile_checker=True,
+SHIFT_STYLES: tuple[Style, ...] = (
+    Style(
+        name="val-shift-a",
+        woods=((0.48, 0.3, 0.22), (0.75, 0.58, 0.4), (0.22, 0.15, 0.1)),
+        paints=((0.9, 0.92, 0.95), (0.6, 0.58, 0.55), (0.38, 0.42, 0.48), (0.8, 0.75, 0.62)),
+        fabrics=((0.7, 0.35, 0.3), (0.3, 0.5, 0.35), (0.45, 0.4, 0.65), (0.85, 0.8, 0.7),
+                 (0.4, 0.42, 0.45), (0.95, 0.75, 0.45), (0.3, 0.2, 0.25)),
+        walls=((0.92, 0.86, 0.78), (0.7, 0.75, 0.68), (0.78, 0.72, 0.8), (0.86, 0.84, 0.8)),
+        floor_tiles=(((0.88, 0.86, 0.8), (0.3, 0.28, 0.3)),
+                     ((0.8, 0.85, 0.82), (0.45, 0.55, 0.5))),
+        stones=((0.8, 0.78, 0.72), (0.33, 0.33, 0.36)),
+        leaves=((0.28, 0.52, 0.22), (0.2, 0.45, 0.25)),
+        tile_checker=True,
+    ),
+    Style(
+        name="val-shift-b",
+        woods=((0.66, 0.46, 0.26), (0.36, 0.24, 0.18), (0.84, 0.7, 0.52)),
+        paints=((0.97, 0.97, 0.97), (0.72, 0.75, 0.7), (0.25, 0.27, 0.3), (0.62, 0.55, 0.6)),
+        fabrics=((0.5, 0.25, 0.35), (0.25, 0.4, 0.55), (0.7, 0.65, 0.35), (0.6, 0.55, 0.5),
+                 (0.78, 0.8, 0.82), (0.45, 0.55, 0.3), (0.2, 0.22, 0.2)),
+        walls=((0.88, 0.84, 0.72), (0.68, 0.66, 0.78), (0.8, 0.68, 0.62), (0.94, 0.93, 0.9)),
+        floor_tiles=(((0.92, 0.88, 0.84), (0.4, 0.3, 0.28)),
+                     ((0.75, 0.8, 0.88), (0.35, 0.42, 0.55))),
+        stones=((0.88, 0.84, 0.78), (0.3, 0.3, 0.33)),
+        leaves=((0.22, 0.48, 0.2), (0.32, 0.5, 0.28)),
+        tile_checker=True,
+    ),
+    Style(
+        name="val-shift-c",
+        woods=((0.58, 0.38, 0.24), (0.45, 0.32, 0.22), (0.78, 0.62, 0.48)),
+        paints=((0.94, 0.95, 0.92), (0.65, 0.66, 0.68), (0.32, 0.3, 0.28), (0.75, 0.8, 0.78)),
+        fabrics=((0.65, 0.28, 0.22), (0.22, 0.48, 0.45), (0.55, 0.48, 0.7), (0.8, 0.72, 0.55),
+                 (0.48, 0.48, 0.52), (0.9, 0.68, 0.4), (0.18, 0.18, 0.25)),
+        walls=((0.9, 0.88, 0.82), (0.62, 0.7, 0.62), (0.82, 0.78, 0.7), (0.72, 0.74, 0.8)),
+        floor_tiles=(((0.86, 0.82, 0.76), (0.55, 0.45, 0.38)),
+                     ((0.9, 0.92, 0.94), (0.62, 0.64, 0.68))),
+        stones=((0.78, 0.76, 0.7), (0.28, 0.3, 0.28)),
+        leaves=((0.26, 0.5, 0.18), (0.18, 0.42, 0.28)),
+        tile_checker=False,
+    ),
 )
-"""val-shift's style: its own woods, paints, fabrics, walls, tiles, stones and leaves (none
-of train's or test's), tiles laid as train's: a shift in colour, not in layout."""
+"""val-shift's three styles, drawn by apartment seed (``seed % 3``): their own woods, paints,
+fabrics, walls, tiles, stones and leaves (none of train's, test's or each other's); the third
+lays its tiles plain, as test does. One held-out style did not predict how test responds to a
+change (colour augmentation on world v3 helped test and hurt the single val-shift style);
+three make val-shift a sample of shifts rather than one."""
 
 STYLES: dict[str, Style] = {"train": TRAIN_STYLE, "val": TRAIN_STYLE, "test": TEST_STYLE,
-                            "test-open": TEST_STYLE, "val-shift": SHIFT_STYLE}
+                            "test-open": TEST_STYLE}
+"""The style of each split but val-shift (see :data:`SHIFT_STYLES`)."""
 
 
 def _scaled(color: Color, factor: float) -> Color:
     return (color[0] * factor, color[1] * factor, color[2] * factor)
 
 
-def style_for_split(split: str) -> Style:
-    """The style of a split: ``train`` and ``val`` share one; ``test`` (and ``test-open``)
-    and ``val-shift`` have their own."""
+def style_of(split: str, seed: int) -> Style:
+    """The style of apartment ``seed`` of ``split``: ``train`` and ``val`` share one, ``test``
+    and ``test-open`` another; ``val-shift`` cycles through :data:`SHIFT_STYLES`."""
+    if split == "val-shift":
+        return SHIFT_STYLES[seed % len(SHIFT_STYLES)]
     try:
         return STYLES[split]
     except KeyError:
-        raise UnknownNameError("split", split, list(STYLES)) from None
+        raise UnknownNameError("split", split, [*STYLES, "val-shift"]) from None
 
 
 class MaterialLibrary:

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 ROOM_PRIORS: dict[str, dict[str, float]] = {
     "living_room": {
-        "sofa": 1.5, "seating": 0.6, "table": 1.5, "chair": 2.1, "cushion": 3.0,
-        "picture": 1.5, "plant": 1.9, "tv_monitor": 0.4, "fireplace": 0.8, "cabinet": 0.55,
+        "sofa": 2.4, "seating": 0.6, "table": 1.7, "chair": 2.1, "cushion": 7.0,
+        "picture": 1.8, "plant": 1.6, "tv_monitor": 0.4, "fireplace": 0.8, "cabinet": 0.55,
         "furniture": 0.08, "window": 1.0, "curtain": 0.6, "mirror": 0.1, "stool": 0.2,
         "counter": 0.15, "chest_of_drawers": 0.1, "gym_equipment": 0.05,
     },
@@ -19,10 +19,10 @@ ROOM_PRIORS: dict[str, dict[str, float]] = {
         "sink": 0.15, "tv_monitor": 0.05,
     },
     "bedroom": {
-        "bed": 1.2, "cushion": 1.5, "chest_of_drawers": 0.7, "cabinet": 0.4, "furniture": 0.1,
-        "chair": 1.4, "mirror": 0.2, "picture": 0.9, "window": 0.9, "curtain": 0.6,
+        "bed": 1.2, "cushion": 3.2, "chest_of_drawers": 0.7, "cabinet": 0.4, "furniture": 0.1,
+        "chair": 1.4, "mirror": 0.2, "picture": 1.1, "window": 0.9, "curtain": 0.6,
         "plant": 0.6, "clothes": 0.2, "tv_monitor": 0.15, "seating": 0.3, "table": 0.6,
-        "sofa": 0.15, "fireplace": 0.1, "gym_equipment": 0.05, "stool": 0.1,
+        "sofa": 0.25, "fireplace": 0.1, "gym_equipment": 0.05, "stool": 0.1,
     },
     "bathroom": {
         "toilet": 0.4, "sink": 0.35, "bathtub": 0.25, "shower": 0.3, "mirror": 0.45,
@@ -31,15 +31,15 @@ ROOM_PRIORS: dict[str, dict[str, float]] = {
     },
     "office": {
         "table": 1.4, "chair": 3.0, "cabinet": 0.55, "furniture": 0.08, "tv_monitor": 0.3,
-        "plant": 0.9, "picture": 0.8, "window": 0.8, "chest_of_drawers": 0.2, "curtain": 0.3,
-        "seating": 0.2, "sofa": 0.2, "bed": 0.1, "gym_equipment": 0.05, "cushion": 0.2,
+        "plant": 0.8, "picture": 1.0, "window": 0.8, "chest_of_drawers": 0.2, "curtain": 0.3,
+        "seating": 0.2, "sofa": 0.3, "bed": 0.1, "gym_equipment": 0.05, "cushion": 0.4,
     },
     "gym": {
         "gym_equipment": 1.1, "mirror": 0.2, "seating": 0.4, "window": 0.7, "plant": 0.3,
         "stool": 0.3, "towel": 0.1, "picture": 0.3, "chair": 0.3, "tv_monitor": 0.2,
     },
     "hallway": {
-        "picture": 1.2, "plant": 0.5, "cabinet": 0.4, "seating": 0.3, "mirror": 0.2,
+        "picture": 1.5, "plant": 0.5, "cabinet": 0.4, "seating": 0.3, "mirror": 0.2,
         "clothes": 0.1, "furniture": 0.05, "chest_of_drawers": 0.2, "window": 0.2,
         "table": 0.2, "chair": 0.3, "stool": 0.1,
     },
@@ -61,7 +61,7 @@ DOOR_PROBABILITY = 0.8
 """Chance that an interior doorway holds an (open) door leaf."""
 
 SURFACE_HOSTS: dict[str, tuple[str, ...]] = {
-    "cushion": ("sofa", "bed", "seating"),
+    "cushion": ("sofa", "bed", "seating", "chair"),
     "tv_monitor": ("cabinet", "chest_of_drawers", "furniture", "table", "counter"),
     "towel": ("cabinet", "chest_of_drawers", "sink", "bed", "table", "seating", "furniture"),
     "clothes": ("bed", "seating", "table", "chest_of_drawers"),

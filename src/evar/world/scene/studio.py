@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from evar.world.scene.apartment import MAX_OFFSCREEN, PlacedObject, world_aabb
-from evar.world.scene.materials import MaterialLibrary, style_for_split
+from evar.world.scene.materials import MaterialLibrary, style_of
 from evar.world.scene.objects import Parts, category_builder
 from evar.world.scene.placement import Pose
 
@@ -40,7 +40,7 @@ def build_studio(category: str, variants: int = 4, *, seed: int = 0,
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
     spec.visual.headlight.diffuse = [0.45, 0.45, 0.45]
     spec.visual.map.znear, spec.visual.map.zfar, spec.stat.extent = 0.005, 5.0, 10.0
-    materials = MaterialLibrary(spec, style_for_split(split), rng)
+    materials = MaterialLibrary(spec, style_of(split, seed), rng)
     floor, wall = materials.pick("floor_wood", rng), materials.pick("wall", rng)
     world = spec.worldbody
     objects = []

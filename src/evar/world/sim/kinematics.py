@@ -37,6 +37,9 @@ class AgentConfig:
             the image's aspect). Chosen by measurement: docs/WORLD.md.
         sliding: ``move_forward`` slides along what it touches, as Habitat's
             ``allow_sliding`` (True); False cancels any move whose path touches anything.
+        start_tilts_deg: camera tilts (deg, positive up) an episode may start at, drawn
+            uniformly by the episode sampler: level or one look down ((-10, 0)), so that
+            an object's height does not fix where its box sits (docs/WORLD.md).
     """
 
     forward_m: float = 0.25
@@ -45,8 +48,9 @@ class AgentConfig:
     max_tilt_deg: float = 30.0
     radius: float = 0.1
     camera_height: float = 1.0
-    hfov_deg: float = 41.8
+    hfov_deg: float = 36.0
     sliding: bool = True
+    start_tilts_deg: tuple[float, ...] = (-10.0, 0.0)
 
     def __post_init__(self) -> None:
         require_fields(self, ("forward_m", "turn_deg", "tilt_deg", "radius", "camera_height"))
@@ -55,6 +59,11 @@ class AgentConfig:
         if not 0 <= self.max_tilt_deg < 90:
             raise ConfigError(f"AgentConfig.max_tilt_deg must be in [0, 90), got "
                               f"{self.max_tilt_deg}")
+        if not self.start_tilts_deg or any(abs(t) > self.max_tilt_deg
+                                           for t in self.start_tilts_deg):
+            raise ConfigError("AgentConfig.start_tilts_deg must be a non-empty list of tilts "
+                              f"within +-max_tilt_deg ({self.max_tilt_deg}), got "
+                              f"{self.start_tilts_deg}")
 
 
 @dataclass(frozen=True)

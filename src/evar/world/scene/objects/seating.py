@@ -16,7 +16,12 @@ def _star_base(p: Parts, radius: float, material: str) -> None:
         p.sphere((c * radius * 0.95, s * radius * 0.95, 0.025), 0.025, p.mat("rubber"))
 
 
-def _dining_chair(p: Parts, frame: str, pad: str) -> tuple[float, float, float, str]:
+ChairParts = tuple[float, float, float, str, list[Surface]]
+"""What a chair helper made: footprint half-extents, top height, variant detail, and the
+seat surfaces a cushion may be set on."""
+
+
+def _dining_chair(p: Parts, frame: str, pad: str) -> ChairParts:
     hx, hy, seat_h = p.uniform(0.19, 0.25), p.uniform(0.19, 0.24), p.uniform(0.42, 0.48)
     back = p.choice(("slats", "solid", "padded", "ladder"))
     p.box((0, 0, seat_h), (hx, hy, 0.025), pad if back == "padded" or p.rng.random() < 0.5
@@ -37,10 +42,10 @@ def _dining_chair(p: Parts, frame: str, pad: str) -> tuple[float, float, float, 
     else:
         p.box((0, -hy + 0.025, seat_h + back_h / 2), (hx, 0.025, back_h / 2),
               pad if back == "padded" else frame)
-    return hx, hy, seat_h + back_h, back
+    return hx, hy, seat_h + back_h, back, []
 
 
-def _office_chair(p: Parts, pad: str) -> tuple[float, float, float, str]:
+def _office_chair(p: Parts, pad: str) -> ChairParts:
     hx, hy = p.uniform(0.22, 0.27), p.uniform(0.21, 0.25)
     seat_h, base = p.uniform(0.44, 0.52), p.mat("dark_metal")
     _star_base(p, p.uniform(0.26, 0.32), base)
@@ -55,10 +60,10 @@ def _office_chair(p: Parts, pad: str) -> tuple[float, float, float, str]:
         for x in (-hx - 0.02, hx + 0.02):
             p.box((x, 0, seat_h + 0.12), (0.02, 0.02, 0.1), base)
             p.box((x, 0.02, seat_h + 0.22), (0.03, hy * 0.6, 0.015), p.mat("rubber"))
-    return hx + 0.05, hy + 0.05, seat_h + 0.1 + back_h, "arms" if arms else "armless"
+    return hx + 0.05, hy + 0.05, seat_h + 0.1 + back_h, "arms" if arms else "armless", []
 
 
-def _shell_chair(p: Parts) -> tuple[float, float, float, str]:
+def _shell_chair(p: Parts) -> ChairParts:
     hx, hy, seat_h = p.uniform(0.2, 0.24), p.uniform(0.2, 0.24), p.uniform(0.43, 0.47)
     shell = p.mat(p.choice(("paint", "plastic", "wood")))
     p.box((0, 0.01, seat_h), (hx, hy, 0.02), shell)
@@ -74,10 +79,10 @@ def _shell_chair(p: Parts) -> tuple[float, float, float, str]:
             p.box((x, 0, 0.01), (0.012, hy, 0.01), metal)
             p.box((x, hy - 0.02, seat_h / 2), (0.012, 0.012, seat_h / 2), metal)
             p.box((x, -hy + 0.02, seat_h / 2), (0.012, 0.012, seat_h / 2), metal)
-    return hx, hy + 0.02, seat_h + back_h, legs
+    return hx, hy + 0.02, seat_h + back_h, legs, []
 
 
-def _lounge_chair(p: Parts, frame: str, pad: str) -> tuple[float, float, float, str]:
+def _lounge_chair(p: Parts, frame: str, pad: str) -> ChairParts:
     hx, hy, seat_h = p.uniform(0.3, 0.38), p.uniform(0.3, 0.36), p.uniform(0.38, 0.44)
     p.legs(hx, hy, seat_h - 0.08, frame, radius=0.018, round_legs=True)
     p.box((0, 0.02, seat_h - 0.03), (hx - 0.05, hy - 0.02, 0.06), pad)
@@ -86,7 +91,8 @@ def _lounge_chair(p: Parts, frame: str, pad: str) -> tuple[float, float, float, 
           quat=quat_axis_angle("x", -10))
     for x in (-hx + 0.025, hx - 0.025):
         p.box((x, 0.0, seat_h + 0.12), (0.025, hy * 0.85, 0.02), frame)
-    return hx, hy, seat_h + back_h, "lounge"
+    seat = Surface(-hx + 0.07, -hy + 0.14, hx - 0.07, hy - 0.04, seat_h + 0.03)
+    return hx, hy, seat_h + back_h, "lounge", [seat]
 
 
 def build_chair(p: Parts) -> Shape:
@@ -97,14 +103,15 @@ def build_chair(p: Parts) -> Shape:
     frame = p.mat("wood") if p.rng.random() < 0.7 else p.mat(p.choice(("dark_metal", "paint")))
     pad = p.mat("fabric") if p.rng.random() < 0.8 else p.mat("leather")
     if variant == "dining":
-        hx, hy, top, detail = _dining_chair(p, frame, pad)
+        made = _dining_chair(p, frame, pad)
     elif variant == "office":
-        hx, hy, top, detail = _office_chair(p, pad)
+        made = _office_chair(p, pad)
     elif variant == "shell":
-        hx, hy, top, detail = _shell_chair(p)
+        made = _shell_chair(p)
     else:
-        hx, hy, top, detail = _lounge_chair(p, frame, pad)
-    return Shape((hx + 0.02, hy + 0.02), top, variant=f"{variant}/{detail}")
+        made = _lounge_chair(p, frame, pad)
+    hx, hy, top, detail, seats = made
+    return Shape((hx + 0.02, hy + 0.02), top, seats, variant=f"{variant}/{detail}")
 
 
 def build_stool(p: Parts) -> Shape:
@@ -142,7 +149,8 @@ def build_seating(p: Parts) -> Shape:
         for x in (-hx + 0.08, hx - 0.08):
             p.box((x, 0.02, 0.5), (0.08, hy - 0.02, 0.12), fabric)
         p.legs(hx, hy, 0.1, p.mat("wood"), radius=0.02)
-        return Shape((hx, hy), 0.88, variant=variant)
+        seat = Surface(-hx + 0.17, -hy + 0.21, hx - 0.17, hy - 0.06, 0.43)
+        return Shape((hx, hy), 0.88, [seat], variant=variant)
     if variant == "bench":
         wood = p.mat("wood")
         hx, hy, h = p.uniform(0.55, 0.8), p.uniform(0.16, 0.22), p.uniform(0.42, 0.48)
@@ -180,7 +188,7 @@ def build_sofa(p: Parts) -> Shape:
             p.box((x, 0.04, lift + 0.33), (arm_w / 2, hy - 0.04, 0.2 - lift / 2), fabric)
     if base == "legs":
         p.legs(hx, hy, lift, p.mat("wood"), radius=0.022)
-    surface = Surface(-hx + arm_w + 0.1, -hy + 0.25, hx - arm_w - 0.1, -hy + 0.35, lift + 0.39)
+    surface = Surface(-hx + arm_w + 0.1, -hy + 0.21, hx - arm_w - 0.1, -hy + 0.5, lift + 0.39)
     return Shape((hx, hy), lift + 0.3 + back_h, [surface], variant=f"{seats}seat/{arms}/{base}",
                  mount="floor_wall" if p.rng.random() < 0.6 else "floor")
 
@@ -218,7 +226,8 @@ def build_bed(p: Parts) -> Shape:
 
 def build_cushion(p: Parts) -> Shape:
     """Cushion: a plump square pillow, a long lumbar pillow, a bolster, or a flat boxed seat
-    pad with piping; leaning back a little."""
+    pad with piping; leaning back a little. Set on a sofa, bed, armchair, bench or lounge
+    chair (``SURFACE_HOSTS``), never on the floor."""
     variant = p.choice(("square", "lumbar", "bolster", "boxed"))
     fabric = p.mat("fabric")
     lean = quat_axis_angle("x", -12)
@@ -229,14 +238,14 @@ def build_cushion(p: Parts) -> Shape:
         p.box((0, 0, hz), (hx, 0.05, hz * 0.8), fabric, quat=lean)
         p.box((0, 0, hz), (hx * 0.88, 0.05, hz), fabric, quat=lean)
         p.ellipsoid((0, 0, hz), (hx * 0.9, 0.07, hz * 0.9), fabric, quat=lean)
-        return Shape((hx, 0.1), 2 * hz, variant=variant)
+        return Shape((hx, 0.1), 2 * hz, variant=variant, mount="surface")
     if variant == "boxed":
         hx, hy = p.uniform(0.18, 0.25), p.uniform(0.18, 0.25)
         p.box((0, 0, 0.05), (hx, hy, 0.045), fabric)
         p.box((0, 0, 0.05), (hx + 0.006, hy + 0.006, 0.006), p.mat("fabric"))
-        return Shape((hx + 0.01, hy + 0.01), 0.1, variant=variant)
+        return Shape((hx + 0.01, hy + 0.01), 0.1, variant=variant, mount="surface")
     r, half = p.uniform(0.08, 0.11), p.uniform(0.2, 0.3)
     p.capsule((0, 0, r), r, half, fabric, quat=quat_axis_angle("y", 90))
     for x in (-half - r * 0.6, half + r * 0.6):
         p.cylinder((x, 0, r), r * 0.5, 0.01, p.mat("fabric"), axis="x")
-    return Shape((half + r, r), 2 * r, variant=variant)
+    return Shape((half + r, r), 2 * r, variant=variant, mount="surface")
