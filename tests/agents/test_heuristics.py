@@ -72,10 +72,11 @@ def test_properties_replace_names():
 
 
 def test_fixation_settles_instead_of_oscillating():
-    # at the default FOV one 10 deg tilt moves the image ~29 % vertically; the vertical
-    # tolerance must exceed half of that or the agent alternates look_up / look_down
-    assert _act(FixationAgent(), (90, 57, 110, 70)).tolist() == [MOVE_FORWARD]  # 13.5 % low
-    assert _act(FixationAgent(), (90, 60, 110, 75)).tolist() == [LOOK_DOWN]  # 17.5 % low
+    # at the default 36 deg FOV one 10 deg tilt moves the image ~34 % vertically; the
+    # vertical tolerance (19 %) must exceed half of that or the agent alternates look_up /
+    # look_down
+    assert _act(FixationAgent(), (90, 60, 110, 75)).tolist() == [MOVE_FORWARD]  # 17.5 % low
+    assert _act(FixationAgent(), (90, 64, 110, 78)).tolist() == [LOOK_DOWN]  # 21 % low
 
 
 @pytest.mark.parametrize("config", [{"random_forward": 1.5}, {"tolerance": (0.6, 0.1)},
