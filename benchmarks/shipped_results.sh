@@ -25,7 +25,7 @@
 #             map chosen there holds on test (calibration-transfer-shift.json)     ~15 min
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled                              ~3 min
-#   calibrate ds_discount's w for each shipped recognizer, on val fixation rollouts     ~10 min
+#   calibrate ds_discount's w for each shipped recognizer, on val-shift fixation rollouts ~10 min
 #   arms      the policy comparison (made on world v2 before the policy's frame change, which
 #             configs/policy/default.yaml now has and the other arms' configs do not;
 #             docs/RESULTS.md): PPO with the
@@ -166,7 +166,7 @@ for stage in "${stages[@]}"; do
         --json benchmarks/results/recognizer.json ;;
     calibrate)
       for name in evidential softmax; do
-        $EVAR fusion calibrate --episodes val --agent fixation --recognizer $name
+        $EVAR fusion calibrate --episodes val-shift --agent fixation --recognizer $name
       done ;;
     arms)
       mkdir -p runs/policy

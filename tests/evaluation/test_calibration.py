@@ -148,5 +148,5 @@ def test_shipped_calibrations_belong_to_the_shipped_checkpoints(head):
     calibration = json.loads(calibration_path(checkpoint).read_text())
     assert calibration["checkpoint"] == f"checkpoints/recognizer-{head}.safetensors"
     assert calibration["checkpoint_sha256"] == file_sha256(checkpoint)
-    assert calibration["episodes"] == "data/episodes/val.json.gz"
+    assert calibration["episodes"] == "data/episodes/val-shift.json.gz"
     assert calibration["episodes_sha256"] == file_sha256(recorded_file(calibration["episodes"]))
