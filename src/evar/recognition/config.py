@@ -10,6 +10,7 @@ from evar.configfile import load_yaml_config
 from evar.errors import ConfigError, UnknownNameError, check_field_types, require_fields
 from evar.evidence import EDL_FITS
 from evar.recognition.model import BACKBONES, HEADS, INPUTS
+from evar.recognition.precision import default_bf16
 
 
 @dataclass(frozen=True)
@@ -135,11 +136,7 @@ class TrainConfig:
     def with_precision(self) -> TrainConfig:
         """This config with ``bf16`` decided: an unset one becomes
         :func:`~evar.recognition.precision.default_bf16` (native bf16 on this CPU)."""
-        if self.bf16 is not None:
-            return self
-        from evar.recognition.precision import default_bf16
-
-        return replace(self, bf16=default_bf16())
+        return self if self.bf16 is not None else replace(self, bf16=default_bf16())
 
 
 def load_train_config(path: str | Path, **overrides: Any) -> TrainConfig:

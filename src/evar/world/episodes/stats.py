@@ -45,9 +45,9 @@ def episode_stats(episodes: Sequence[Episode]) -> dict[str, Any]:
                        bins=np.linspace(0, 1, 11))[0].tolist()
     unocc = np.histogram(np.clip([e.unocc_percent for e in episodes], 0, 1 - 1e-9),
                          bins=np.linspace(0, 1, 11))[0].tolist()
-    by_tilt: dict[str, list[int]] = {}
-    for e in sorted(episodes, key=lambda e: e.start_tilt_deg):
-        by_tilt.setdefault(f"{e.start_tilt_deg:g}", [0, 0, 0])[e.difficulty] += 1
+    by_tilt: dict[float, list[int]] = {}
+    for e in episodes:
+        by_tilt.setdefault(e.start_tilt_deg, [0, 0, 0])[e.difficulty] += 1
     counts = [by_category.get(c, 0) for c in names]
     present = [n for n in counts if n]
     return {
@@ -64,8 +64,8 @@ def episode_stats(episodes: Sequence[Episode]) -> dict[str, Any]:
         "by_difficulty": {level: by_level.get(level, 0) for level in LEVELS},
         "difficulty_share": dict(zip(LEVELS, _shares([by_level.get(lv, 0) for lv in LEVELS]),
                                      strict=True)),
-        "by_start_tilt": {tilt: dict(zip(LEVELS, levels, strict=True))
-                          for tilt, levels in by_tilt.items()},
+        "by_start_tilt": {f"{tilt:g}": dict(zip(LEVELS, by_tilt[tilt], strict=True))
+                          for tilt in sorted(by_tilt)},
         "paper_difficulty_share": dict(zip(LEVELS, _shares(list(PAPER_DIFFICULTY.values())),
                                            strict=True)),
         "distance_bins_m": [3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0],
