@@ -151,6 +151,28 @@ def test_train_then_resume_continues_identically(frames_dir, val_file, tmp_path,
     assert read_checkpoint(path)[1]["iteration"] == 5
 
 
+def test_checkpoints_on_the_wall_clock_too(frames_dir, val_file, tmp_path, monkeypatch):
+    saved: list[int] = []
+    original = train_module.save_checkpoint
+
+    def records(path, model, **kwargs):
+        saved.append(kwargs["iteration"])
+        return original(path, model, **kwargs)
+
+    monkeypatch.setattr(train_module, "save_checkpoint", records)
+    config = _config(frames_dir, val_file, iterations=3, checkpoint_every=100)
+    train(config, tmp_path / "hourly", progress=False)
+    assert saved == [3]  # only at the end: no interval reached
+    saved.clear()
+    train(dataclasses.replace(config, checkpoint_minutes=1e-9), tmp_path / "often",
+          progress=False)
+    assert saved == [1, 2, 3]  # every step is overdue
+    # a resume may change the checkpoint interval: it does not change the trajectory
+    train(dataclasses.replace(config, iterations=4, checkpoint_every=1), tmp_path / "often",
+          resume=True, progress=False)
+    assert saved[-1] == 4
+
+
 def test_checkpoint_round_trip_and_bad_files(tmp_path):
     torch.manual_seed(0)
     model = build_recognizer().eval()

@@ -54,6 +54,9 @@ class TrainConfig:
             palettes (each image's hue rotated by up to this fraction of the colour circle,
             at most 0.5; its saturation scaled by 1 +- up to this); 0: off, the paper's.
         eval_every, checkpoint_every, log_every: in iterations.
+        checkpoint_minutes: also checkpoint once this many minutes of wall clock passed
+            since the last checkpoint (a slow CPU loses at most that much to a kill; the
+            batches depend only on the iteration, so the trajectory is the same).
         channels_last: the channels-last memory format (faster on every CPU measured).
         bf16: bf16 autocast on the forward pass; None (the default): where the CPU computes
             bf16 natively (AMX, AVX512-BF16; :func:`~evar.recognition.precision.default_bf16`,
@@ -95,6 +98,7 @@ class TrainConfig:
     saturation_jitter: float = 0.0
     eval_every: int = 1000
     checkpoint_every: int = 250
+    checkpoint_minutes: float = 10.0
     log_every: int = 20
     channels_last: bool = True
     bf16: bool | None = None
@@ -113,7 +117,8 @@ class TrainConfig:
         require_fields(self, ("iterations", "batch_size", "lr_step", "kl_annealing_steps",
                               "eval_every", "checkpoint_every", "log_every", "val_limit"),
                        at_least=1)
-        require_fields(self, ("lr", "lr_gamma", "evidence_clamp", "prior_weight"))
+        require_fields(self, ("lr", "lr_gamma", "evidence_clamp", "prior_weight",
+                              "checkpoint_minutes"))
         if self.edl_fit not in EDL_FITS:
             raise UnknownNameError("edl_fit", self.edl_fit, EDL_FITS)
         if self.kl_weight < 0:

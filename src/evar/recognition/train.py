@@ -179,7 +179,9 @@ def _resume(out: Path, config: TrainConfig, model: QueryBoxRecognizer,
     if not resume:
         raise ConfigError(f"{out} already holds a run; pass --resume or use a new --out")
     tensors, meta = read_checkpoint(out / LAST)
-    extendable = ("iterations", "time_budget_min", "threads")
+    # what a resume may change: none of it changes the trajectory
+    extendable = ("iterations", "time_budget_min", "threads", "checkpoint_every",
+                  "checkpoint_minutes")
     saved = asdict(TrainConfig()) | meta["train_config"].get("config", {})  # newer fields:
     before = {k: v for k, v in saved.items() if k not in extendable}       # their defaults
     now = {k: v for k, v in asdict(config).items() if k not in extendable}
@@ -187,7 +189,7 @@ def _resume(out: Path, config: TrainConfig, model: QueryBoxRecognizer,
         changed = sorted(k for k in now if before.get(k) != now[k])
         raise ConfigError(f"{out / LAST} was trained with another config (differs in "
                           f"{', '.join(changed)}); resume needs the same one, except "
-                          "iterations, time_budget_min and threads, or a new --out")
+                          f"{', '.join(extendable)}, or a new --out")
     model.load_state_dict({k.removeprefix("model."): v for k, v in tensors.items()
                            if k.startswith("model.")})
     restore_optimizer(tensors, optimizer)
@@ -272,7 +274,11 @@ def train(config: TrainConfig, out: str | Path, *, val_views: ValViews | None = 
     def minutes() -> float:
         return minutes_before + (time.perf_counter() - began) / 60
 
+    last_checkpoint = time.perf_counter()
+
     def checkpoint(iteration: int) -> None:
+        nonlocal last_checkpoint
+        last_checkpoint = time.perf_counter()
         if rank == 0:
             save_checkpoint(out / LAST, model, resolution=(height, width), iteration=iteration,
                             train_config={"config": asdict(config), "history": history,
@@ -299,7 +305,8 @@ def train(config: TrainConfig, out: str | Path, *, val_views: ValViews | None = 
         if writer is not None and views is not None and (
                 iteration % config.eval_every == 0 or done):
             _log_validation(model, views, config, iteration, writer, history, out)
-        if iteration % config.checkpoint_every == 0 or done:
+        overdue = time.perf_counter() - last_checkpoint > 60 * config.checkpoint_minutes
+        if iteration % config.checkpoint_every == 0 or done or overdue:
             checkpoint(iteration)
         if over_budget:
             break
