@@ -94,6 +94,20 @@ def test_replay_is_identical(env, episodes):
     assert np.array_equal(runs[0], runs[1])
 
 
+def test_preview_shows_the_step_without_taking_it(env, episodes):
+    with pytest.raises(EvarError, match="before reset"):
+        make_env(episodes, height=64, width=80).preview(0)
+    env.reset(options={"episode_id": episodes[1].episode_id})
+    for action in [0, 1, 4, 0, 2, 3, 0, 1, 0]:
+        previews = [env.preview(a) for a in range(5)]
+        assert not np.array_equal(previews[1]["rgb"], previews[2]["rgb"])  # turns differ
+        obs, *_, info = env.step(action)
+        for key in obs:
+            assert np.array_equal(previews[action][key], obs[key]), key
+    with pytest.raises(EvarError, match="terminated"):
+        env.preview(0)
+
+
 def test_measure_info(episodes):
     environment = make_env(episodes, height=64, width=80, measure=True)
     _, info = environment.reset(options={"episode_id": episodes[0].episode_id})

@@ -273,18 +273,37 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         observation, info = self._observe(renderer, apartment, collided=collided)
         return observation, 0.0, self._step == EPISODE_STEPS - 1, False, info
 
-    def _observe(self, renderer: Renderer, apartment: Apartment, *, collided: bool
-                 ) -> tuple[dict[str, Any], dict[str, Any]]:
-        assert self.episode is not None
-        frame = renderer.render(self._pose, target_mask=True)
+    def preview(self, action: Any) -> dict[str, Any]:
+        """The observation ``step(action)`` would return, without taking the step: a look
+        ahead in the simulator for privileged teachers and oracles (an agent never sees it).
+        The episode, pose and held box stay as they were."""
+        if self.episode is None or self._scene is None:
+            raise EvarError("preview() called before reset()")
+        if self._step >= EPISODE_STEPS - 1:
+            raise EvarError("preview() called after the episode terminated; call reset()")
+        index = action_index(action.item() if isinstance(action, np.ndarray) else action)
+        apartment, renderer = self._scene
+        pose, _ = step_pose(self._pose, index, apartment.grid, self.agent)
+        return self._view(renderer, pose, self._box)
+
+    @staticmethod
+    def _view(renderer: Renderer, pose: AgentPose, held_box: np.ndarray) -> dict[str, Any]:
+        """The observation from ``pose`` (``held_box`` where the target is out of sight)."""
+        frame = renderer.render(pose, target_mask=True)
         mask = frame.target_mask
         assert mask is not None
         box = box_from_mask(mask)
-        if box is not None:
-            self._box = box
-        self._rgb = frame.rgb
-        observation = {"rgb": frame.rgb, "target_mask": mask, "query_box": self._box.copy(),
-                       "target_visible": np.int64(box is not None)}
+        return {"rgb": frame.rgb, "target_mask": mask,
+                "query_box": (held_box if box is None else box).copy(),
+                "target_visible": np.int64(box is not None)}
+
+    def _observe(self, renderer: Renderer, apartment: Apartment, *, collided: bool
+                 ) -> tuple[dict[str, Any], dict[str, Any]]:
+        assert self.episode is not None
+        observation = self._view(renderer, self._pose, self._box)
+        self._box = observation["query_box"].copy()
+        self._rgb = observation["rgb"]
+        mask = observation["target_mask"]
         target = apartment.objects[self.episode.target_id]
         info: dict[str, Any] = {
             "episode_id": self.episode.episode_id,
