@@ -101,7 +101,7 @@ def test_preview_shows_the_step_without_taking_it(env, episodes):
     for action in [0, 1, 4, 0, 2, 3, 0, 1, 0]:
         previews = [env.preview(a) for a in range(5)]
         assert not np.array_equal(previews[1]["rgb"], previews[2]["rgb"])  # turns differ
-        obs, *_, info = env.step(action)
+        obs, *_ = env.step(action)
         for key in obs:
             assert np.array_equal(previews[action][key], obs[key]), key
     with pytest.raises(EvarError, match="terminated"):
