@@ -61,6 +61,33 @@ def test_vector_env_gives_the_same_rollout(episodes):
         assert np.array_equal(getattr(got, name), getattr(expected, name)), name
 
 
+def test_previews_show_what_each_action_would_have(episodes):
+    from evar.world.env import make_vector_env
+
+    count = len(episodes)
+    plain = run_episodes(episodes, make_agent("random"), height=H, width=W, seed=3, batch=2)
+    looked = run_episodes(episodes, make_agent("random"), height=H, width=W, seed=3, batch=3,
+                          record_previews=True)
+    assert plain.previews is None
+    assert np.array_equal(looked.actions, plain.actions)  # looking ahead changes nothing
+    assert looked.previews.shape == (count, EPISODE_STEPS - 1, 5, H, W, 3)
+    taken = looked.actions.astype(int)
+    e, t = np.meshgrid(np.arange(count), np.arange(EPISODE_STEPS - 1), indexing="ij")
+    # the action taken's preview is the next view
+    assert np.array_equal(looked.previews[e, t, taken], looked.images[:, 1:])
+    assert np.array_equal(looked.preview_boxes[e, t, taken], looked.boxes[:, 1:])
+    vec = make_vector_env(2, episodes=list(episodes), height=H, width=W, cache_apartments=1)
+    try:
+        got = run_episodes(episodes, make_agent("random"), height=H, width=W, seed=3,
+                           envs=vec, record_previews=True)
+    finally:
+        vec.close()
+    assert np.array_equal(got.previews, looked.previews)
+    with pytest.raises(ConfigError, match="passive"):
+        run_episodes(episodes, make_agent("single-view"), height=H, width=W,
+                     record_previews=True)
+
+
 def test_trace_is_consistent_with_views(episodes):
     rollout = run_episodes(episodes, FixationAgent(), height=H, width=W, record_masks=True)
     assert rollout.masks is not None

@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from evar.agents.base import Agent
 from evar.errors import ConfigError
-from evar.task import EPISODE_STEPS
+from evar.task import ACTIONS, EPISODE_STEPS
 from evar.world.env import ActiveRecognitionEnv, make_env
 from evar.world.episodes.records import Episode
 from evar.world.sim.kinematics import AgentConfig
@@ -60,6 +60,10 @@ class Rollout:
         collided: bool[E, T], whether the action before step t was blocked (False at t = 0).
         actions: int8[E, T - 1].
         labels, difficulty: int64[E], the target's class index and difficulty level.
+        previews, preview_boxes: with ``record_previews``, what each of the five actions
+            would have shown at every step that chooses one (uint8[E, T - 1, 5, H, W, 3] and
+            float32[E, T - 1, 5, 4]; ``ActiveRecognitionEnv.preview``): a look-ahead for
+            privileged teachers; else None.
     """
 
     episode_ids: list[str]
@@ -74,6 +78,8 @@ class Rollout:
     actions: np.ndarray
     labels: np.ndarray
     difficulty: np.ndarray
+    previews: np.ndarray | None = None
+    preview_boxes: np.ndarray | None = None
 
     @property
     def views(self) -> int:
@@ -95,7 +101,7 @@ class _Recorder:
     """The arrays of a :class:`Rollout`, filled step by step."""
 
     def __init__(self, episodes: Sequence[Episode], steps: int, height: int, width: int, *,
-                 images: bool, masks: bool) -> None:
+                 images: bool, masks: bool, previews: bool = False) -> None:
         count = len(episodes)
         self.episodes = episodes
         self.images = np.zeros((count, steps if images else 0, height, width, 3), np.uint8)
@@ -107,6 +113,9 @@ class _Recorder:
         self.poses = np.zeros((count, EPISODE_STEPS, 4), np.float64)
         self.collided = np.zeros((count, EPISODE_STEPS), bool)
         self.actions = np.zeros((count, EPISODE_STEPS - 1), np.int8)
+        choices = (count, EPISODE_STEPS - 1, len(ACTIONS))
+        self.previews = np.zeros((*choices, height, width, 3), np.uint8) if previews else None
+        self.preview_boxes = np.zeros((*choices, 4), np.float32) if previews else None
 
     def view(self, i: int, t: int, obs: dict[str, Any], info: dict[str, Any]) -> None:
         """Record episode ``i``'s observation at step ``t``."""
@@ -121,6 +130,13 @@ class _Recorder:
         self.poses[i, t] = info["pose"]
         self.collided[i, t] = info["collided"]
 
+    def preview(self, i: int, t: int, observations: Sequence[dict[str, Any]]) -> None:
+        """Record what each action would show episode ``i`` at step ``t``."""
+        assert self.previews is not None and self.preview_boxes is not None
+        for a, obs in enumerate(observations):
+            self.previews[i, t, a] = obs["rgb"]
+            self.preview_boxes[i, t, a] = obs["query_box"]
+
     def rollout(self) -> Rollout:
         """The finished rollout; a passive agent's trace repeats its first step."""
         if self.boxes.shape[1] == 1:
@@ -132,7 +148,8 @@ class _Recorder:
                        pixels=self.pixels, distance=self.distance, poses=self.poses,
                        collided=self.collided, actions=self.actions,
                        labels=np.array([e.target_category_index for e in episodes], np.int64),
-                       difficulty=np.array([e.difficulty for e in episodes], np.int64))
+                       difficulty=np.array([e.difficulty for e in episodes], np.int64),
+                       previews=self.previews, preview_boxes=self.preview_boxes)
 
 
 class _InProcess:
@@ -156,6 +173,11 @@ class _InProcess:
                 obs, _, _, _, info = env.step(action)
                 out.append((obs, info))
         return out
+
+    def preview(self, active: Sequence[bool]) -> list[list[dict[str, Any]]]:
+        """Per active environment, the observation each action would give ([] when idle)."""
+        return [[env.preview(a) for a in range(len(ACTIONS))] if on else []
+                for on, env in zip(active, self.envs, strict=False)]
 
 
 class _Vector:
@@ -182,10 +204,18 @@ class _Vector:
         obs, _, _, _, info = self.vec.step(np.array([a or 0 for a in padded], np.int64))
         return self._split(obs, info, [a is not None for a in padded])
 
+    def preview(self, active: Sequence[bool]) -> list[list[dict[str, Any]]]:
+        """Per sub-environment, the observation each action would give (idle ones replay an
+        episode of their own, so every one can answer; theirs are ignored)."""
+        per_action = [self.vec.call("preview", a) for a in range(len(ACTIONS))]
+        return [[per_action[a][j] for a in range(len(ACTIONS))]
+                for j in range(self.vec.num_envs)]
+
 
 def run_episodes(episodes: Sequence[Episode], agent: Agent, *, height: int, width: int,
                  seed: int = 0, rngs: Sequence[np.random.Generator] | None = None,
                  batch: int = 1, record_images: bool = True, record_masks: bool = False,
+                 record_previews: bool = False,
                  envs: Sequence[ActiveRecognitionEnv] | VectorEnvs | None = None,
                  body: AgentConfig | None = None, progress: bool = False) -> Rollout:
     """Roll ``agent`` over ``episodes`` for T steps each (one step for a passive agent).
@@ -199,6 +229,8 @@ def run_episodes(episodes: Sequence[Episode], agent: Agent, *, height: int, widt
             are then taken in apartment order, episode after episode, with ``batch`` 1).
         batch: B, environments run in lockstep (new ones, in this process, unless ``envs``).
         record_images, record_masks: keep every view's RGB / target mask.
+        record_previews: keep what every action would have shown at every step
+            (:attr:`Rollout.previews`; five more renders per step).
         envs: environments to use instead of new ones, holding the episodes (not closed):
             a list of B :class:`ActiveRecognitionEnv` or a ``gymnasium`` vector env of them
             (B is then its ``num_envs``).
@@ -229,8 +261,10 @@ def run_episodes(episodes: Sequence[Episode], agent: Agent, *, height: int, widt
     elif not isinstance(envs, VectorEnvs) and len(envs) < batch:
         raise ConfigError(f"expected {batch} environments, got {len(envs)}")
     runner = _Vector(envs) if isinstance(envs, VectorEnvs) else _InProcess(envs)
+    if record_previews and agent.passive:
+        raise ConfigError(f"{agent.name} is passive: it takes no step to preview")
     record = _Recorder(episodes, steps, height, width, images=record_images,
-                       masks=record_masks)
+                       masks=record_masks, previews=record_previews)
     bar = tqdm(total=count, desc=f"{agent.name or 'agent'} episodes", unit="ep",
                disable=not progress)
     try:
@@ -263,6 +297,10 @@ def _run_round(agent: Agent, episodes: Sequence[Episode], rows: Sequence[int | N
             record.view(int(rows[j]), t, obs, info)  # type: ignore[arg-type]
         if t == steps - 1:
             return
+        if record.previews is not None:
+            previews = runner.preview([i is not None for i in rows])
+            for j in active:
+                record.preview(int(rows[j]), t, previews[j])  # type: ignore[arg-type]
         chosen, state = agent.act(_stack([results[j][0] for j in active]), state, done)
         done = np.zeros(len(active), bool)
         actions: list[int | None] = [None] * len(rows)
