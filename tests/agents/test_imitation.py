@@ -15,7 +15,7 @@ from evar.agents.imitation import (
 )
 from evar.agents.policy_net import PolicyNetwork, make_optimizer
 from evar.agents.ppo import PPOConfig, read_policy
-from evar.errors import ConfigError
+from evar.errors import ConfigError, UnknownNameError
 
 TINY = {"height": 64, "width": 80, "policy_height": 16, "policy_width": 16, "channels": 4,
         "hidden": 16}
@@ -78,6 +78,25 @@ def test_cloning_imitates_fixation(demos):
     assert after["first_action_agreement"] > 0.2  # chance: 1 in 5 actions
 
 
+def test_a_lookahead_teacher_labels_fixations_states(tiny_recognizer):
+    from evar.agents import FixationAgent, run_episodes
+    from evar.agents.imitation import teacher_labeller
+
+    config = PPOConfig(recognizer=str(tiny_recognizer), compile="off", **TINY)
+    labeller = teacher_labeller("oracle", config)
+    episodes = training_episodes(20, seed=0)[:4]
+    torch.manual_seed(0)
+    net = PolicyNetwork(config.policy_config())
+    data = demonstrations(episodes, net, height=64, width=80, labeller=labeller, previews=True)
+    rollout = run_episodes(episodes, FixationAgent(), height=64, width=80,
+                           record_previews=True)
+    assert torch.equal(data.actions, torch.from_numpy(rollout.actions).long())  # fixation drove
+    assert torch.equal(data.labels, torch.from_numpy(labeller(rollout)))  # the oracle labels
+    assert (data.labels != data.actions).any()
+    with pytest.raises(UnknownNameError, match="teacher"):
+        teacher_labeller("greedy", config)
+
+
 @pytest.fixture(scope="module")
 def tiny_config(tmp_path_factory, tiny_recognizer):
     root = tmp_path_factory.mktemp("bc")
@@ -119,15 +138,24 @@ def test_cli_bc_then_ppo_and_resume_skips_bc(tiny_config, monkeypatch, capsys):
     def no_second_time(*args, **kwargs):
         raise AssertionError("behaviour cloning ran again on resume")
 
-    monkeypatch.setattr(imitation, "clone_fixation", no_second_time)
+    monkeypatch.setattr(imitation, "clone_teacher", no_second_time)
     assert main(["policy", "train", "--config", str(path), "--out", str(out), "--resume",
                  "--total-env-steps", "36"]) == 0
     meta = read_policy(out / "last.safetensors")[1]
     assert meta["update"] == 2 and meta["init"] == record
     from evar.agents.ppo import load_ppo_config, train_policy
 
-    with pytest.raises(ConfigError, match="init must be one of none, bc-fixation"):
+    with pytest.raises(ConfigError, match="init must be one of none, bc-fixation, bc-oracle"):
         train_policy(load_ppo_config(path), out, resume=True, init="bc-fixaton")
+
+
+def test_ppo_starts_from_a_lookahead_clone(tiny_config):
+    from evar.agents.ppo import load_ppo_config, train_policy
+
+    root, path = tiny_config
+    train_policy(load_ppo_config(path), root / "confident", init="bc-confident", progress=False)
+    record = read_policy(root / "confident" / "last.safetensors")[1]["init"]
+    assert record["kind"] == "bc-confident" and record["episodes"] == 14
 
 
 def test_help_explains_init(capsys):
@@ -136,4 +164,6 @@ def test_help_explains_init(capsys):
     with pytest.raises(SystemExit):
         main(["policy", "train", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert "--init {none,bc-fixation}" in text and "behaviour-clone the fixation" in text
+    from evar.agents.ppo import INITS
+
+    assert f"--init {{{','.join(INITS)}}}" in text and "behaviour-clone a teacher" in text

@@ -1,8 +1,11 @@
-"""Behaviour cloning of the fixation heuristic: a warm start for PPO (``--init bc-fixation``).
+"""Behaviour cloning of a teacher: a warm start for PPO (``--init bc-TEACHER``).
 
-:class:`~evar.agents.heuristics.FixationAgent` is rolled out with the one episode loop
-(:func:`~evar.agents.loop.run_episodes`) on whole apartments of the training pool; the
-policy network is then trained with cross-entropy on its actions, through the same recurrent
+The teacher is the fixation heuristic (``bc-fixation``) or a greedy look-ahead teacher of
+:mod:`evar.agents.lookahead` (``bc-oracle``, ``bc-confident``: the action whose next view the
+frozen recognizer would like best, which only a simulator can tell). It is rolled out with
+the one episode loop (:func:`~evar.agents.loop.run_episodes`) on whole apartments of the
+training pool; the policy network is then trained with cross-entropy on its actions, through
+the same recurrent
 path PPO uses: whole episodes from a zero hidden state, the actions carried out fed back as
 the previous action (a start token at t = 1), BatchNorm refreshed from each minibatch in a
 no-gradient pass and applied with its running statistics. The critic is not trained (PPO
@@ -11,14 +14,16 @@ trains it).
 Cloning alone only ever sees the heuristic's own states, so the clone's small mistakes lead
 it where it has never been taught (compounding errors). DAgger (Ross et al., AISTATS 2011)
 rounds follow: the clone drives (greedy, as it is evaluated) on fresh training episodes, the
-heuristic labels every state the clone reached with what it would have done there
-(:func:`fixation_labels`), and the clone is trained further on all data gathered so far.
+teacher labels every state the clone reached with what it would have done there
+(:func:`fixation_labels`, :func:`~evar.agents.lookahead.lookahead_labels`), and the clone is
+trained further on all data gathered so far.
 """
 
 from __future__ import annotations
 
 import time
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
@@ -28,6 +33,7 @@ from tqdm import tqdm
 
 from evar.agents.base import Agent
 from evar.agents.heuristics import FixationAgent
+from evar.agents.lookahead import LOOKAHEAD_OBJECTIVES, lookahead_labels
 from evar.agents.loop import Rollout, run_episodes
 from evar.agents.policy_net import (
     START_ACTION,
@@ -37,7 +43,7 @@ from evar.agents.policy_net import (
     query_masks,
 )
 from evar.data import split_file
-from evar.errors import ConfigError, DataFileError
+from evar.errors import ConfigError, DataFileError, UnknownNameError
 from evar.task import EPISODE_STEPS
 from evar.world.env import make_env
 from evar.world.episodes.records import Episode, load_episodes
@@ -47,6 +53,13 @@ if TYPE_CHECKING:
 
 CHUNK = 20
 """Episodes rolled out at a time (their full-resolution frames are pooled, then dropped)."""
+
+TEACHERS: tuple[str, ...] = ("fixation", *LOOKAHEAD_OBJECTIVES)
+"""Who behaviour cloning imitates (``--init bc-TEACHER``)."""
+
+Labeller = Callable[[Rollout], np.ndarray]
+"""A teacher's action at every step of a rollout: int64[E, T - 1]."""
+
 
 
 @dataclass
@@ -121,10 +134,12 @@ def fixation_labels(rollout: Rollout) -> np.ndarray:
 
 
 def demonstrations(episodes: list[Episode], net: PolicyNetwork, *, height: int, width: int,
-                   driver: Agent | None = None, progress: bool = False) -> Demonstrations:
+                   driver: Agent | None = None, labeller: Labeller = fixation_labels,
+                   previews: bool = False, progress: bool = False) -> Demonstrations:
     """Roll ``driver`` (default the fixation heuristic) over ``episodes`` (frames of ``height``
-    x ``width``), label every state with the heuristic's choice and keep what the policy sees
-    of them."""
+    x ``width``), label every state with the teacher's choice (``labeller``, default
+    fixation's; ``previews``: it needs the rollout's look-ahead) and keep what the policy
+    sees of them."""
     driver = driver or FixationAgent()
     config = net.config
     steps = EPISODE_STEPS - 1
@@ -136,7 +151,8 @@ def demonstrations(episodes: list[Episode], net: PolicyNetwork, *, height: int, 
     try:
         for begin in range(0, len(episodes), CHUNK):
             chunk = episodes[begin:begin + CHUNK]
-            rollout = run_episodes(chunk, driver, height=height, width=width, envs=[env])
+            rollout = run_episodes(chunk, driver, height=height, width=width, envs=[env],
+                                   record_previews=previews)
             frames = rollout.images[:, :steps].reshape(-1, height, width, 3)
             boxes = rollout.boxes[:, :steps].reshape(-1, 4)
             views = pool_views(frames, config).contiguous().half()
@@ -144,7 +160,7 @@ def demonstrations(episodes: list[Episode], net: PolicyNetwork, *, height: int, 
             parts["views"].append(views.view(len(chunk), steps, *views.shape[1:]))
             parts["masks"].append(masks.view(len(chunk), steps, *masks.shape[1:]))
             parts["actions"].append(torch.from_numpy(rollout.actions.astype(np.int64)))
-            parts["labels"].append(torch.from_numpy(fixation_labels(rollout)))
+            parts["labels"].append(torch.from_numpy(labeller(rollout)))
             bar.update(len(chunk))
     finally:
         bar.close()
@@ -199,22 +215,39 @@ def behaviour_clone(net: PolicyNetwork, demos: Demonstrations, *, epochs: int,
             optimizer.step()
 
 
-def clone_fixation(net: PolicyNetwork, config: PPOConfig, *, progress: bool = False
-                   ) -> dict[str, Any]:
-    """The BC stage of ``--init bc-fixation``: demonstrations from ``config.bc_episodes``
-    training episodes and ``config.bc_epochs`` epochs of cloning (Adam at ``config.bc_lr``
-    with the run's ``config.adam_eps``), then ``config.dagger_rounds`` DAgger rounds of
+def teacher_labeller(teacher: str, config: PPOConfig) -> Labeller:
+    """How ``teacher`` labels a rollout's states: fixation's replay, or a look-ahead teacher
+    scoring the previews with the run's frozen recognizer (``config.recognizer``)."""
+    if teacher not in TEACHERS:
+        raise UnknownNameError("teacher", teacher, TEACHERS)
+    if teacher == "fixation":
+        return fixation_labels
+    from evar.agents.ppo import training_recognizer
+    from evar.recognition.inference import Predictor
+
+    predictor = Predictor(training_recognizer(config), compile=config.compile)
+    return lambda rollout: lookahead_labels(rollout, predictor, teacher)
+
+
+def clone_teacher(net: PolicyNetwork, config: PPOConfig, teacher: str = "fixation", *,
+                  progress: bool = False) -> dict[str, Any]:
+    """The BC stage of ``--init bc-TEACHER``: fixation's rollouts of ``config.bc_episodes``
+    training episodes, labelled by ``teacher`` (:data:`TEACHERS`; fixation labels its own
+    actions), and ``config.bc_epochs`` epochs of cloning (Adam at ``config.bc_lr`` with the
+    run's ``config.adam_eps``), then ``config.dagger_rounds`` DAgger rounds of
     ``config.dagger_episodes`` further episodes driven by the clone and ``config.dagger_epochs``
     epochs on everything gathered. Returns its record for the checkpoint: sizes, the
     imitation metrics before and after, per round the share of the clone's own actions that
-    the heuristic would have taken, seconds."""
+    the teacher would have taken, seconds."""
     from evar.agents.learned import PolicyAgent
 
     began = time.perf_counter()
+    labeller = teacher_labeller(teacher, config)
 
     def gather(chosen: list[Episode], driver: Agent | None = None) -> Demonstrations:
         return demonstrations(chosen, net, height=config.height, width=config.width,
-                              driver=driver, progress=progress)
+                              driver=driver, labeller=labeller,
+                              previews=teacher != "fixation", progress=progress)
 
     def clone(data: Demonstrations, epochs: int, seed: int) -> None:
         behaviour_clone(net, data, epochs=epochs, batch_episodes=config.bc_batch_episodes,
@@ -235,6 +268,6 @@ def clone_fixation(net: PolicyNetwork, config: PPOConfig, *, progress: bool = Fa
                        "agreement_on_own_states": imitation_metrics(net, own)["agreement"]})
         demos = demos + own
         clone(demos, config.dagger_epochs, config.seed + r + 1)
-    return {"kind": "bc-fixation", "episodes": len(demos), "epochs": config.bc_epochs,
+    return {"kind": f"bc-{teacher}", "episodes": len(demos), "epochs": config.bc_epochs,
             "dagger": rounds, "before": before, "after": imitation_metrics(net, demos),
             "seconds": round(time.perf_counter() - began, 1)}

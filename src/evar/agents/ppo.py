@@ -74,9 +74,10 @@ BEST = "best.safetensors"
 """The checkpoint of PPO's validation with the highest val top-1 so far (ties: the higher
 final belief in the true class; the first such). The initialisation's validation (update 0)
 is in the history but never the best: a shipped policy is one PPO trained."""
-INITS: tuple[str, ...] = ("none", "bc-fixation")
-"""How a new run initialises its policy: at random, or by behaviour cloning the fixation
-heuristic (:mod:`evar.agents.imitation`)."""
+INITS: tuple[str, ...] = ("none", "bc-fixation", "bc-oracle", "bc-confident")
+"""How a new run initialises its policy: at random, or by behaviour cloning a teacher
+(:mod:`evar.agents.imitation`): the fixation heuristic or a look-ahead teacher
+(:mod:`evar.agents.lookahead`)."""
 
 
 @dataclass(frozen=True)
@@ -693,10 +694,10 @@ def _initialise(init: str, record: dict[str, Any] | None, out: Path, config: PPO
         return {"kind": kind}
     if init_from is not None:
         record = _load_initial_policy(net, config, init_from)
-    elif init == "bc-fixation":
-        from evar.agents.imitation import clone_fixation
+    elif init.startswith("bc-"):
+        from evar.agents.imitation import clone_teacher
 
-        record = clone_fixation(net, config, progress=progress)
+        record = clone_teacher(net, config, init.removeprefix("bc-"), progress=progress)
     else:
         return {"kind": init}
     save_policy(out / LAST, net, config=config, update=0, env_steps=0, history=[],
@@ -728,8 +729,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     ``validate`` (run before the first update too) the best validation's is
     ``out/best.safetensors`` (:data:`BEST`).
 
-    ``init="bc-fixation"`` starts a new run by behaviour cloning the fixation heuristic
-    (:func:`evar.agents.imitation.clone_fixation`, on rank 0; the other ranks receive its
+    ``init="bc-TEACHER"`` (:data:`INITS`) starts a new run by behaviour cloning a teacher
+    (:func:`evar.agents.imitation.clone_teacher`, on rank 0; the other ranks receive its
     parameters), checkpointed with its record before PPO's first update, so a resumed run
     never repeats it. ``init_from`` (a policy checkpoint, e.g. a shipped policy, of the
     config's architecture) starts a new run from that network instead.

@@ -43,13 +43,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--total-env-steps", type=positive_int,
                        help="override the config's budget")
     train.add_argument(
-        "--init", choices=("none", "bc-fixation"), default="none",
+        "--init", choices=("none", "bc-fixation", "bc-oracle", "bc-confident"),
+        default="none",
         help="how a new run initialises the policy: 'none' (random, the paper's) or "
-             "'bc-fixation': first behaviour-clone the fixation heuristic (roll it out on "
-             "bc_episodes training-pool episodes, bc_epochs epochs of cross-entropy on its "
-             "actions, then dagger_rounds DAgger rounds where the clone drives and fixation "
-             "labels; about 13 min on one core at the shipped config), checkpoint that with "
-             "its record, then continue with PPO. A resumed run never repeats it")
+             "'bc-TEACHER': first behaviour-clone a teacher (fixation's rollouts of "
+             "bc_episodes training-pool episodes labelled by the teacher, bc_epochs epochs of "
+             "cross-entropy on its actions, then dagger_rounds DAgger rounds where the clone "
+             "drives and the teacher labels), checkpoint that with its record, then continue "
+             "with PPO. Teachers: 'fixation' (the heuristic; about 13 min on one core at the "
+             "shipped config), 'oracle' and 'confident' (look-ahead teachers: at every state "
+             "the action whose next view, fused with the views so far, gives the frozen "
+             "recognizer the highest belief in the true class, or the highest top belief; "
+             "five more renders and recognizer passes per step). A resumed run never "
+             "repeats it")
     train.add_argument(
         "--init-from", type=Path, metavar="CHECKPOINT",
         help="start a new run from a policy checkpoint's network instead (e.g. "
