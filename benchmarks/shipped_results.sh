@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
 # benchmark table, in order. Stages (default: all but world, train, compare, colour, shift,
-# arms, policy and group):
+# arms, policy, teachers and group):
 #   world     the five splits (data/episodes/*.json.gz, seed 0, 2 workers), their statistics,
 #             the shortcut audit (docs/results/world-audit.json), the render benchmark at both
 #             resolutions, the camera comparison (benchmarks/results/camera.json) and the
@@ -43,6 +43,10 @@
 #             split, the higher exported fp16 to checkpoints/policy-*.safetensors (checked
 #             to act as its run on >= 99 % of 100 val episodes' steps; the choice in
 #             docs/results/policy-checkpoint-*.json), curves to docs/results      ~75 min
+#   teachers  the look-ahead teachers (oracle, confident) beside fixation, each driving the
+#             first 200 val episodes with the shipped evidential recognizer
+#             (docs/results/lookahead-teachers-val200.json; benchmarks/lookahead_teacher.py;
+#             45 min on one AVX2 core beside training)                          ~45 min
 #   group     group-relative PPO (configs/policy/group*.yaml, docs/POLICY.md) from the shipped
 #             uncertainty policy, at the paper's lr and at 1e-4, side by side, one core
 #             each; each run's best validation's checkpoint and the shipped policy on the whole
@@ -205,6 +209,9 @@ for stage in "${stages[@]}"; do
       done
       $EVAR policy curves runs/policy/$SHIPPED_ARM-uncertainty runs/policy/$SHIPPED_ARM-binary \
         --out docs/results/policy-curves.png ;;
+    teachers)
+      $PYTHON benchmarks/lookahead_teacher.py --episodes val --limit 200 \
+        --json docs/results/lookahead-teachers-val200.json ;;
     group)
       mkdir -p runs/policy
       for arm in group group-lr1e-4; do  # one core each, side by side
