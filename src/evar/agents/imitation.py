@@ -61,7 +61,6 @@ Labeller = Callable[[Rollout], np.ndarray]
 """A teacher's action at every step of a rollout: int64[E, T - 1]."""
 
 
-
 @dataclass
 class Demonstrations:
     """Episodes at the policy's input: ``views`` float16[E, S, 3, h, w] (pooled views, S = T -
