@@ -173,6 +173,32 @@ def test_checkpoints_on_the_wall_clock_too(frames_dir, val_file, tmp_path, monke
     assert saved[-1] == 4
 
 
+def test_sigterm_checkpoints_the_iteration_then_stops(frames_dir, val_file, tmp_path,
+                                                     monkeypatch):
+    import os
+    import signal
+
+    from evar.interrupts import Terminated, raise_terminated
+
+    original = train_module._step
+
+    def terminated_in_step_two(*args):
+        if args[5] == 1:
+            os.kill(os.getpid(), signal.SIGTERM)  # as `timeout` or a scheduler would
+        return original(*args)
+
+    monkeypatch.setattr(train_module, "_step", terminated_in_step_two)
+    config = _config(frames_dir, val_file, iterations=4, checkpoint_every=100)
+    previous = signal.signal(signal.SIGTERM, raise_terminated)  # as the evar command does
+    try:
+        with pytest.raises(Terminated):
+            train(config, tmp_path / "run", progress=False)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    # the step under way finished and was saved; the next one never started
+    assert read_checkpoint(tmp_path / "run" / "last.safetensors")[1]["iteration"] == 2
+
+
 def test_checkpoint_round_trip_and_bad_files(tmp_path):
     torch.manual_seed(0)
     model = build_recognizer().eval()

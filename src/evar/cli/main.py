@@ -5,12 +5,12 @@ from __future__ import annotations
 import signal
 import sys
 from collections.abc import Sequence
-from types import FrameType
 
 from evar import __version__
 from evar.cli import bench, demo, episodes, evaluate, fusion, policy, recognizer, report, world
 from evar.cli.parsing import Parser
 from evar.errors import EvarError
+from evar.interrupts import Terminated, raise_terminated
 
 COMMANDS = (demo, world, episodes, recognizer, policy, evaluate, fusion, report, bench)
 
@@ -34,14 +34,6 @@ def build_parser() -> Parser:
     return parser
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM (``timeout``, job schedulers, ``docker stop``): stop like Ctrl-C."""
-
-
-def _terminate(signum: int, frame: FrameType | None) -> None:
-    raise Terminated
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``evar``; user errors print one line on stderr and return exit code 2.
 
@@ -49,7 +41,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parts and outputs are kept, and the exit code is 130 (SIGINT) or 143 (SIGTERM).
     """
     args = build_parser().parse_args(argv)
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    previous = signal.signal(signal.SIGTERM, raise_terminated)
     try:
         return int(args.func(args))
     except EvarError as error:

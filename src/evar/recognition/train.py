@@ -25,6 +25,7 @@ from evar.distributed import rank_and_world
 from evar.errors import ConfigError
 from evar.evidence import edl_loss
 from evar.fileio import atomic_write_json
+from evar.interrupts import deferred_interrupts
 from evar.recognition.checkpoint import read_checkpoint, restore_optimizer, save_checkpoint
 from evar.recognition.config import TrainConfig
 from evar.recognition.evaluate import evaluate_views
@@ -287,29 +288,33 @@ def train(config: TrainConfig, out: str | Path, *, val_views: ValViews | None = 
 
     iteration = start
     model.train()
-    while iteration < config.iterations:
-        loss, output, labels = _step(net, model, frames, optimizer, config, iteration, rank,
-                                     world)
-        scheduler.step()
-        iteration += 1
-        bar.update(1)
-        if writer is not None and iteration % config.log_every == 0:
-            accuracy = (output.belief.argmax(1) == labels).float().mean().item()
-            for key, value in (("loss", loss.item()), ("top1", accuracy),
-                               ("lr", scheduler.get_last_lr()[0])):
-                writer.add_scalar(f"train/{key}", value, iteration)
-            bar.set_postfix(loss=f"{loss.item():.3f}", acc=f"{accuracy:.2f}")
-        over_budget = (config.time_budget_min is not None
-                       and minutes() > config.time_budget_min)
-        done = iteration == config.iterations or over_budget
-        if writer is not None and views is not None and (
-                iteration % config.eval_every == 0 or done):
-            _log_validation(model, views, config, iteration, writer, history, out)
-        overdue = time.perf_counter() - last_checkpoint > 60 * config.checkpoint_minutes
-        if iteration % config.checkpoint_every == 0 or done or overdue:
-            checkpoint(iteration)
-        if over_budget:
-            break
+    # a SIGINT or SIGTERM waits for the end of the iteration, which is checkpointed
+    with deferred_interrupts(enabled=world == 1) as interrupt:
+        while iteration < config.iterations:
+            loss, output, labels = _step(net, model, frames, optimizer, config, iteration, rank,
+                                         world)
+            scheduler.step()
+            iteration += 1
+            bar.update(1)
+            if writer is not None and iteration % config.log_every == 0:
+                accuracy = (output.belief.argmax(1) == labels).float().mean().item()
+                for key, value in (("loss", loss.item()), ("top1", accuracy),
+                                   ("lr", scheduler.get_last_lr()[0])):
+                    writer.add_scalar(f"train/{key}", value, iteration)
+                bar.set_postfix(loss=f"{loss.item():.3f}", acc=f"{accuracy:.2f}")
+            over_budget = (config.time_budget_min is not None
+                           and minutes() > config.time_budget_min)
+            done = iteration == config.iterations or over_budget
+            if writer is not None and views is not None and (
+                    iteration % config.eval_every == 0 or done):
+                _log_validation(model, views, config, iteration, writer, history, out)
+            overdue = time.perf_counter() - last_checkpoint > 60 * config.checkpoint_minutes
+            if (iteration % config.checkpoint_every == 0 or done or overdue
+                    or interrupt.pending):
+                checkpoint(iteration)
+            interrupt.raise_if_pending()
+            if over_budget:
+                break
     bar.close()
     if writer is not None:
         writer.close()
