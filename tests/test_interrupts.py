@@ -27,6 +27,10 @@ def test_sigint_is_raised_as_keyboard_interrupt_and_disabled_defers_nothing():
         with pytest.raises(KeyboardInterrupt) as raised:
             interrupt.raise_if_pending()
         assert not isinstance(raised.value, Terminated)
-    with deferred_interrupts(enabled=False) as interrupt, pytest.raises(KeyboardInterrupt):
-        os.kill(os.getpid(), signal.SIGINT)  # Python's own handler
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # whatever ran before
+    try:
+        with deferred_interrupts(enabled=False) as interrupt, pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)  # Python's own handler, untouched
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert not interrupt.pending
