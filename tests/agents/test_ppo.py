@@ -185,6 +185,8 @@ def test_critic_warmup_trains_the_critic_head_alone_then_everything(tiny_run):
         assert not ppo.warming_critic(optimizer, run, 1)
         assert optimizer.param_groups[1]["lr"] == run.lr
         ppo.ppo_update(net, optimizer, ppo.collect(env, net, run, 1), run, 1, 1)
+        # BatchNorm's statistics move once per update, whatever the epochs and minibatches
+        assert int(net.encoder[1].num_batches_tracked) == 2
         moved = {k for k, v in parameters().items() if not torch.equal(after[k], v)}
         assert {"actor.weight", "critic.weight"} <= moved
         assert any(k.startswith("encoder.") for k in moved)
@@ -323,6 +325,40 @@ def test_network_resets_memory_at_episode_starts():
         out, _, h = net(images[t:t + 1], previous[t:t + 1], h, done[t:t + 1])
         steps.append(out)
     torch.testing.assert_close(logits, torch.cat(steps))
+
+
+def test_eval_encoder_folds_batchnorm_into_the_same_function_and_gradients():
+    """In eval mode the encoder folds each BatchNorm into its convolution: features and
+    gradients equal those of the modules applied one by one in the paper's order (conv,
+    BatchNorm, ReLU, max-pool)."""
+    torch.manual_seed(0)
+    net = PolicyNetwork(PolicyConfig(16, 32, channels=4, hidden=8), bf16=False)
+    for module in net.encoder:
+        if isinstance(module, torch.nn.BatchNorm2d):  # statistics and affine far from 0 / 1
+            module.running_mean.uniform_(-0.5, 0.5)
+            module.running_var.uniform_(0.2, 3.0)
+            module.weight.data.uniform_(-1.5, 1.5)
+            module.bias.data.uniform_(-0.3, 0.3)
+    net.eval()
+    x = torch.rand(5, 7, 16, 32)
+
+    def by_modules() -> torch.Tensor:
+        h = x
+        for block in range(4):
+            conv, norm = net.encoder[4 * block], net.encoder[4 * block + 1]
+            h = torch.nn.functional.max_pool2d(torch.relu(norm(conv(h))), 2)
+        return h.flatten(1)
+
+    def gradients(features: torch.Tensor) -> list[torch.Tensor]:
+        net.zero_grad()
+        (features * torch.linspace(-1, 1, features.shape[1])).sum().backward()
+        return [p.grad.clone() for p in net.encoder.parameters()]
+
+    reference = by_modules()
+    assert reference.abs().max() > 0.1
+    torch.testing.assert_close(net.encode(x), reference, atol=1e-5, rtol=1e-5)
+    for folded, plain in zip(gradients(net.encode(x)), gradients(by_modules()), strict=True):
+        torch.testing.assert_close(folded, plain, atol=1e-5, rtol=1e-4)
 
 
 def test_encoder_runs_channels_last_and_bf16_where_asked():

@@ -162,8 +162,10 @@ class PolicyNetwork(nn.Module):
         c = self.config.channels
         blocks: list[nn.Module] = []
         for index in range(4):
+            # pooling before the ReLU: the same function (they commute), on a quarter of
+            # the values
             blocks += [nn.Conv2d(7 if index == 0 else c, c, 5, padding=2),
-                       nn.BatchNorm2d(c), nn.ReLU(inplace=True), nn.MaxPool2d(2)]
+                       nn.BatchNorm2d(c), nn.MaxPool2d(2), nn.ReLU(inplace=True)]
         self.encoder = nn.Sequential(*blocks, nn.Flatten())
         self.encoder.to(memory_format=torch.channels_last)
         features = c * (self.config.height // 16) * (self.config.width // 16)
@@ -184,12 +186,32 @@ class PolicyNetwork(nn.Module):
 
     def encode(self, images: Tensor) -> Tensor:
         """Encoder features [N, F] (fp32) of images [N, 7, h, w] (with ``box_features``, the
-        mask channel's :func:`mask_extent` last)."""
+        mask channel's :func:`mask_extent` last). In eval mode each BatchNorm is folded into
+        the convolution before it (:meth:`_folded_encoder`): the same function, cheaper."""
+        x = images.contiguous(memory_format=torch.channels_last)
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
-            features = self.encoder(images.contiguous(memory_format=torch.channels_last))
+            features = self.encoder(x) if self.encoder.training else self._folded_encoder(x)
         if self.config.box_features:
             return torch.cat([features.float(), mask_extent(images[:, 6].float())], dim=-1)
         return features.float()
+
+    def _folded_encoder(self, x: Tensor) -> Tensor:
+        """The eval-mode encoder with each BatchNorm's affine map (running statistics) folded
+        into its convolution's weight and bias, differentiably: one convolution per block
+        instead of a convolution and a pass over its output (about a fifth of the encoder's
+        time on a CPU, forward and backward)."""
+        for block in range(4):  # [conv, norm, pool, relu] x 4, then the Flatten
+            conv, norm = self.encoder[4 * block], self.encoder[4 * block + 1]
+            assert isinstance(conv, nn.Conv2d) and isinstance(norm, nn.BatchNorm2d)
+            assert conv.bias is not None and norm.running_var is not None
+            assert norm.running_mean is not None
+            scale = norm.weight * torch.rsqrt(norm.running_var + norm.eps)
+            weight = (conv.weight * scale[:, None, None, None]).contiguous(
+                memory_format=torch.channels_last)
+            bias = (conv.bias - norm.running_mean) * scale + norm.bias
+            x = nn.functional.conv2d(x, weight, bias, padding=conv.padding)
+            x = nn.functional.relu(nn.functional.max_pool2d(x, 2), inplace=True)
+        return x.flatten(1)
 
     def forward(self, images: Tensor, previous: Tensor, hidden: Tensor, done: Tensor,
                 last_view: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:

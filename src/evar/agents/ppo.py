@@ -389,13 +389,15 @@ def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Ro
     steps = rollout.actions.shape[0]
     start = torch.zeros(steps, episodes, dtype=torch.bool)
     start[0] = True
+    # BatchNorm's statistics move once per update, from the whole rollout, so that the epochs
+    # optimise one function of the parameters (the statistics stay fixed while they run)
+    net.refresh_batchnorm(rollout.images.flatten(0, 1))
+    _average_buffers(net, world)
+    net.eval()
     for _ in range(config.epochs):
         clipped, kls = [], []
         for mb in np.array_split(rng.permutation(episodes), config.minibatches):
             index = torch.from_numpy(mb)
-            net.refresh_batchnorm(rollout.images[:, index].flatten(0, 1))
-            _average_buffers(net, world)
-            net.eval()
             logits, values, _ = net(rollout.images[:, index], rollout.previous[:, index],
                                     net.initial_hidden(len(mb)), start[:, index])
             dist_t = torch.distributions.Categorical(logits=logits)
