@@ -32,12 +32,37 @@ def test_bench_policy_json(tmp_path, capsys):
                  str(out)]) == 0
     result = json.loads(out.read_text())
     for key in ("env_steps_per_s", "env_steps_per_s_2proc", "learner_steps_per_s",
-                "sb3_env_steps_per_s"):
+                "sb3_env_steps_per_s", "sb3_paper_encoder_env_steps_per_s"):
         assert isinstance(result[key], float) and result[key] > 0, key
+    assert result["learner_ratio_to_sb3_paper_encoder"] == pytest.approx(
+        result["learner_steps_per_s"] / result["sb3_paper_encoder_env_steps_per_s"])
     assert result["num_envs"] == 2 and result["rollout_steps"] == 9 and "cores)" in result["cpu"]
     assert result["vector"] == "sync" and result["updates"] == 1
     assert set(Path(tempfile.gettempdir()).glob("SB3-*")) == sb3_folders  # no logger litter
-    assert "sb3-contrib RecurrentPPO" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "sb3-contrib RecurrentPPO" in printed and "with the paper's encoder" in printed
+
+
+def test_sb3_gets_the_papers_encoder_and_one_shared_recurrent_layer():
+    """The same-network comparison gives sb3 our encoder (its features: channels x h/16 x
+    w/16, plus the frame change) and one LSTM of our hidden size shared by actor and critic."""
+    pytest.importorskip("sb3_contrib")
+    import gymnasium as gym
+    import numpy as np
+
+    from evar.bench.policy import _paper_encoder_kwargs
+
+    config = PPOConfig(policy_height=16, policy_width=32, channels=4, hidden=24,
+                       frame_change=True)
+    kwargs = _paper_encoder_kwargs(config)
+    assert kwargs["lstm_hidden_size"] == 24 and kwargs["shared_lstm"]
+    assert not kwargs["enable_critic_lstm"]
+    space = gym.spaces.Dict({"image": gym.spaces.Box(0, 255, (16, 32, 7), np.uint8),
+                             "change": gym.spaces.Box(0, np.inf, (1,), np.float32)})
+    extractor = kwargs["features_extractor_class"](space).eval()
+    assert extractor.features_dim == 4 * 1 * 2 + 1
+    features = extractor({"image": torch.rand(3, 7, 16, 32), "change": torch.ones(3, 1)})
+    assert features.shape == (3, 9) and torch.equal(features[:, -1], torch.ones(3))
 
 
 def test_policy_observation_carries_the_frame_change():

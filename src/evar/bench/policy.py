@@ -8,8 +8,10 @@ subprocess each, the recognizer scoring one step's views while the next step ren
 instead of the recognizer, beside sb3-contrib's ``RecurrentPPO`` (``MultiInputLstmPolicy``,
 in-process ``DummyVecEnv``) given the same observation (the policy's 7-channel 64x80 input as
 an image, and its frame change where the policy has one), the same number of environments,
-rollout length and number of steps. sb3-contrib is a development dependency (the ``dev``
-extra); the library never imports it.
+rollout length and number of steps; and once more with sb3's policy shaped like ours (the
+paper's encoder as its features extractor, one recurrent layer shared by actor and critic),
+so that the learners are compared on the same network. sb3-contrib is a development
+dependency (the ``dev`` extra); the library never imports it.
 """
 
 from __future__ import annotations
@@ -139,8 +141,41 @@ class PolicyObservation(gym.ObservationWrapper):
         return out
 
 
-def _sb3_rate(config: PPOConfig, updates: int) -> float:
-    """Env-steps per second of sb3-contrib's RecurrentPPO on the same env and input."""
+def _paper_encoder_kwargs(config: PPOConfig) -> dict[str, Any]:
+    """sb3 ``policy_kwargs`` that give RecurrentPPO our network's shape: the paper's encoder
+    (:class:`~evar.agents.policy_net.PolicyNetwork`'s 4 blocks of 5x5 convolutions) as its
+    features extractor, the frame change appended, and one recurrent layer of our hidden size
+    shared by actor and critic (sb3's LSTM where ours is a GRU)."""
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+    from evar.agents.policy_net import PolicyNetwork
+
+    policy = config.policy_config()
+
+    class PaperEncoder(BaseFeaturesExtractor):  # type: ignore[misc]
+        """The paper's encoder on sb3's (normalised, channels-first) ``image``."""
+
+        def __init__(self, observation_space: gym.spaces.Dict) -> None:
+            net = PolicyNetwork(policy)  # sb3's orthogonal init needs plain-layout weights
+            net.encoder.to(memory_format=torch.contiguous_format)
+            size = policy.channels * (policy.height // 16) * (policy.width // 16)
+            super().__init__(observation_space, size + int(policy.frame_change))
+            self.net = net
+
+        def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+            features = self.net.encode(observations["image"])
+            if policy.frame_change:
+                features = torch.cat([features, observations["change"]], dim=-1)
+            return features
+
+    return {"features_extractor_class": PaperEncoder, "lstm_hidden_size": policy.hidden,
+            "shared_lstm": True, "enable_critic_lstm": False}
+
+
+def _sb3_rate(config: PPOConfig, updates: int, *, paper_encoder: bool = False) -> float:
+    """Env-steps per second of sb3-contrib's RecurrentPPO on the same env and input: its
+    default ``MultiInputLstmPolicy`` (NatureCNN, separate actor and critic LSTMs), or with
+    ``paper_encoder`` the same policy shaped like ours (:func:`_paper_encoder_kwargs`)."""
     from sb3_contrib import RecurrentPPO
     from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -160,6 +195,7 @@ def _sb3_rate(config: PPOConfig, updates: int) -> float:
                          n_epochs=config.epochs, learning_rate=config.lr, gamma=config.gamma,
                          gae_lambda=config.gae_lambda, clip_range=config.clip,
                          ent_coef=config.entropy_coef, vf_coef=config.value_coef,
+                         policy_kwargs=_paper_encoder_kwargs(config) if paper_encoder else None,
                          device="cpu", seed=config.seed, verbose=0)
     model.set_logger(Logger(folder=None, output_formats=[]))  # no /tmp/SB3-<date> folder
     model.learn(steps * config.num_envs)  # warm-up
@@ -189,8 +225,11 @@ def bench_policy(config: PPOConfig, *, updates: int = 8, two_processes: bool = T
         result["env_steps_per_s_2proc"] = _two_processes(config, updates)
     result["learner_steps_per_s"] = _loop_rate(in_process, updates, learner_only=True)
     result["sb3_env_steps_per_s"] = _sb3_rate(in_process, updates)
-    result["learner_ratio_to_sb3"] = result["learner_steps_per_s"] / result[
-        "sb3_env_steps_per_s"]
+    result["sb3_paper_encoder_env_steps_per_s"] = _sb3_rate(in_process, updates,
+                                                            paper_encoder=True)
+    for key, sb3 in (("learner_ratio_to_sb3", "sb3_env_steps_per_s"),
+                     ("learner_ratio_to_sb3_paper_encoder", "sb3_paper_encoder_env_steps_per_s")):
+        result[key] = result["learner_steps_per_s"] / result[sb3]
     return result
 
 
@@ -209,5 +248,8 @@ def format_policy(result: dict[str, Any]) -> str:
              f"  learner alone (zero reward, in-process envs): "
              f"{result['learner_steps_per_s']:.1f} /s; "
              f"sb3-contrib RecurrentPPO on the same env: {result['sb3_env_steps_per_s']:.1f} /s "
-             f"(ratio {result['learner_ratio_to_sb3']:.2f})"]
+             f"(ratio {result['learner_ratio_to_sb3']:.2f}); with the paper's encoder "
+             f"and one shared recurrent layer: "
+             f"{result['sb3_paper_encoder_env_steps_per_s']:.1f} /s "
+             f"(ratio {result['learner_ratio_to_sb3_paper_encoder']:.2f})"]
     return "\n".join(lines)

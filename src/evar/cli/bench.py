@@ -79,7 +79,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "recognizer's reward and updates) with 1 and 2 processes, and of the learner "
             "alone (a zero reward instead of the recognizer) beside sb3-contrib's "
             "RecurrentPPO (MultiInputLstmPolicy) on the same environment, number of "
-            "environments, rollout length and input size (needs the dev extra)."),
+            "environments, rollout length and input size: with its default network and "
+            "with the paper's encoder and one shared recurrent layer (needs the dev "
+            "extra)."),
     )
     policy.add_argument("--config", type=Path, default=Path("configs/policy/default.yaml"),
                         help="policy config (default configs/policy/default.yaml: the shipped "
