@@ -152,7 +152,7 @@ def _paper_encoder_kwargs(config: PPOConfig) -> dict[str, Any]:
 
     policy = config.policy_config()
 
-    class PaperEncoder(BaseFeaturesExtractor):  # type: ignore[misc]
+    class PaperEncoder(BaseFeaturesExtractor):
         """The paper's encoder on sb3's (normalised, channels-first) ``image``."""
 
         def __init__(self, observation_space: gym.spaces.Dict) -> None:
