@@ -429,6 +429,38 @@ def test_training_resumes_identically_after_a_kill(tiny_run, monkeypatch):
         train_policy(dataclasses.replace(config, lr=0.5), killed, resume=True, progress=False)
 
 
+def test_sigterm_stops_training_after_the_update_under_way_checkpointed(tiny_run, tmp_path,
+                                                                       monkeypatch):
+    """SIGTERM during an update lets it finish, checkpoints it (between the config's
+    checkpoints) and stops; the next update never starts, and the run resumes from there."""
+    import signal
+
+    from evar.interrupts import Terminated, raise_terminated
+
+    _, config = tiny_run
+    run = dataclasses.replace(config, checkpoint_every=100)
+    original = ppo.ppo_update
+    calls = {"n": 0}
+
+    def terminated_in_update_two(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            os.kill(os.getpid(), signal.SIGTERM)  # as `timeout` or a scheduler would
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(ppo, "ppo_update", terminated_in_update_two)
+    previous = signal.signal(signal.SIGTERM, raise_terminated)  # as the evar command does
+    try:
+        with pytest.raises(Terminated):
+            train_policy(run, tmp_path / "run", progress=False)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert calls["n"] == 2
+    assert read_policy(tmp_path / "run" / ppo.LAST)[1]["update"] == 2
+    monkeypatch.setattr(ppo, "ppo_update", original)
+    assert train_policy(run, tmp_path / "run", resume=True, progress=False)["updates"] == 3
+
+
 def test_validation_refuses_open_set_targets(tiny_run, episodes, tmp_path):
     import dataclasses
 

@@ -181,6 +181,26 @@ def test_async_vector_env(episodes):
     vec.close()
 
 
+def test_vector_env_workers_leave_ctrl_c_to_the_parent(episodes):
+    """Ctrl-C reaches the terminal's whole process group: the workers ignore SIGINT (the
+    parent decides when to stop), so they keep stepping after one."""
+    import os
+    import signal
+    import time
+
+    vec = make_vector_env(2, episodes=episodes, height=32, width=40, seed=0)
+    try:
+        vec.reset(seed=0)
+        for process in vec.processes:
+            os.kill(process.pid, signal.SIGINT)
+        time.sleep(0.2)
+        assert all(process.is_alive() for process in vec.processes)
+        obs, *_ = vec.step(np.array([0, 1]))
+        assert obs["rgb"].shape == (2, 32, 40, 3)
+    finally:
+        vec.close()
+
+
 def test_train_split_draws_from_the_pool_apartment_by_apartment():
     environment = make_env(split="train", height=32, width=40, seed=3)
     assert environment.episodes is not None  # the shipped pool

@@ -24,7 +24,8 @@ from __future__ import annotations
 import json
 import time
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -63,6 +64,7 @@ from evar.fileio import (
     half_where_it_fits,
     read_safetensors,
 )
+from evar.interrupts import deferred_interrupts
 from evar.task import EPISODE_STEPS, GENERATOR_VERSION, TEST_SPLITS
 
 if TYPE_CHECKING:
@@ -771,7 +773,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     # the walks start once, past the episodes of the updates already done
     restart: tuple[list[int], int] | None = (walk_seeds(config, rank),
                                              update * config.episodes_per_rollout)
-    try:
+    # a SIGINT or SIGTERM waits for the end of the update under way, which is checkpointed
+    with deferred_interrupts(enabled=world == 1) as interrupt, _closing(env, writer, bar):
         if rank == 0 and writer is not None and validate is not None and not history:
             _validate(validate, net, writer, out, history, update=update, env_steps=env_steps,
                       config=config, record=record, recognizer_sha256=recognizer_sha256)
@@ -794,20 +797,29 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
                     _validate(validate, net, writer, out, history, update=update,
                               env_steps=env_steps, config=config, record=record,
                               recognizer_sha256=recognizer_sha256)
-                if update % config.checkpoint_every == 0 or update == total_updates:
+                if (update % config.checkpoint_every == 0 or update == total_updates
+                        or interrupt.pending):
                     save_policy(out / LAST, net, config=config, update=update,
                                 env_steps=env_steps, history=history,
                                 recognizer_sha256=recognizer_sha256, optimizer=optimizer,
                                 init=record, returns=returns)
+            interrupt.raise_if_pending()
+    if world > 1:
+        _check_ranks_agree(net)
+    return {"updates": update, "env_steps": env_steps, "history": history, "returns": returns,
+            "init": record}
+
+
+@contextmanager
+def _closing(env: RecognitionReward, writer: SummaryWriter | None, bar: tqdm) -> Iterator[None]:
+    """Close the run's environments, TensorBoard writer and progress bar however it ends."""
+    try:
+        yield
     finally:
         bar.close()
         env.close()
         if writer is not None:
             writer.close()
-    if world > 1:
-        _check_ranks_agree(net)
-    return {"updates": update, "env_steps": env_steps, "history": history, "returns": returns,
-            "init": record}
 
 
 def _validate(validate: Validate, net: PolicyNetwork, writer: SummaryWriter, out: Path,

@@ -6,8 +6,10 @@ Registered as ``evar/ActiveRecognition-v0`` (:func:`register_envs`, also run thr
 
 from __future__ import annotations
 
+import functools
 import math
 import os
+import signal
 from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 from typing import Any
@@ -345,13 +347,23 @@ def make_env(episodes: str | os.PathLike[str] | Sequence[Episode] | None = None,
                                 **options)
 
 
+def _worker_env(**kwargs: Any) -> ActiveRecognitionEnv:
+    """An environment for a vector env's subprocess, which ignores SIGINT: Ctrl-C reaches the
+    terminal's whole process group, and the parent decides when to stop (e.g. after a
+    training update's checkpoint) and then closes its workers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return make_env(**kwargs)
+
+
 def make_vector_env(num_envs: int, **kwargs: Any) -> gym.vector.AsyncVectorEnv:
     """``num_envs`` environments in subprocesses (``forkserver``: MuJoCo rendering hangs
-    under ``fork``). Environment ``i`` is seeded with ``seed + i`` when ``seed`` is given."""
+    under ``fork``; Ctrl-C is left to the parent process). Environment ``i`` is seeded with
+    ``seed + i`` when ``seed`` is given."""
     seed = kwargs.pop("seed", None)
 
     def factory(i: int) -> Any:
-        return lambda: make_env(seed=None if seed is None else seed + i, **kwargs)
+        return functools.partial(_worker_env, seed=None if seed is None else seed + i,
+                                 **kwargs)
 
     return gym.vector.AsyncVectorEnv([factory(i) for i in range(num_envs)],
                                      context="forkserver")
