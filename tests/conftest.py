@@ -1,6 +1,7 @@
 """Shared test settings and fixtures."""
 
 import os
+import signal
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 # torch.compile costs ~30 s per process; the suite tests it explicitly (tests/recognition)
@@ -10,6 +11,7 @@ os.environ.setdefault("EVAR_COMPILE", "off")
 import pytest
 import torch
 
+from evar.interrupts import raise_terminated
 from evar.recognition.checkpoint import save_checkpoint
 from evar.recognition.model import build_recognizer
 
@@ -21,3 +23,12 @@ def tiny_recognizer(tmp_path_factory):
     torch.manual_seed(0)
     return save_checkpoint(tmp_path_factory.mktemp("recognizer") / "tiny.safetensors",
                            build_recognizer().eval(), resolution=(64, 80))
+
+
+@pytest.fixture
+def sigterm_terminates():
+    """SIGTERM raises :class:`~evar.interrupts.Terminated` during the test, as the ``evar``
+    command sets it up; the previous handler comes back after it."""
+    previous = signal.signal(signal.SIGTERM, raise_terminated)
+    yield
+    signal.signal(signal.SIGTERM, previous)

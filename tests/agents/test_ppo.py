@@ -429,13 +429,13 @@ def test_training_resumes_identically_after_a_kill(tiny_run, monkeypatch):
         train_policy(dataclasses.replace(config, lr=0.5), killed, resume=True, progress=False)
 
 
-def test_sigterm_stops_training_after_the_update_under_way_checkpointed(tiny_run, tmp_path,
-                                                                       monkeypatch):
+def test_sigterm_stops_training_after_the_update_under_way_checkpointed(
+        tiny_run, tmp_path, monkeypatch, sigterm_terminates):
     """SIGTERM during an update lets it finish, checkpoints it (between the config's
     checkpoints) and stops; the next update never starts, and the run resumes from there."""
     import signal
 
-    from evar.interrupts import Terminated, raise_terminated
+    from evar.interrupts import Terminated
 
     _, config = tiny_run
     run = dataclasses.replace(config, checkpoint_every=100)
@@ -449,12 +449,8 @@ def test_sigterm_stops_training_after_the_update_under_way_checkpointed(tiny_run
         return original(*args, **kwargs)
 
     monkeypatch.setattr(ppo, "ppo_update", terminated_in_update_two)
-    previous = signal.signal(signal.SIGTERM, raise_terminated)  # as the evar command does
-    try:
-        with pytest.raises(Terminated):
-            train_policy(run, tmp_path / "run", progress=False)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    with pytest.raises(Terminated):
+        train_policy(run, tmp_path / "run", progress=False)
     assert calls["n"] == 2
     assert read_policy(tmp_path / "run" / ppo.LAST)[1]["update"] == 2
     monkeypatch.setattr(ppo, "ppo_update", original)

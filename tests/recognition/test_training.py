@@ -174,11 +174,11 @@ def test_checkpoints_on_the_wall_clock_too(frames_dir, val_file, tmp_path, monke
 
 
 def test_sigterm_checkpoints_the_iteration_then_stops(frames_dir, val_file, tmp_path,
-                                                     monkeypatch):
+                                                     monkeypatch, sigterm_terminates):
     import os
     import signal
 
-    from evar.interrupts import Terminated, raise_terminated
+    from evar.interrupts import Terminated
 
     original = train_module._step
 
@@ -189,12 +189,8 @@ def test_sigterm_checkpoints_the_iteration_then_stops(frames_dir, val_file, tmp_
 
     monkeypatch.setattr(train_module, "_step", terminated_in_step_two)
     config = _config(frames_dir, val_file, iterations=4, checkpoint_every=100)
-    previous = signal.signal(signal.SIGTERM, raise_terminated)  # as the evar command does
-    try:
-        with pytest.raises(Terminated):
-            train(config, tmp_path / "run", progress=False)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    with pytest.raises(Terminated):
+        train(config, tmp_path / "run", progress=False)
     # the step under way finished and was saved; the next one never started
     assert read_checkpoint(tmp_path / "run" / "last.safetensors")[1]["iteration"] == 2
 
