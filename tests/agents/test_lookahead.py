@@ -36,17 +36,17 @@ def test_candidate_scores_by_hand():
         candidate_scores(belief, u, cb[None], cu[None], label, "greedy")
 
 
-def _rollout(views, previews, labels):
+def _rollout(views, previews, labels, actions):
     """A rollout of 1x1 images whose red value names an opinion in ``table``."""
     views, previews = np.array(views, np.uint8), np.array(previews, np.uint8)
-    count, steps = previews.shape[:2]
+    count = len(previews)
     image = lambda ids: np.repeat(ids[..., None, None, None], 3, axis=-1)  # noqa: E731
     return Rollout(episode_ids=[str(i) for i in range(count)], images=image(views),
                    boxes=np.zeros((*views.shape, 4), np.float32), masks=None,
                    visible=np.ones(views.shape, bool), pixels=np.ones(views.shape, np.int32),
                    distance=np.zeros(views.shape, np.float32),
                    poses=np.zeros((*views.shape, 4)), collided=np.zeros(views.shape, bool),
-                   actions=np.zeros((count, steps), np.int8), labels=np.array(labels),
+                   actions=np.array(actions, np.int8), labels=np.array(labels),
                    difficulty=np.zeros(count, np.int64), previews=image(previews),
                    preview_boxes=np.zeros((*previews.shape, 4), np.float32))
 
@@ -61,22 +61,26 @@ def test_labels_fuse_the_views_so_far():
         return {"belief": belief.float().numpy(), "uncertainty": u.float().numpy()}
 
     # step 0: from SO_FAR, class 0's view (action 3) wins for the oracle, class 1's (action 1)
-    # for the confident teacher; step 1 fuses the view taken (VACUOUS: no change) and the
-    # candidates are reordered
+    # for the confident teacher; the agent took action 0 (VACUOUS: no change), and at step 1
+    # the candidates are reordered
     views = [[0, 3, 3]]
     previews = [[[3, 2, 3, 1, 3], [1, 3, 3, 3, 2]]]
-    rollout = _rollout(views, previews, [0])
+    rollout = _rollout(views, previews, [0], [[0, 1]])
     assert lookahead_labels(rollout, recognize, "oracle").tolist() == [[3, 0]]
     assert lookahead_labels(rollout, recognize, "confident").tolist() == [[1, 4]]
-    assert calls[:2] == [2, 10]  # the views that choose, then every preview, in one call each
-    # had step 1's view been class 0's (b = (0.5789, 0.1053, 0.1053), u = 0.2105 so far),
-    # another class-0 view would fuse to a top belief of 0.7053 / 0.8737 = 0.807, above the
-    # class-1 view's 0.2947 / 0.3842 = 0.767: the confident teacher now stays with class 0
-    rollout = _rollout([[0, 1, 3]], previews, [0])
+    # the first views, then every preview (later views are previews of the actions taken)
+    assert calls[:2] == [1, 10]
+    # had the agent taken action 3 (class 0's view: b = (0.5789, 0.1053, 0.1053), u = 0.2105
+    # so far), another class-0 view would fuse to a top belief of 0.7053 / 0.8737 = 0.807,
+    # above the class-1 view's 0.2947 / 0.3842 = 0.767: the confident teacher now stays with
+    # class 0
+    rollout = _rollout([[0, 1, 3]], previews, [0], [[3, 1]])
     assert lookahead_labels(rollout, recognize, "confident").tolist() == [[1, 0]]
+    with pytest.raises(ConfigError, match="differ from the views that followed"):
+        lookahead_labels(_rollout([[0, 1, 3]], previews, [0], [[0, 4]]), recognize, "oracle")
     with pytest.raises(ConfigError, match="label"):
-        lookahead_labels(_rollout(views, previews, [-1]), recognize, "oracle")
-    bare = _rollout(views, previews, [0])
+        lookahead_labels(_rollout(views, previews, [-1], [[0, 1]]), recognize, "oracle")
+    bare = _rollout(views, previews, [0], [[0, 1]])
     bare.previews = None
     with pytest.raises(ConfigError, match="previews"):
         lookahead_labels(bare, recognize, "confident")

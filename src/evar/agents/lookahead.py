@@ -54,7 +54,9 @@ def candidate_scores(belief: torch.Tensor, uncertainty: torch.Tensor,
 def lookahead_labels(rollout: Rollout, recognize: Recognize, objective: str) -> np.ndarray:
     """int64[E, T - 1]: the teacher's action at every step of ``rollout`` (whoever drove it):
     the candidate whose preview scores best fused with the views seen so far (ties: the
-    lower action index). ``rollout`` must hold its images and previews."""
+    lower action index). ``rollout`` must hold its images and previews. Only the first views
+    and the previews are recognised: each later view is the preview of the action taken
+    before it (checked)."""
     if rollout.previews is None or rollout.preview_boxes is None:
         raise ConfigError("a look-ahead teacher needs a rollout with previews "
                           "(run_episodes(record_previews=True))")
@@ -63,19 +65,29 @@ def lookahead_labels(rollout: Rollout, recognize: Recognize, objective: str) -> 
                           "episodes)")
     count, steps, choices = rollout.previews.shape[:3]
     size = rollout.previews.shape[3:]
-    views = recognize(rollout.images[:, :steps].reshape(-1, *size),
-                      rollout.boxes[:, :steps].reshape(-1, 4))
-    belief = torch.from_numpy(views["belief"]).view(count, steps, -1)
-    uncertainty = torch.from_numpy(views["uncertainty"]).view(count, steps)
+    taken = rollout.actions[:, :steps].astype(np.int64)
+    for previews, views in ((rollout.previews, rollout.images),
+                            (rollout.preview_boxes, rollout.boxes)):
+        index = taken.reshape(count, steps, 1, *[1] * (previews.ndim - 3))
+        if not np.array_equal(np.take_along_axis(previews, index, axis=2)[:, :, 0],
+                              views[:, 1:steps + 1]):
+            raise ConfigError("the rollout's previews of the actions taken differ from the "
+                              "views that followed them")
+    first = recognize(rollout.images[:, 0], rollout.boxes[:, 0])
     ahead = recognize(rollout.previews.reshape(-1, *size), rollout.preview_boxes.reshape(-1, 4))
     candidate_belief = torch.from_numpy(ahead["belief"]).view(count, steps, choices, -1)
     candidate_uncertainty = torch.from_numpy(ahead["uncertainty"]).view(count, steps, choices)
+    episodes = torch.arange(count)
     labels = torch.from_numpy(rollout.labels.astype(np.int64))
-    fused_b, fused_u = belief[:, 0], uncertainty[:, 0]
+    fused_b = torch.from_numpy(first["belief"])
+    fused_u = torch.from_numpy(first["uncertainty"])
     chosen = np.zeros((count, steps), np.int64)
     for t in range(steps):
-        if t:
-            fused_b, fused_u = ds_combine(fused_b, fused_u, belief[:, t], uncertainty[:, t])
+        if t:  # the view taken at t is the preview of step t - 1's action
+            action = torch.from_numpy(taken[:, t - 1])
+            fused_b, fused_u = ds_combine(fused_b, fused_u,
+                                          candidate_belief[episodes, t - 1, action],
+                                          candidate_uncertainty[episodes, t - 1, action])
         scores = candidate_scores(fused_b, fused_u, candidate_belief[:, t],
                                   candidate_uncertainty[:, t], labels, objective)
         chosen[:, t] = scores.argmax(dim=-1).numpy()
