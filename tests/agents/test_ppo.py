@@ -175,9 +175,12 @@ def test_critic_warmup_trains_the_critic_head_alone_then_everything(tiny_run):
         before = parameters()
         assert ppo.warming_critic(optimizer, run, 0)
         assert optimizer.param_groups[1]["lr"] == 1e-2
+        statistics = {k: v.clone() for k, v in net.named_buffers()}
         ppo.ppo_update(net, optimizer, ppo.collect(env, net, run, 0), run, 0, 1,
                        critic_only=True)
         after = parameters()
+        # the actor is as it was: BatchNorm's statistics stay during the warm-up too
+        assert all(torch.equal(v, statistics[k]) for k, v in net.named_buffers())
         assert {k for k in before if not torch.equal(before[k], after[k])} == {
             "critic.weight", "critic.bias"}
         assert len(optimizer.state) == 2 and all(p in optimizer.state
@@ -186,12 +189,52 @@ def test_critic_warmup_trains_the_critic_head_alone_then_everything(tiny_run):
         assert optimizer.param_groups[1]["lr"] == run.lr
         ppo.ppo_update(net, optimizer, ppo.collect(env, net, run, 1), run, 1, 1)
         # BatchNorm's statistics move once per update, whatever the epochs and minibatches
-        assert int(net.encoder[1].num_batches_tracked) == 2
+        assert int(net.encoder[1].num_batches_tracked) == 1
         moved = {k for k, v in parameters().items() if not torch.equal(after[k], v)}
         assert {"actor.weight", "critic.weight"} <= moved
         assert any(k.startswith("encoder.") for k in moved)
     finally:
         env.close()
+
+
+def test_update_starts_from_the_collecting_policy_and_refreshes_batchnorm_after(tiny_run):
+    """The epochs see BatchNorm's statistics the rollout was collected with (with a zero
+    learning rate nothing else moves, so every ratio is 1: no KL, nothing clipped); the
+    statistics then move once, and the next rollout acts with them."""
+    _, config = tiny_run
+    run = dataclasses.replace(config, epochs=2)
+    torch.manual_seed(0)
+    net = PolicyNetwork(run.policy_config())
+    frozen = make_optimizer(net, 0.0, run.adam_eps)
+    env = ppo.make_training_env(run, rank=0)
+    try:
+        rollout = ppo.collect(env, net, run, 0)
+        before = net.encoder[1].running_mean.clone()
+        stats = ppo.ppo_update(net, frozen, rollout, run, 0, 1)
+        assert stats["approx_kl"] == pytest.approx(0.0, abs=1e-7)
+        assert stats["clip_fraction"] == 0.0
+        assert not torch.equal(net.encoder[1].running_mean, before)
+        assert not net.training
+        rollout = ppo.collect(env, net, run, 1)
+    finally:
+        env.close()
+    start = torch.zeros(rollout.actions.shape, dtype=torch.bool)
+    start[0] = True
+    with torch.no_grad():
+        logits, _, _ = net(rollout.images, rollout.previous,
+                           net.initial_hidden(rollout.actions.shape[1]), start)
+    logp = torch.distributions.Categorical(logits=logits).log_prob(rollout.actions)
+    torch.testing.assert_close(logp, rollout.logprobs, atol=1e-5, rtol=1e-5)
+
+
+def test_policy_agent_acts_on_running_statistics():
+    """A network handed to the agent (validation during training) is switched to eval mode:
+    acting neither uses nor changes batch statistics."""
+    from evar.agents.learned import OursAgent
+
+    net = PolicyNetwork(PolicyConfig(16, 16, channels=4, hidden=8)).train()
+    OursAgent(None, network=net)
+    assert not net.training and not net.encoder.training
 
 
 def test_policy_inputs_pool_and_rasterise():

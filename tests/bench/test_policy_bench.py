@@ -57,12 +57,18 @@ def test_sb3_gets_the_papers_encoder_and_one_shared_recurrent_layer():
     kwargs = _paper_encoder_kwargs(config)
     assert kwargs["lstm_hidden_size"] == 24 and kwargs["shared_lstm"]
     assert not kwargs["enable_critic_lstm"]
+    assert kwargs["net_arch"] == {"pi": [], "vf": []}  # linear heads, as ours
     space = gym.spaces.Dict({"image": gym.spaces.Box(0, 255, (16, 32, 7), np.uint8),
                              "change": gym.spaces.Box(0, np.inf, (1,), np.float32)})
     extractor = kwargs["features_extractor_class"](space).eval()
     assert extractor.features_dim == 4 * 1 * 2 + 1
-    features = extractor({"image": torch.rand(3, 7, 16, 32), "change": torch.ones(3, 1)})
+    image = torch.rand(3, 7, 16, 32)
+    features = extractor({"image": image, "change": torch.ones(3, 1)})
     assert features.shape == (3, 9) and torch.equal(features[:, -1], torch.ones(3))
+    boxed = _paper_encoder_kwargs(dataclasses.replace(config, box_features=True))
+    extractor = boxed["features_extractor_class"](space)
+    assert extractor.features_dim == 4 * 1 * 2 + 4 + 1
+    assert extractor({"image": image, "change": torch.ones(3, 1)}).shape == (3, 13)
 
 
 def test_policy_observation_carries_the_frame_change():

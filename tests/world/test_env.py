@@ -181,9 +181,10 @@ def test_async_vector_env(episodes):
     vec.close()
 
 
-def test_vector_env_workers_leave_ctrl_c_to_the_parent(episodes):
-    """Ctrl-C reaches the terminal's whole process group: the workers ignore SIGINT (the
-    parent decides when to stop), so they keep stepping after one."""
+def test_vector_env_workers_leave_signals_to_the_parent(episodes):
+    """Ctrl-C reaches the terminal's whole process group, a scheduler's SIGTERM the whole
+    job: the workers ignore both (the parent decides when to stop), so they keep stepping,
+    and still end when closed."""
     import os
     import signal
     import time
@@ -191,14 +192,16 @@ def test_vector_env_workers_leave_ctrl_c_to_the_parent(episodes):
     vec = make_vector_env(2, episodes=episodes, height=32, width=40, seed=0)
     try:
         vec.reset(seed=0)
-        for process in vec.processes:
-            os.kill(process.pid, signal.SIGINT)
+        for process, signum in zip(vec.processes, (signal.SIGINT, signal.SIGTERM),
+                                   strict=True):
+            os.kill(process.pid, signum)
         time.sleep(0.2)
         assert all(process.is_alive() for process in vec.processes)
         obs, *_ = vec.step(np.array([0, 1]))
         assert obs["rgb"].shape == (2, 32, 40, 3)
     finally:
         vec.close()
+    assert not any(process.is_alive() for process in vec.processes)
 
 
 def test_train_split_draws_from_the_pool_apartment_by_apartment():

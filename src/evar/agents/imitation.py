@@ -5,11 +5,10 @@ The teacher is the fixation heuristic (``bc-fixation``) or a greedy look-ahead t
 frozen recognizer would like best, which only a simulator can tell). It is rolled out with
 the one episode loop (:func:`~evar.agents.loop.run_episodes`) on whole apartments of the
 training pool; the policy network is then trained with cross-entropy on its actions, through
-the same recurrent
-path PPO uses: whole episodes from a zero hidden state, the actions carried out fed back as
-the previous action (a start token at t = 1), BatchNorm refreshed from each minibatch in a
-no-gradient pass and applied with its running statistics. The critic is not trained (PPO
-trains it).
+the same recurrent path PPO uses: whole episodes from a zero hidden state, the actions
+carried out fed back as the previous action (a start token at t = 1), BatchNorm applied
+with its running statistics (here refreshed from each minibatch in a no-gradient pass; PPO
+refreshes them once per update). The critic is not trained (PPO trains it).
 
 Cloning alone only ever sees the heuristic's own states, so the clone's small mistakes lead
 it where it has never been taught (compounding errors). DAgger (Ross et al., AISTATS 2011)

@@ -16,10 +16,11 @@ from evar.errors import ConfigError
 class PolicyAgent(Agent):
     """A trained :class:`~evar.agents.policy_net.PolicyNetwork` acting on batches.
 
-    Its memory per environment: the first view (pooled to the policy's input), the GRU's
-    hidden state and the previous action; ``done`` resets them. It takes the policy's most
-    likely action (``greedy=True``, the default: a deterministic agent, as SB3's
-    ``deterministic=True`` evaluation; chosen on val, where it beat sampling, see
+    It acts with BatchNorm on its running statistics (eval mode; a network passed in is
+    switched to it). Its memory per environment: the first view (pooled to the policy's
+    input), the GRU's hidden state and the previous action; ``done`` resets them. It takes
+    the policy's most likely action (``greedy=True``, the default: a deterministic agent, as
+    SB3's ``deterministic=True`` evaluation; chosen on val, where it beat sampling, see
     docs/RESULTS.md), or with ``greedy=False`` samples from the policy with each
     environment's generator (so the seed matters), as PPO's training rollouts do.
     """
@@ -35,7 +36,7 @@ class PolicyAgent(Agent):
         self.checkpoint: Path | None
         self.meta: dict[str, Any]
         if network is not None:  # a network being trained (validation during training)
-            self.checkpoint, self.net, self.meta = None, network, {}
+            self.checkpoint, self.net, self.meta = None, network.eval(), {}
         elif checkpoint is not None:
             self.checkpoint = Path(checkpoint)
             self.net, self.meta = load_policy(checkpoint)

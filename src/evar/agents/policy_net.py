@@ -16,8 +16,10 @@ move barely changed its frame, and a network that sees only v^1, v^t and the pre
 cannot tell a move that went nowhere from one that did (docs/POLICY.md).
 
 BatchNorm runs on its running statistics whenever actions or losses are computed, so that
-the acting policy and the learner's policy are the same function; the trainer refreshes the
-statistics from each minibatch in a separate no-grad pass (:meth:`refresh_batchnorm`).
+the acting policy and the learner's policy are the same function (folded into the
+convolutions: :class:`PolicyEncoder`); the trainers refresh the statistics in a separate
+no-grad pass (:meth:`PolicyNetwork.refresh_batchnorm`): PPO once per update, behaviour
+cloning once per minibatch.
 
 :func:`make_optimizer` is the one Adam that PPO and behaviour cloning both train it with.
 """
@@ -142,6 +144,40 @@ def policy_inputs(first: np.ndarray | Tensor, current: np.ndarray, boxes: np.nda
                       query_masks(boxes, current.shape[1:3], config)], dim=1)
 
 
+class PolicyEncoder(nn.Sequential):
+    """The paper's encoder: 4 blocks [5x5 conv, BatchNorm, 2x2 max-pool, ReLU] (the pool
+    before the ReLU: they commute, and the ReLU then touches a quarter of the values), then a
+    flatten; channels_last. In eval mode each BatchNorm's affine map (its running statistics)
+    is folded into the convolution before it, differentiably: the same function up to
+    rounding, with one convolution per block instead of a convolution and a pass over its
+    output (about a fifth of the encoder's time on a CPU, forward and backward)."""
+
+    def __init__(self, channels: int) -> None:
+        blocks: list[nn.Module] = []
+        for index in range(4):
+            blocks += [nn.Conv2d(7 if index == 0 else channels, channels, 5, padding=2),
+                       nn.BatchNorm2d(channels), nn.MaxPool2d(2), nn.ReLU(inplace=True)]
+        super().__init__(*blocks, nn.Flatten())
+        self.to(memory_format=torch.channels_last)
+
+    def forward(self, x: Tensor) -> Tensor:
+        """Features [N, C * h/16 * w/16] of images [N, 7, h, w]."""
+        if self.training:
+            return super().forward(x)
+        for block in range(4):
+            conv, norm = self[4 * block], self[4 * block + 1]
+            assert isinstance(conv, nn.Conv2d) and isinstance(norm, nn.BatchNorm2d)
+            assert conv.bias is not None and norm.running_var is not None
+            assert norm.running_mean is not None
+            scale = norm.weight * torch.rsqrt(norm.running_var + norm.eps)
+            weight = (conv.weight * scale[:, None, None, None]).contiguous(
+                memory_format=torch.channels_last)
+            bias = (conv.bias - norm.running_mean) * scale + norm.bias
+            x = nn.functional.conv2d(x, weight, bias, padding=conv.padding)
+            x = nn.functional.relu(nn.functional.max_pool2d(x, 2), inplace=True)
+        return x.flatten(1)
+
+
 class PolicyNetwork(nn.Module):
     """``forward(images[T, B, 7, h, w], previous[T, B], hidden[B, H], done[T, B],
     last_view[B, 3, h, w] | None)`` -> ``(logits[T, B, 5], values[T, B], hidden[B, H])``.
@@ -160,14 +196,7 @@ class PolicyNetwork(nn.Module):
         self.config = config or PolicyConfig()
         self.bf16 = default_bf16() if bf16 is None else bf16
         c = self.config.channels
-        blocks: list[nn.Module] = []
-        for index in range(4):
-            # pooling before the ReLU: the same function (they commute), on a quarter of
-            # the values
-            blocks += [nn.Conv2d(7 if index == 0 else c, c, 5, padding=2),
-                       nn.BatchNorm2d(c), nn.MaxPool2d(2), nn.ReLU(inplace=True)]
-        self.encoder = nn.Sequential(*blocks, nn.Flatten())
-        self.encoder.to(memory_format=torch.channels_last)
+        self.encoder = PolicyEncoder(c)
         features = c * (self.config.height // 16) * (self.config.width // 16)
         features += 4 if self.config.box_features else 0
         features += 1 if self.config.frame_change else 0
@@ -186,32 +215,13 @@ class PolicyNetwork(nn.Module):
 
     def encode(self, images: Tensor) -> Tensor:
         """Encoder features [N, F] (fp32) of images [N, 7, h, w] (with ``box_features``, the
-        mask channel's :func:`mask_extent` last). In eval mode each BatchNorm is folded into
-        the convolution before it (:meth:`_folded_encoder`): the same function, cheaper."""
+        mask channel's :func:`mask_extent` last)."""
         x = images.contiguous(memory_format=torch.channels_last)
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
-            features = self.encoder(x) if self.encoder.training else self._folded_encoder(x)
+            features = self.encoder(x)
         if self.config.box_features:
             return torch.cat([features.float(), mask_extent(images[:, 6].float())], dim=-1)
         return features.float()
-
-    def _folded_encoder(self, x: Tensor) -> Tensor:
-        """The eval-mode encoder with each BatchNorm's affine map (running statistics) folded
-        into its convolution's weight and bias, differentiably: one convolution per block
-        instead of a convolution and a pass over its output (about a fifth of the encoder's
-        time on a CPU, forward and backward)."""
-        for block in range(4):  # [conv, norm, pool, relu] x 4, then the Flatten
-            conv, norm = self.encoder[4 * block], self.encoder[4 * block + 1]
-            assert isinstance(conv, nn.Conv2d) and isinstance(norm, nn.BatchNorm2d)
-            assert conv.bias is not None and norm.running_var is not None
-            assert norm.running_mean is not None
-            scale = norm.weight * torch.rsqrt(norm.running_var + norm.eps)
-            weight = (conv.weight * scale[:, None, None, None]).contiguous(
-                memory_format=torch.channels_last)
-            bias = (conv.bias - norm.running_mean) * scale + norm.bias
-            x = nn.functional.conv2d(x, weight, bias, padding=conv.padding)
-            x = nn.functional.relu(nn.functional.max_pool2d(x, 2), inplace=True)
-        return x.flatten(1)
 
     def forward(self, images: Tensor, previous: Tensor, hidden: Tensor, done: Tensor,
                 last_view: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:

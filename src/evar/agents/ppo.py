@@ -374,9 +374,10 @@ def warming_critic(optimizer: torch.optim.Optimizer, config: PPOConfig, update: 
 def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Rollout,
                config: PPOConfig, seed: int, world: int, *, critic_only: bool = False
                ) -> dict[str, float]:
-    """Epochs of clipped-PPO minibatch updates over whole episodes; returns the losses and
-    diagnostics of the last epoch (approx-KL, clip fraction). ``critic_only``: the value loss
-    alone, and only the critic head (the optimizer's second group) steps."""
+    """Epochs of clipped-PPO minibatch updates over whole episodes, then BatchNorm's
+    statistics refreshed from the rollout; returns the last minibatch's losses and the last
+    epoch's diagnostics (approx-KL, clip fraction). ``critic_only``: the value loss alone,
+    only the critic head (the optimizer's second group) steps, and the statistics stay."""
     advantages, returns = compute_gae(rollout.rewards, rollout.values.numpy(),
                                       rollout.terminated,
                                       np.zeros(rollout.values.shape[1], np.float32),
@@ -391,11 +392,7 @@ def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Ro
     steps = rollout.actions.shape[0]
     start = torch.zeros(steps, episodes, dtype=torch.bool)
     start[0] = True
-    # BatchNorm's statistics move once per update, from the whole rollout, so that the epochs
-    # optimise one function of the parameters (the statistics stay fixed while they run)
-    net.refresh_batchnorm(rollout.images.flatten(0, 1))
-    _average_buffers(net, world)
-    net.eval()
+    net.eval()  # BatchNorm on the statistics the rollout was collected with
     for _ in range(config.epochs):
         clipped, kls = [], []
         for mb in np.array_split(rng.permutation(episodes), config.minibatches):
@@ -430,6 +427,12 @@ def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Ro
         stats = {"policy_loss": policy_loss.item(), "value_loss": value_loss.item(),
                  "entropy": entropy.item(), "approx_kl": float(np.mean(kls)),
                  "clip_fraction": float(np.mean(clipped))}
+    if not critic_only:
+        # BatchNorm's statistics move once per update, after the epochs, from the rollout's
+        # views through the updated weights: the next rollout and its epochs then share them,
+        # so every ratio starts at 1 (the critic's warm-up leaves the actor as it was)
+        net.refresh_batchnorm(rollout.images.flatten(0, 1))
+        _average_buffers(net, world)
     return stats
 
 
@@ -763,6 +766,7 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     if world > 1:  # every rank starts from rank 0's parameters
         for tensor in net.state_dict().values():
             dist.broadcast(tensor, 0)
+    net.eval()  # it acts (validation, collection) and learns on its running statistics
     env = make_training_env(config, rank)
     per_update = config.steps_per_update * world
     total_updates = -(-config.total_env_steps // per_update)
@@ -803,7 +807,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
                                 env_steps=env_steps, history=history,
                                 recognizer_sha256=recognizer_sha256, optimizer=optimizer,
                                 init=record, returns=returns)
-            interrupt.raise_if_pending()
+            if update < total_updates:  # a finished run ends normally
+                interrupt.raise_if_pending()
     if world > 1:
         _check_ranks_agree(net)
     return {"updates": update, "env_steps": env_steps, "history": history, "returns": returns,
@@ -817,9 +822,9 @@ def _closing(env: RecognitionReward, writer: SummaryWriter | None, bar: tqdm) ->
         yield
     finally:
         bar.close()
-        env.close()
         if writer is not None:
             writer.close()
+        env.close()  # last: it may raise where an environment's process died
 
 
 def _validate(validate: Validate, net: PolicyNetwork, writer: SummaryWriter, out: Path,

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+from queue import Empty
 from typing import Any
 
 import gymnasium as gym
@@ -35,6 +36,7 @@ from evar.agents.ppo import (
 )
 from evar.agents.rewards import RecognitionReward
 from evar.bench.machine import cpu_model
+from evar.errors import EvarError
 from evar.recognition.precision import native_bf16
 
 
@@ -99,9 +101,21 @@ def _two_processes(config: PPOConfig, updates: int) -> float:
              for r in range(2)]
     for proc in procs:
         proc.start()
-    rates = [queue.get() for _ in procs]
-    for proc in procs:
-        proc.join()
+    rates: list[float] = []
+    try:
+        while len(rates) < len(procs):
+            try:
+                rates.append(queue.get(timeout=5))
+            except Empty:  # a rank that died never reports: stop waiting for it
+                failed = [proc.exitcode for proc in procs if proc.exitcode not in (None, 0)]
+                if failed:
+                    raise EvarError(f"a rank of the 2-process measurement exited with code "
+                                    f"{failed[0]}") from None
+    finally:
+        for proc in procs:
+            if proc.is_alive() and len(rates) < len(procs):
+                proc.terminate()
+            proc.join()
     return float(sum(rates))
 
 
@@ -143,33 +157,45 @@ class PolicyObservation(gym.ObservationWrapper):
 
 def _paper_encoder_kwargs(config: PPOConfig) -> dict[str, Any]:
     """sb3 ``policy_kwargs`` that give RecurrentPPO our network's shape: the paper's encoder
-    (:class:`~evar.agents.policy_net.PolicyNetwork`'s 4 blocks of 5x5 convolutions) as its
-    features extractor, the frame change appended, and one recurrent layer of our hidden size
-    shared by actor and critic (sb3's LSTM where ours is a GRU)."""
+    (:class:`~evar.agents.policy_net.PolicyEncoder`, at our precision) as its features
+    extractor with our extra features appended, one recurrent layer of our hidden size shared
+    by actor and critic (sb3's LSTM where ours is a GRU; sb3 detaches the critic's gradient
+    from it), and linear heads. sb3 trains the encoder in train mode (BatchNorm on batch
+    statistics, which include its recurrent minibatches' padding), where ours learns on the
+    running statistics it acts with."""
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-    from evar.agents.policy_net import PolicyNetwork
+    from evar.agents.policy_net import PolicyEncoder, mask_extent
+    from evar.recognition.precision import default_bf16
 
     policy = config.policy_config()
+    bf16 = default_bf16()
 
     class PaperEncoder(BaseFeaturesExtractor):
         """The paper's encoder on sb3's (normalised, channels-first) ``image``."""
 
         def __init__(self, observation_space: gym.spaces.Dict) -> None:
-            net = PolicyNetwork(policy)  # sb3's orthogonal init needs plain-layout weights
-            net.encoder.to(memory_format=torch.contiguous_format)
             size = policy.channels * (policy.height // 16) * (policy.width // 16)
-            super().__init__(observation_space, size + int(policy.frame_change))
-            self.net = net
+            super().__init__(observation_space,
+                             size + 4 * policy.box_features + policy.frame_change)
+            # plain-layout weights: sb3's orthogonal initialisation needs them
+            self.encoder = PolicyEncoder(policy.channels).to(
+                memory_format=torch.contiguous_format)
 
         def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-            features = self.net.encode(observations["image"])
+            image = observations["image"]
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                features = self.encoder(image.contiguous(memory_format=torch.channels_last))
+            parts = [features.float()]
+            if policy.box_features:
+                parts.append(mask_extent(image[:, 6]))
             if policy.frame_change:
-                features = torch.cat([features, observations["change"]], dim=-1)
-            return features
+                parts.append(observations["change"])
+            return torch.cat(parts, dim=-1)
 
     return {"features_extractor_class": PaperEncoder, "lstm_hidden_size": policy.hidden,
-            "shared_lstm": True, "enable_critic_lstm": False}
+            "shared_lstm": True, "enable_critic_lstm": False,
+            "net_arch": {"pi": [], "vf": []}}
 
 
 def _sb3_rate(config: PPOConfig, updates: int, *, paper_encoder: bool = False) -> float:

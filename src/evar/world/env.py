@@ -348,17 +348,20 @@ def make_env(episodes: str | os.PathLike[str] | Sequence[Episode] | None = None,
 
 
 def _worker_env(**kwargs: Any) -> ActiveRecognitionEnv:
-    """An environment for a vector env's subprocess, which ignores SIGINT: Ctrl-C reaches the
-    terminal's whole process group, and the parent decides when to stop (e.g. after a
-    training update's checkpoint) and then closes its workers."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """An environment for a vector env's subprocess, which ignores SIGINT and SIGTERM: Ctrl-C
+    reaches the terminal's whole process group, and a job scheduler or ``kill -TERM -PGID``
+    signals every process of the job, but the parent decides when to stop (e.g. after a
+    training update's checkpoint). The worker ends when the parent closes it or its pipe
+    (also when the parent dies), or on SIGKILL."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_IGN)
     return make_env(**kwargs)
 
 
 def make_vector_env(num_envs: int, **kwargs: Any) -> gym.vector.AsyncVectorEnv:
     """``num_envs`` environments in subprocesses (``forkserver``: MuJoCo rendering hangs
-    under ``fork``; Ctrl-C is left to the parent process). Environment ``i`` is seeded with
-    ``seed + i`` when ``seed`` is given."""
+    under ``fork``; SIGINT and SIGTERM are left to the parent process). Environment ``i`` is
+    seeded with ``seed + i`` when ``seed`` is given."""
     seed = kwargs.pop("seed", None)
 
     def factory(i: int) -> Any:
