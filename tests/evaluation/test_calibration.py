@@ -150,3 +150,21 @@ def test_shipped_calibrations_belong_to_the_shipped_checkpoints(head):
     assert calibration["checkpoint_sha256"] == file_sha256(checkpoint)
     assert calibration["episodes"] == "data/episodes/val-shift.json.gz"
     assert calibration["episodes_sha256"] == file_sha256(recorded_file(calibration["episodes"]))
+
+
+def test_calibration_refuses_a_checkpoint_rewritten_while_it_runs(tiny, tmp_path,
+                                                                  monkeypatch):
+    import evar.evaluation.calibration as calibration_module
+    from evar.errors import DataFileError
+
+    _, checkpoint, episodes = tiny
+    target = shutil.copy(checkpoint, tmp_path / "last.safetensors")
+
+    def rewritten_meanwhile(*args, **kwargs):
+        torch.manual_seed(9)  # a training run writes its next checkpoint there
+        save_checkpoint(target, build_recognizer().eval(), resolution=(64, 80))
+        return _records()
+
+    monkeypatch.setattr(calibration_module, "validation_records", rewritten_meanwhile)
+    with pytest.raises(DataFileError, match="changed during the calibration"):
+        calibration_module.calibrate(episodes, "fixation", target, progress=False)

@@ -91,3 +91,22 @@ def test_records_load_names_a_bad_file(tmp_path):
         Records.load(tmp_path / "bad.npz")
     with pytest.raises(DataFileError, match="'e9' is not in these records"):
         _records().episode("e9")
+
+
+def test_a_vacuous_opinion_names_no_class_and_is_never_right():
+    from evar.evaluation.metrics import _correct, answers
+
+    belief = np.array([[[0.0, 0.0, 0.0], [0.1, 0.5, 0.2]]])  # vacuous at t = 1
+    assert answers(belief).tolist() == [[-1, 1]]
+    assert _correct(belief, np.array([0]), 1).tolist() == [[False, False]]
+    assert _correct(belief, np.array([0]), 3).tolist() == [[False, True]]
+
+
+def test_means_over_seeds_skip_a_seed_where_a_measure_is_undefined():
+    from evar.evaluation.metrics import _mean_over_seeds
+
+    per_seed = [{"auroc": [0.6, float("nan")], "aurc": 0.2},
+                {"auroc": [0.8, float("nan")], "aurc": float("nan")}]
+    mean = _mean_over_seeds(per_seed)
+    assert mean["auroc"][0] == pytest.approx(0.7) and np.isnan(mean["auroc"][1])
+    assert mean["aurc"] == pytest.approx(0.2)

@@ -94,6 +94,8 @@ def test_open_set_metrics_hand_computed():
     assert out["auroc_entropy"] == 1.0
     # both unknown rejected: threshold 0.3 rejects the known episode tied at 0.3 too
     assert out["fpr95"] == 0.5 and out["known_top1"] == 50.0
+    # knowns positive: accepting both known (u <= 0.3) accepts the unknown at 0.3 too
+    assert out["fpr95_known_positive"] == 0.5
     # accepted by u: 0.2 (right), the tie at 0.3 (wrong, unknown), 0.7 (unknown)
     assert out["risk_coverage"] == {"coverage": [0.25, 0.5, 0.75, 1.0],
                                     "risk": pytest.approx([0.0, 0.5, 2 / 3, 0.75])}
@@ -111,6 +113,8 @@ def test_open_set_metrics_of_a_softmax_rank_by_its_top_probability():
     assert out["auroc_single_view"] == out["auroc"]  # T = 1
     tied = open_set_metrics(probability, np.zeros((4, 1)), labels)  # u = 0 for every one
     assert tied["auroc"] == 0.5 and tied["fpr95"] == 1.0
+    assert out["fpr95_known_positive"] == 0.5  # accepting 0.2, 0.4 accepts 0.3 (unknown)
+    assert tied["fpr95_known_positive"] == 1.0
     with pytest.raises(ValueError, match="open-set metrics: inputs hold NaN"):
         open_set_metrics(probability * np.nan, np.zeros((4, 1)), labels)
 

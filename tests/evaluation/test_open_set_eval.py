@@ -15,7 +15,8 @@ from evar.world.episodes.records import save_episodes
 from evar.world.episodes.sampling import make_episodes
 
 OPEN_SET_KEYS = {"known_episodes", "unknown_episodes", "known_top1", "auroc", "auroc_entropy",
-                 "fpr95", "auroc_single_view", "auroc_by_step", "risk_coverage", "aurc_open"}
+                 "fpr95", "fpr95_known_positive", "auroc_single_view", "auroc_by_step",
+                 "risk_coverage", "aurc_open"}
 
 
 @pytest.fixture

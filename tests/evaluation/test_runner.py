@@ -5,7 +5,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from evar.errors import ConfigError
+from evar.errors import ConfigError, DataFileError
+from evar.evaluation import runner
+from evar.evaluation.rollout import Records
 from evar.evaluation.runner import MANIFEST, evaluate
 from evar.fileio import file_sha256
 from evar.recognition.checkpoint import save_checkpoint
@@ -37,7 +39,7 @@ def test_parts_are_tied_to_the_checkpoint_contents_and_episode_count(tiny, tmp_p
         _fixation(episodes, checkpoint, parts, limit=2)  # other chunks
     torch.manual_seed(5)  # a retrained model written over the same path
     save_checkpoint(checkpoint, build_recognizer().eval(), resolution=(64, 80))
-    with pytest.raises(ConfigError, match="other episodes or checkpoint contents"):
+    with pytest.raises(ConfigError, match="other episodes, checkpoint contents"):
         _fixation(episodes, checkpoint, parts)
     capsys.readouterr()
     fresh = _fixation(episodes, checkpoint, parts, discard_stale=True)
@@ -46,6 +48,47 @@ def test_parts_are_tied_to_the_checkpoint_contents_and_episode_count(tiny, tmp_p
     assert json.dumps(fresh) != json.dumps(first)
     assert json.loads((parts / MANIFEST).read_text())["checkpoints"][0]["sha256"] == \
         file_sha256(checkpoint)
+
+
+def test_parts_are_tied_to_the_recognizers_precision(tiny, tmp_path, monkeypatch):
+    """Parts recognised in fp32 are not resumed in bf16 (the CPU picks the precision): the
+    refusal names the setting that continues them."""
+    _, checkpoint, episodes = tiny
+    parts = tmp_path / "run.parts"
+    monkeypatch.setenv("EVAR_BF16", "off")
+    _fixation(episodes, checkpoint, parts)
+    assert json.loads((parts / MANIFEST).read_text())["precision"] == "fp32"
+    monkeypatch.setenv("EVAR_BF16", "on")
+    with pytest.raises(ConfigError, match="this run's is bf16, EVAR_BF16=off switches it"):
+        _fixation(episodes, checkpoint, parts)
+
+
+def test_a_checkpoint_rewritten_while_it_is_evaluated_stops_the_evaluation(tiny, tmp_path):
+    _, shipped, _ = tiny
+    checkpoint = shutil.copy(shipped, tmp_path / "last.safetensors")
+    claimed = file_sha256(checkpoint)
+    assert runner._predictor(str(checkpoint), claimed, "off") is not None
+    torch.manual_seed(5)  # a training run writes its next checkpoint there
+    save_checkpoint(checkpoint, build_recognizer().eval(), resolution=(64, 80))
+    # this process keeps the claimed weights it loaded; another worker would load anew
+    assert runner._predictor(str(checkpoint), claimed, "off") is not None
+    runner._PREDICTORS.clear()
+    with pytest.raises(DataFileError, match="changed during the evaluation"):
+        runner._predictor(str(checkpoint), claimed, "off")
+    with pytest.raises(DataFileError, match="changed during the evaluation"):
+        runner._unchanged(str(checkpoint), claimed)
+
+
+def test_parts_must_hold_their_chunks_episodes(tiny, tmp_path):
+    _, checkpoint, episodes = tiny
+    parts = tmp_path / "run.parts"
+    _fixation(episodes, checkpoint, parts)
+    part = parts / "fixation-s0-c0000-r0.npz"
+    records = Records.load(part)
+    records.episode_ids = records.episode_ids[::-1].copy()  # another order: other chunks
+    records.save(part)
+    with pytest.raises(DataFileError, match="do not hold their chunks' episodes"):
+        _fixation(episodes, checkpoint, parts)
 
 
 def test_parts_without_a_manifest_are_refused(tiny, tmp_path):

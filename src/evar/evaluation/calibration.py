@@ -111,15 +111,20 @@ def calibrate(episodes_path: Path, agent_name: str, checkpoint: Path, *,
               limit: int | None = None, seed: int = 0, compile: str = "off",
               progress: bool = True) -> dict[str, Any]:
     """Choose ``ds_discount``'s ``w`` on validation rollouts; returns the calibration file's
-    contents (see :func:`load_calibration`)."""
+    contents (see :func:`load_calibration`). The checkpoint must not change while it runs
+    (its sha256 is taken before and checked after)."""
+    sha256 = file_sha256(checkpoint)
     records = validation_records(episodes_path, agent_name, checkpoint, limit=limit,
                                  seed=seed, compile=compile, progress=progress)
+    if file_sha256(checkpoint) != sha256:
+        raise DataFileError(f"{checkpoint} changed during the calibration; calibrate a copy "
+                            "that nothing rewrites")
     w, eces = choose_discount(records)
     return {"format": FORMAT, "rule": RULE, "params": {"w": w},
             "objective": "ECE (15 bins) of the fused top projected probability at t = 10",
             "grid": list(W_GRID), "ece_by_w": eces,
             "ece_ds": fused_ece(records, 1.0),
-            "checkpoint": portable_path(checkpoint), "checkpoint_sha256": file_sha256(checkpoint),
+            "checkpoint": portable_path(checkpoint), "checkpoint_sha256": sha256,
             "episodes": portable_path(episodes_path),
             "episodes_sha256": file_sha256(episodes_path),
             "episodes_evaluated": len(records.labels), "agent": agent_name, "seed": seed}

@@ -222,7 +222,7 @@ def selective_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.nd
         raise ValueError("selective metrics: labels hold unknown targets (-1); measure the "
                          "known-target episodes")
     probability = projected_probability(belief, uncertainty)
-    errors = belief.argmax(-1) != labels[:, None]  # the first of tied beliefs, as top-1
+    errors = answers(belief) != labels[:, None]  # as top-1
     confidence = probability.max(-1)
     score = _rejection_score(belief, uncertainty, has_uncertainty)
     by_step: dict[str, list[float]] = {key: [] for key in SELECTIVE_KEYS}
@@ -262,7 +262,7 @@ def open_set_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.nda
     known = ~unknown
     score = _rejection_score(belief, uncertainty, has_uncertainty)
     spread = entropy(projected_probability(belief, uncertainty))
-    answer = belief[:, -1].argmax(-1)  # the first of tied beliefs, as top-1
+    answer = answers(belief[:, -1])  # as top-1
     errors = unknown | (answer != labels)
     by_step = [detection_auroc(score[:, t], unknown) for t in range(belief.shape[1])]
     coverage, risk = risk_coverage_curve(score[:, -1], errors)
@@ -272,6 +272,8 @@ def open_set_metrics(belief: np.ndarray, uncertainty: np.ndarray, labels: np.nda
         "auroc": by_step[-1],
         "auroc_entropy": detection_auroc(spread[:, -1], unknown),
         "fpr95": fpr_at_tpr(score[:, -1], unknown),
+        # the OOD literature's FPR@95TPR, known targets positive: unknowns accepted
+        "fpr95_known_positive": fpr_at_tpr(-score[:, -1], known),
         "auroc_single_view": by_step[0],
         "auroc_by_step": by_step,
         "risk_coverage": {"coverage": coverage.tolist(), "risk": risk.tolist()},
@@ -283,13 +285,31 @@ def _mean_over_seeds(values: Sequence[Any]) -> Any:
     """The mean of per-seed measures, key by key (numbers and lists of them element-wise)."""
     if isinstance(values[0], dict):
         return {key: _mean_over_seeds([v[key] for v in values]) for key in values[0]}
-    return np.mean(values, 0).tolist()
+    return _nanmean(values).tolist()
+
+
+def _nanmean(values: Sequence[Any]) -> np.ndarray:
+    """The mean over seeds (axis 0) of the seeds where a measure is defined (e.g. AUROC u ->
+    error at a step where one seed made no error), NaN where none is."""
+    array = np.asarray(values, np.float64)
+    defined = ~np.isnan(array)
+    count = defined.sum(0)
+    total = np.where(defined, array, 0.0).sum(0)
+    return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def answers(belief: np.ndarray) -> np.ndarray:
+    """The class each opinion names, belief [..., K] -> [...]: its highest belief (the first
+    of tied ones), or -1 (no answer, never right) for a vacuous opinion, whose beliefs are
+    all 0."""
+    return np.where(belief.max(-1) > 0, belief.argmax(-1), -1)
 
 
 def _correct(belief: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
-    """[E, T] whether the label is in the top ``k`` of each fused belief."""
+    """[E, T] whether the label is in the top ``k`` of each fused belief (never for a
+    vacuous opinion: :func:`answers`)."""
     top = np.argsort(-belief, axis=-1, kind="stable")[..., :k]
-    return (top == labels[:, None, None]).any(-1)
+    return (top == labels[:, None, None]).any(-1) & (belief.max(-1) > 0)
 
 
 def _by_group(values: np.ndarray, difficulty: np.ndarray) -> dict[str, np.ndarray]:
@@ -378,7 +398,7 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
         "visible_by_step": np.mean([r.visible.mean(0) for r in runs], 0).tolist(),
         "action_shares_by_step": shares,
         "action_names": list(ACTIONS),
-        "selective": {key: np.mean([s[key] for s in selective], 0).tolist()
+        "selective": {key: _nanmean([s[key] for s in selective]).tolist()
                       for key in selective[0]},
     }
     if open_set:

@@ -4,7 +4,8 @@ Inputs are validated before any rollout starts. Each (agent, seed, chunk) is rol
 and recognised by every checkpoint given (heuristic agents do not look at the recognizer);
 the records are saved under ``PARTS_DIR/`` as each chunk finishes, and a rerun skips
 finished chunks (``PARTS_DIR/manifest.json`` ties the parts to the episodes file, how many
-of its episodes and the checkpoints' sha256: a changed input is refused, never reused). An
+of its episodes, the checkpoints' sha256 and the recognizer's precision: a changed input is
+refused, never reused; a checkpoint rewritten while it is evaluated stops the evaluation). An
 agent whose actions do not depend on the seed (single-view, fixation) is rolled out once,
 under the first seed, and that rollout stands for every seed (its standard error is then 0).
 The results JSON is written atomically at the end, so an interrupted run never corrupts a
@@ -34,6 +35,7 @@ from evar.evidence import DEFAULT_FUSIONS, fusion_rule
 from evar.fileio import atomic_write_json, exclusive_lock, file_sha256
 from evar.recognition.checkpoint import check_task_classes, load_recognizer
 from evar.recognition.inference import Predictor
+from evar.recognition.precision import default_bf16
 from evar.task import NUM_CLASSES
 from evar.world.episodes.records import Episode, load_episodes
 
@@ -41,7 +43,7 @@ CHUNK = 30
 MANIFEST = "manifest.json"
 LOCK = ".lock"
 
-_PREDICTORS: dict[tuple[str, int, str], Predictor] = {}
+_PREDICTORS: dict[tuple[str, str, str], Predictor] = {}
 
 
 def _chunks(episodes: Sequence[Episode]) -> list[list[Episode]]:
@@ -49,25 +51,46 @@ def _chunks(episodes: Sequence[Episode]) -> list[list[Episode]]:
     return [ordered[i:i + CHUNK] for i in range(0, len(ordered), CHUNK)]
 
 
-def _predictor(checkpoint: str, compile: str) -> Predictor:
-    """This process's predictor for ``checkpoint``: loaded (and compiled) once, not per chunk
-    (a rewritten file is loaded again)."""
-    key = (checkpoint, Path(checkpoint).stat().st_mtime_ns, compile)
+def _unchanged(path: str, sha256: str) -> None:
+    """Refuse a file whose contents are no longer those the parts were claimed for (e.g. a
+    training run's checkpoint rewritten while it is evaluated), so that no row mixes the
+    records of two versions of it."""
+    if file_sha256(path) != sha256:
+        raise DataFileError(f"{path} changed during the evaluation; evaluate a copy that "
+                            "nothing rewrites")
+
+
+def _predictor(checkpoint: str, sha256: str, compile: str) -> Predictor:
+    """This process's predictor for ``checkpoint`` with contents ``sha256``: loaded (and
+    compiled) once, not per chunk; checked against ``sha256`` before and after loading."""
+    key = (checkpoint, sha256, compile)
     if key not in _PREDICTORS:
-        _PREDICTORS[key] = Predictor(load_recognizer(checkpoint)[0], compile=compile)
+        _unchanged(checkpoint, sha256)
+        predictor = Predictor(load_recognizer(checkpoint)[0], compile=compile)
+        _unchanged(checkpoint, sha256)
+        _PREDICTORS[key] = predictor
     return _PREDICTORS[key]
 
 
-_Job = tuple[list[str], str, tuple[int, int], list[Episode], str, str | None, int, list[Path]]
+_Job = tuple[list[tuple[str, str]], str, tuple[int, int], list[Episode], str,
+             tuple[str, str] | None, int, list[Path]]
+"""(checkpoints and their sha256, compile, resolution, episodes, agent, its policy checkpoint
+and sha256, seed, the parts to write)."""
+
+
+def _single_thread() -> None:
+    """A pool worker's initializer: one torch thread per worker process."""
+    torch.set_num_threads(1)
 
 
 def _job(args: _Job) -> list[Path]:
     checkpoints, compile, (height, width), episodes, name, policy, seed, paths = args
-    torch.set_num_threads(1)
-    rollout = run_episodes(episodes, make_agent(name, checkpoint=policy), height=height,
-                           width=width, seed=seed)
-    for checkpoint, path in zip(checkpoints, paths, strict=True):
-        recognise(rollout, _predictor(checkpoint, compile)).save(path)
+    agent = make_agent(name, checkpoint=None if policy is None else policy[0])
+    if policy is not None:
+        _unchanged(*policy)
+    rollout = run_episodes(episodes, agent, height=height, width=width, seed=seed)
+    for (checkpoint, sha256), path in zip(checkpoints, paths, strict=True):
+        recognise(rollout, _predictor(checkpoint, sha256, compile)).save(path)
     return paths
 
 
@@ -112,7 +135,8 @@ def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoints: Seq
     episodes = load_episodes(episodes_path)
     if not episodes:
         raise DataFileError(f"{episodes_path}: holds no episodes")
-    heads, resolutions = [], set()
+    heads: list[str] = []
+    resolutions = set()
     for checkpoint in checkpoints:
         model, meta = load_recognizer(checkpoint, num_classes=NUM_CLASSES)
         check_task_classes(checkpoint, meta)
@@ -157,39 +181,44 @@ def _identity(manifest: Any) -> Any:
     try:
         return (manifest["episodes"]["sha256"], manifest["episodes_evaluated"],
                 [c["sha256"] for c in manifest["checkpoints"]], manifest["policies"],
-                manifest["records_version"])
+                manifest["records_version"], manifest["chunk"], manifest["precision"])
     except (KeyError, TypeError):
         return None
 
 
 def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
                      checkpoints: Sequence[Path], policies: Mapping[str, Path], *,
-                     discard_stale: bool) -> None:
+                     discard_stale: bool) -> dict[str, Any]:
     """Tie ``parts_dir`` to this evaluation (the episodes file and how many of its episodes,
-    which fix the chunks, and the checkpoints' contents): a checkpoint rewritten at the same
-    path must not be credited with its predecessor's records. The files' contents decide,
-    not where they lie (the paths are recorded for reading only), so a moved or fresh
-    checkout resumes the same evaluation. Another evaluation's parts are refused, or deleted
-    when ``discard_stale``."""
+    which with the chunk size fix the chunks, the checkpoints' contents and the recognizer's
+    precision, which follows the CPU): a checkpoint rewritten at the same path must not be
+    credited with its predecessor's records, nor a bf16 run's parts be mixed with an fp32
+    run's. The files' contents decide, not where they lie (the paths are recorded for
+    reading only), so a moved or fresh checkout resumes the same evaluation. Another
+    evaluation's parts are refused, or deleted when ``discard_stale``. Returns the
+    manifest."""
     manifest = parts_dir / MANIFEST
+    precision = "bf16" if default_bf16() else "fp32"
     wanted = {"episodes": {"path": portable_path(episodes_path),
                            "sha256": file_sha256(episodes_path)},
               "episodes_evaluated": count,
               "checkpoints": [{"path": portable_path(c), "sha256": file_sha256(c)}
                               for c in checkpoints],
               "policies": {name: file_sha256(path) for name, path in sorted(policies.items())},
-              "records_version": RECORDS_VERSION}
+              "records_version": RECORDS_VERSION, "chunk": CHUNK, "precision": precision}
     if manifest.exists():
         try:
             held = json.loads(manifest.read_text())
         except (OSError, ValueError):
             held = None
         if _identity(held) == _identity(wanted):
-            return
+            return wanted
         if not discard_stale:
+            other = "off" if precision == "bf16" else "on"
             raise ConfigError(f"{parts_dir} holds the parts of another evaluation (other "
-                              "episodes or checkpoint contents); delete it or write "
-                              "the results elsewhere")
+                              f"episodes, checkpoint contents or recognizer precision: this "
+                              f"run's is {precision}, EVAR_BF16={other} switches it); delete "
+                              "it or write the results elsewhere")
     stale = sorted(parts_dir.glob("*.npz")) if parts_dir.is_dir() else []
     if stale and not discard_stale:
         raise ConfigError(f"{parts_dir} holds parts without a {MANIFEST}; delete it or "
@@ -201,6 +230,7 @@ def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
               file=sys.stderr)
     parts_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_json(manifest, wanted)
+    return wanted
 
 
 def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Sequence[Path],
@@ -233,11 +263,23 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     parts_dir.mkdir(parents=True, exist_ok=True)
     with exclusive_lock(parts_dir / LOCK, what=f"{parts_dir} (another evar eval is writing it)"):
         acting = policies | shipped_policies(built, policies)
-        _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints, acting,
-                         discard_stale=discard_stale)
+        claimed = _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints,
+                                   acting, discard_stale=discard_stale)
+        shas = [c["sha256"] for c in claimed["checkpoints"]]
         return _evaluate_claimed(episodes, episodes_path, built, heads, resolution,
-                                 checkpoints, policies, acting, seeds, fusions, params,
-                                 workers, parts_dir, compile, progress)
+                                 checkpoints, shas, policies, claimed["policies"], acting,
+                                 seeds, fusions, params, workers, parts_dir, compile, progress)
+
+
+def _chunk_records(paths: Sequence[Path], chunks: Sequence[Sequence[Episode]]) -> Records:
+    """One rollout's records from its chunks' parts, checked to hold the chunks' episodes in
+    order."""
+    records = Records.concatenate([Records.load(path) for path in paths])
+    expected = [episode.episode_id for chunk in chunks for episode in chunk]
+    if records.episode_ids.tolist() != expected:
+        raise DataFileError(f"the parts {paths[0].parent}/{paths[0].name.rsplit('-c', 1)[0]}"
+                            "-c*.npz do not hold their chunks' episodes; delete them")
+    return records
 
 
 def _finished(paths: Sequence[Path]) -> bool:
@@ -257,7 +299,8 @@ def _finished(paths: Sequence[Path]) -> bool:
 
 def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[str, Agent],
                       heads: list[str], resolution: tuple[int, int],
-                      checkpoints: Sequence[Path], policies: Mapping[str, Path],
+                      checkpoints: Sequence[Path], shas: Sequence[str],
+                      policies: Mapping[str, Path], policy_shas: Mapping[str, str],
                       acting: Mapping[str, Path], seeds: Sequence[int],
                       fusions: Sequence[str],
                       params: Sequence[Mapping[str, Mapping[str, Any]]], workers: int,
@@ -266,11 +309,12 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
     checkpoints given for learned agents; ``acting``: those plus the shipped ones used."""
     agents = list(built)
     chunks = _chunks(episodes)
-    names = [str(c) for c in checkpoints]
+    names = [(str(c), sha) for c, sha in zip(checkpoints, shas, strict=True)]
     jobs: list[_Job] = []
     paths: dict[tuple[str, int, int], list[Path]] = {}
     stochastic = {name: agent.stochastic for name, agent in built.items()}
-    policy = {name: str(policies[name]) if name in policies else None for name in agents}
+    policy = {name: (str(policies[name]), policy_shas[name]) if name in policies else None
+              for name in agents}
     recorded_policy = {name: portable_path(path) for name, path in acting.items()}
     for agent in agents:
         for seed in seeds:
@@ -287,7 +331,7 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
     bar = tqdm(total=sum(sizes.values()), initial=sum(sizes.values()) - todo,
                desc="eval rollouts", unit="ep", disable=not progress)
     if workers > 1 and jobs:
-        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        with multiprocessing.get_context("spawn").Pool(workers, _single_thread) as pool:
             for done in pool.imap_unordered(_job, jobs):
                 bar.update(sizes[tuple(done)])
     else:
@@ -297,8 +341,8 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
     rows = []
     for k, (checkpoint, head) in enumerate(zip(checkpoints, heads, strict=True)):
         for agent in agents:
-            runs = [Records.concatenate([Records.load(paths[(agent, seed, i)][k])
-                                         for i in range(len(chunks))]) for seed in seeds]
+            runs = [_chunk_records([paths[(agent, seed, i)][k] for i in range(len(chunks))],
+                                   chunks) for seed in seeds]
             for rule in fusion_rules_for(built[agent], fusions):
                 if fusion_rule(rule).defaults and rule not in params[k]:
                     continue  # uncalibrated for this checkpoint
@@ -313,7 +357,8 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
                                    "policy_checkpoint": recorded_policy.get(agent),
                                    "fusion_calibration": params[k].get(rule, {}).get(
                                        "calibration"),
-                                   "records_files": [str(paths[(agent, seeds[0], i)][k])
-                                                     for i in range(len(chunks))],
+                                   "records_files": [
+                                       portable_path(paths[(agent, seeds[0], i)][k])
+                                       for i in range(len(chunks))],
                                    "episode_ids": [e.episode_id for c in chunks for e in c]})
     return rows

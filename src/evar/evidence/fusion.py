@@ -34,8 +34,11 @@ def ds_combine(belief_a: Tensor, unc_a: Tensor, belief_b: Tensor, unc_b: Tensor)
     Total conflict: ``N == 0`` happens only when both opinions are certain (``u = 0``) and put
     their belief on disjoint classes; Dempster's rule is then undefined. Wherever ``N`` is below
     the dtype's smallest normal number we return the mean of the two opinions instead, which is
-    finite, keeps the masses summing to 1, is symmetric, and keeps ``u <= min(u_a, u_b)``.
-    Outputs are never NaN or infinite for finite opinions, in float32 or float64.
+    finite, keeps the masses summing to 1 and is symmetric (both are certain there, so u = 0),
+    but is not associative: folding three certain opinions in another order can end
+    elsewhere once two of them conflict totally (only dogmatic opinions, e.g. a float32
+    softmax that rounds to exact zeros, get there). Outputs are never NaN or infinite for
+    finite opinions, in float32 or float64.
 
     Args:
         belief_a, belief_b: Tensor[..., K] beliefs (broadcastable against each other).
@@ -303,7 +306,8 @@ def fuse(beliefs: Tensor, uncertainties: Tensor, rule: str = "ds",
          params: Mapping[str, float] | None = None) -> Opinion:
     """Fuse T per-step opinions into one by folding ``rule`` over the steps.
 
-    Rules: ``ds`` folds :func:`ds_combine` over the steps (order-invariant); ``max`` takes the
+    Rules: ``ds`` folds :func:`ds_combine` over the steps (order-invariant, except after a
+    total conflict: see there); ``max`` takes the
     single step whose top belief is highest; ``last`` the final step; ``average`` the mean of the
     per-step opinions; ``vote`` the majority class of the per-step argmaxes (ties broken by the
     summed belief) and returns the mean opinion of the steps that voted for it; ``none`` is the
