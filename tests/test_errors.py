@@ -44,3 +44,48 @@ def test_yaml_values_are_checked_not_coerced(tmp_path, line, message, capsys):
     assert code == 2 and err.count("\n") == 1 and message in err, err
     assert not (tmp_path / "r").exists()
 
+
+
+def test_an_unknown_name_survives_a_trip_to_a_worker_process():
+    """Raised in a spawn worker, an UnknownNameError is pickled back to the parent whole."""
+    import pickle
+
+    from evar.errors import UnknownNameError
+
+    error = pickle.loads(pickle.dumps(UnknownNameError("agent", "fixaton", ["fixation"])))
+    assert isinstance(error, UnknownNameError) and error.valid == ("fixation",)
+    assert str(error) == "unknown agent 'fixaton'; valid: fixation"
+
+
+def test_an_overflowing_integer_option_is_a_usage_error(capsys):
+    from evar.cli.main import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", "fusion", "--batches", "1e400"])
+    assert exit_info.value.code == 2
+    assert "expected comma-separated integers, got '1e400'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command,message", [
+    ("policy train --config {dir} --out {dir}/out", "cannot read the config file"),
+    ("report {dir} --out {dir}/out", "cannot read the results file"),
+])
+def test_a_directory_given_as_an_input_file_is_one_line(tmp_path, capsys, command, message):
+    from evar.cli.main import main
+
+    assert main(command.format(dir=tmp_path).split()) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("evar: error:") and err.count("\n") == 1 and message in err, err
+
+
+def test_export_refuses_to_overwrite_its_input(tmp_path, tiny_recognizer, capsys):
+    import shutil
+
+    from evar.cli.main import main
+
+    checkpoint = shutil.copy(tiny_recognizer, tmp_path / "last.safetensors")
+    before = checkpoint.read_bytes()
+    assert main(["recognizer", "export", "--checkpoint", str(checkpoint), "--out",
+                 str(checkpoint)]) == 2
+    assert "is the file being read" in capsys.readouterr().err
+    assert checkpoint.read_bytes() == before

@@ -30,6 +30,8 @@ def load_yaml_config(path: str | Path, cls: type[T], **overrides: Any) -> T:
         raw = yaml.safe_load(path.read_text()) or {}
     except FileNotFoundError:
         raise ConfigError(f"{path}: config file does not exist") from None
+    except (OSError, UnicodeDecodeError) as error:  # a directory, unreadable, not text
+        raise ConfigError(f"{path}: cannot read the config file ({error})") from None
     except yaml.YAMLError as error:
         raise ConfigError(f"{path}: not valid YAML ({error})") from None
     if not isinstance(raw, dict):

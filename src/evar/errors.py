@@ -25,6 +25,11 @@ class UnknownNameError(EvarError, KeyError):
     def __str__(self) -> str:  # KeyError quotes its message; keep it readable
         return str(self.args[0])
 
+    def __reduce__(self) -> tuple[type, tuple[str, str, tuple[str, ...]]]:
+        """Rebuild from the three arguments (raised in a worker process, it reaches the
+        parent whole)."""
+        return type(self), (self.kind, self.name, self.valid)
+
 
 class DataFileError(EvarError):
     """A data file (episodes, shard, checkpoint) is missing, truncated or malformed."""

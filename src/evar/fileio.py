@@ -12,7 +12,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from evar.errors import EvarError
+from evar.errors import ConfigError, EvarError
 
 if TYPE_CHECKING:
     import torch
@@ -100,6 +100,17 @@ def file_sha256(path: str | os.PathLike[str]) -> str:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def check_not_source(source: str | os.PathLike[str], out: str | os.PathLike[str]) -> None:
+    """Refuse to write ``out`` over ``source`` (e.g. an export over the training checkpoint
+    it reads, which ``--resume`` still needs).
+
+    Raises:
+        ConfigError: when both name the same file.
+    """
+    if Path(out).exists() and Path(source).exists() and Path(out).samefile(source):
+        raise ConfigError(f"{out} is the file being read; write the output elsewhere")
 
 
 def check_writable(directory: str | os.PathLike[str]) -> Path:

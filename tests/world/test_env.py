@@ -7,7 +7,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.wrappers import PassiveEnvChecker
 
 from evar.errors import ConfigError, EvarError
-from evar.task import ACTIONS
+from evar.task import ACTIONS, GENERATOR_VERSION
 from evar.world.env import (
     ENV_ID,
     UnknownEpisodeError,
@@ -138,6 +138,14 @@ def test_bad_input(env, episodes, tmp_path):
         make_env(episodes, split="val")
     with pytest.raises(Exception, match="does not exist"):
         make_env(tmp_path / "none.json.gz")
+    for skip in (-1, "2", 2.5, True):
+        with pytest.raises(ConfigError, match="skip_episodes must be a whole number"):
+            env.reset(options={"skip_episodes": skip})
+    # an episode of another world
+    older = dataclasses.replace(episodes[0], generator="evar-apartments-3")
+    with pytest.raises(EvarError, match=f"made by evar-apartments-3, this evar builds "
+                                        f"{GENERATOR_VERSION}"):
+        env.reset(options={"episode": older})
 
 
 def test_registered_with_gymnasium_and_its_checker(episodes):

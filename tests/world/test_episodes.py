@@ -165,6 +165,8 @@ def test_bad_files_name_the_file_and_field(tmp_path, sampled):
     ({"start_position": [1e300, 0.0, 0.0]}, "'start_position' must be a list of 3 numbers"),
     ({"euclidean_distance": 9.5}, "contradicts its positions"),
     ({"apartment_seed": 2.5}, "'apartment_seed' = 2.5 is not an integer"),
+    ({"difficulty_score": None}, "'difficulty_score' = None is not a number"),
+    ({"difficulty_score": float("nan")}, "'difficulty_score' = nan is not a number"),
 ])
 def test_invalid_fields_are_refused_not_coerced(sampled, change, message):
     record = sampled[0].to_record() | change

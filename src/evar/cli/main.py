@@ -21,8 +21,8 @@ def build_parser() -> Parser:
         prog="evar",
         description=(
             "Evidential active recognition: an embodied agent in a 3-D indoor world is shown a "
-            "box around an object, may move and look around for 10 steps, and must name the "
-            "object together with how sure it is (CVPR 2024, Fan et al.)."
+            "box around an object, may move and look around for 9 steps (10 views), and must "
+            "name the object together with how sure it is (CVPR 2024, Fan et al.)."
         ),
         epilog="Run 'evar COMMAND --help' for the options of a command.",
     )
@@ -45,6 +45,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except EvarError as error:
+        print(f"evar: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # the last resort for a file the checks above did not foresee
         print(f"evar: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as interrupt:

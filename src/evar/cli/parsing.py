@@ -20,7 +20,7 @@ def int_list(text: str) -> list[int]:
     """Parse ``"1,1000,1e6"`` into ``[1, 1000, 1000000]``."""
     try:
         values = [int(float(item)) for item in text.split(",") if item.strip()]
-    except ValueError:
+    except (ValueError, OverflowError):  # "x", or "inf" / "1e400"
         message = f"expected comma-separated integers, got {text!r}"
         raise argparse.ArgumentTypeError(message) from None
     if not values or min(values) < 1:

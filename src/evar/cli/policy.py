@@ -133,7 +133,9 @@ def run_export(args: argparse.Namespace) -> int:
     import torch
 
     from evar.agents.ppo import export_policy, read_policy
+    from evar.fileio import check_not_source
 
+    check_not_source(args.checkpoint, args.out)
     path = export_policy(args.checkpoint, args.out, half=not args.fp32)
     kept = [k.removeprefix("model.") for k, v in read_policy(path)[0].items()
             if not args.fp32 and v.dtype == torch.float32]

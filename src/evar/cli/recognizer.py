@@ -148,8 +148,10 @@ def run_eval(args: argparse.Namespace) -> int:
 
 def run_export(args: argparse.Namespace) -> int:
     """Export a checkpoint for shipping."""
+    from evar.fileio import check_not_source
     from evar.recognition.checkpoint import load_recognizer, save_checkpoint
 
+    check_not_source(args.checkpoint, args.out)
     model, meta = load_recognizer(args.checkpoint)
     path = save_checkpoint(args.out, model, resolution=tuple(meta["resolution"]),
                            iteration=meta["iteration"], train_config=meta["train_config"],

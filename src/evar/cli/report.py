@@ -45,6 +45,8 @@ def run_report(args: argparse.Namespace) -> int:
             part = json.loads(path.read_text())
         except FileNotFoundError:
             raise DataFileError(f"{path}: results file does not exist") from None
+        except (OSError, UnicodeDecodeError) as error:  # a directory, unreadable, gzip
+            raise DataFileError(f"{path}: cannot read the results file ({error})") from None
         except json.JSONDecodeError as error:
             raise DataFileError(f"{path}: not valid JSON ({error})") from None
         if not isinstance(part, list) or not all(isinstance(r, dict) and "top1" in r

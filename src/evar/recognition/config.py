@@ -135,7 +135,7 @@ class TrainConfig:
         if self.threads < 0 or self.seed < 0:
             raise ConfigError(f"threads and seed must be >= 0, got {self.threads} and "
                               f"{self.seed}")
-        if self.time_budget_min is not None and self.time_budget_min <= 0:
+        if self.time_budget_min is not None and not self.time_budget_min > 0:  # NaN too
             raise ConfigError(f"time_budget_min must be > 0, got {self.time_budget_min}")
 
     def with_precision(self) -> TrainConfig:

@@ -20,7 +20,7 @@ from gymnasium import spaces
 
 from evar.data import split_file
 from evar.errors import ConfigError, DataFileError, EvarError
-from evar.task import ACTIONS, EPISODE_STEPS, SPLITS
+from evar.task import ACTIONS, EPISODE_STEPS, GENERATOR_VERSION, SPLITS
 from evar.world.episodes.records import Episode, load_episodes
 from evar.world.episodes.sampling import EpisodeSampler, target_distance
 from evar.world.scene.apartment import Apartment, build_apartment
@@ -202,7 +202,10 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
             return self._by_id[episode_id]
         if options and "episode" in options:
             return options["episode"]
-        for _ in range(int((options or {}).get("skip_episodes", 0))):
+        skip = (options or {}).get("skip_episodes", 0)
+        if isinstance(skip, bool) or not isinstance(skip, int | np.integer) or skip < 0:
+            raise ConfigError(f"skip_episodes must be a whole number >= 0, got {skip!r}")
+        for _ in range(int(skip)):
             self._draw_episode()  # fast-forward the walk (a resumed trainer)
         return self._draw_episode()
 
@@ -245,6 +248,10 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         if episode.apartment_seed < 0:
             raise EvarError(f"episode {episode.episode_id} has no evar apartment "
                             f"(scene {episode.scene_id}); released MP3D episodes need Habitat")
+        if episode.generator != GENERATOR_VERSION:
+            raise EvarError(f"episode {episode.episode_id} was made by {episode.generator}, "
+                            f"this evar builds {GENERATOR_VERSION} apartments; remake the "
+                            "episodes with `evar episodes make`")
         apartment, renderer = self._apartment(episode.split, episode.apartment_seed)
         if not 0 <= episode.target_id < len(apartment.objects) or (
                 apartment.objects[episode.target_id].category != episode.target_category):

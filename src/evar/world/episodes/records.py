@@ -205,8 +205,8 @@ def episode_from_record(record: dict[str, Any], where: str = "record") -> Episod
         obs_pixels_vis_all=pixels[1],
         obs_pixels_all=pixels[2],
         difficulty=int(level),
-        difficulty_score=float(record.get("difficulty_score",
-                                          difficulty_score(vis, distance, pixels[0]))),
+        difficulty_score=_number(record, "difficulty_score", where, -1e9, 1e9)
+        if "difficulty_score" in record else difficulty_score(vis, distance, pixels[0]),
         generator=generator,
         reference_resolution=(int(resolution[0]), int(resolution[1])),
         start_tilt_deg=_number(record, "start_tilt_deg", where, -90.0, 90.0)
