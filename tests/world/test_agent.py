@@ -140,7 +140,8 @@ def test_furniture_stops_motion(apartment):
     assert blocked >= 3
 
 
-@pytest.mark.parametrize("bad", [5, -1, 2.5, "jump", None])
+@pytest.mark.parametrize("bad", [5, -1, 2.5, "jump", None, True, float("inf"),
+                                 np.array([1, 2])])
 def test_invalid_action_raises(bad):
     with pytest.raises(InvalidActionError):
         action_index(bad)

@@ -141,6 +141,9 @@ def test_bad_input(env, episodes, tmp_path):
     for skip in (-1, "2", 2.5, True):
         with pytest.raises(ConfigError, match="skip_episodes must be a whole number"):
             env.reset(options={"skip_episodes": skip})
+    tilted = dataclasses.replace(episodes[0], start_tilt_deg=60.0)
+    with pytest.raises(EvarError, match=r"starts at a tilt of 60\.0 deg, beyond the agent's 30"):
+        env.reset(options={"episode": tilted})
     # an episode of another world
     older = dataclasses.replace(episodes[0], generator="evar-apartments-3")
     with pytest.raises(EvarError, match=f"made by evar-apartments-3, this evar builds "

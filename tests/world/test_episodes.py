@@ -246,12 +246,15 @@ def test_shipped_splits_are_reproducible_from_their_seeds():
     assert min(counts.values()) >= 40 and len(counts) == 27  # the test split's floor
 
 
-def test_category_floor_tops_up_short_categories_only():
+def test_category_floor_tops_up_short_categories_only(capsys):
     from collections import Counter
 
     natural = make_episodes("val", count=4, apartments=1, seed=3, progress=False)
     floored = make_episodes("val", count=4, apartments=1, seed=3, category_floor=2,
                             progress=False)
+    # two apartments cannot hold every category: the ones still short are named
+    warned = capsys.readouterr().err
+    assert "val: the category floor of 2 was not reached in 2 apartments for " in warned
     assert [e for e in floored if "-t" not in e.episode_id] == natural  # untouched
     extra = [e for e in floored if "-t" in e.episode_id]
     assert extra, "apartments 0-1 have categories short of 2 episodes"
@@ -263,6 +266,11 @@ def test_category_floor_tops_up_short_categories_only():
         assert before[e.target_category] < 2
         assert 3.0 <= e.euclidean_distance <= 6.0 and e.obs_pixels_unocc >= 300
     assert len({e.episode_id for e in floored}) == len(floored)
+    named = warned.split(" for ", 1)[1]
+    from evar.task import CATEGORIES
+
+    missing = [c for c in CATEGORIES if after[c] < 2]
+    assert missing and all(f"{c} ({after[c]})" in named for c in missing)
 
 
 def test_open_set_objects_only_in_test_open_apartments():

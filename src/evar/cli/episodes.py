@@ -18,8 +18,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     make = actions.add_parser(
         "make", help="sample a split's episodes into a .json.gz file",
         description=(
-            "Sample episodes: a random start pose (level camera) in a split apartment, a target "
-            "of the 27 categories 3-6 m away with >= 300 visible pixels, measured at 640x800. "
+            "Sample episodes: a random start pose (a level camera or one look down) in a split "
+            "apartment, a target of the 27 categories 3-6 m away with >= 300 visible pixels, "
+            "measured at 640x800. "
             "Defaults: test = 90 apartments x 30 episodes, val = 50 x 20, train = 500 x 10; "
             "the test split then tops every category up to 40 episodes with the same "
             "sampling restricted to it (--category-floor). "

@@ -248,6 +248,10 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         if episode.apartment_seed < 0:
             raise EvarError(f"episode {episode.episode_id} has no evar apartment "
                             f"(scene {episode.scene_id}); released MP3D episodes need Habitat")
+        if abs(episode.start_tilt_deg) > self.agent.max_tilt_deg + 1e-9:
+            raise EvarError(f"episode {episode.episode_id} starts at a tilt of "
+                            f"{episode.start_tilt_deg} deg, beyond the agent's "
+                            f"{self.agent.max_tilt_deg} deg")
         if episode.generator != GENERATOR_VERSION:
             raise EvarError(f"episode {episode.episode_id} was made by {episode.generator}, "
                             f"this evar builds {GENERATOR_VERSION} apartments; remake the "

@@ -5,13 +5,15 @@ A start pose (random navigable position, random heading, a camera tilt drawn fro
 one object of the 27 categories is 3-6 m away and has >= 300 visible pixels at 640x800; one of
 those is chosen uniformly, so category frequencies follow the apartments. A split may ask for a
 floor of episodes per category (the test split: 40): categories short of it are topped up by
-the same sampling restricted to them, in the same apartments, until each has the floor.
+the same sampling restricted to them, in the split's apartments, then in as many new ones; a
+category still short after that is named on stderr.
 """
 
 from __future__ import annotations
 
 import math
 import multiprocessing
+import sys
 import zlib
 from collections import Counter
 from collections.abc import Collection, Sequence
@@ -272,6 +274,10 @@ def top_up(split: str, episodes: list[Episode], floor: int, *, apartments: int, 
                     extra.append(episode)
                     needs[category] -= 1
         needs = {c: n for c, n in needs.items() if n > 0}
+    if needs:
+        short = ", ".join(f"{c} ({floor - n})" for c, n in sorted(needs.items()))
+        print(f"evar: {split}: the category floor of {floor} was not reached in "
+              f"{2 * apartments} apartments for {short}", file=sys.stderr)
     return extra
 
 

@@ -86,9 +86,11 @@ def action_index(action: int | str) -> int:
         if action not in ACTIONS:
             raise InvalidActionError(f"unknown action {action!r}; valid: {', '.join(ACTIONS)}")
         return ACTIONS.index(action)
+    if isinstance(action, bool | np.bool_):  # True is 1 to Python, not an action
+        raise InvalidActionError(f"invalid action {action!r}; expected 0-4 or a name")
     try:
         index = int(action)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # None, "x", an array, inf
         raise InvalidActionError(f"invalid action {action!r}; expected 0-4 or a name") from None
     if index != action or not 0 <= index < len(ACTIONS):
         raise InvalidActionError(f"invalid action {action!r}; expected an integer in 0-4 "
