@@ -13,3 +13,15 @@ def test_half_where_it_fits():
     assert half_where_it_fits(counts) is counts
     assert half_where_it_fits(torch.zeros(0)).dtype == torch.float32
     assert torch.tensor([FP16_MAX * 1.001]).half().isinf().all()  # what it guards against
+
+
+def test_atomic_writes_get_the_usual_permissions(tmp_path):
+    """mkstemp makes 0600 files; written results get 0666 less the umask, like open()."""
+    import os
+
+    from evar.fileio import atomic_write_bytes
+
+    plain = tmp_path / "plain.txt"
+    plain.write_bytes(b"x")
+    written = atomic_write_bytes(tmp_path / "atomic.txt", b"x")
+    assert os.stat(written).st_mode & 0o777 == os.stat(plain).st_mode & 0o777

@@ -21,6 +21,12 @@ FP16_MAX = 65504.0
 """The largest finite float16."""
 
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+"""The process's umask, read once at import (reading it means setting it, which is not
+thread-safe: another thread would create files meanwhile under umask 0)."""
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` so that readers see the old file or the whole new one.
 
@@ -38,9 +44,7 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, target)
     except OSError as error:  # a full disk, a directory in the way: the old file stays
         Path(tmp).unlink(missing_ok=True)
