@@ -24,8 +24,8 @@ from __future__ import annotations
 import json
 import time
 import zlib
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
+from contextlib import ExitStack
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -778,7 +778,11 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     restart: tuple[list[int], int] | None = (walk_seeds(config, rank),
                                              update * config.episodes_per_rollout)
     # a SIGINT or SIGTERM waits for the end of the update under way, which is checkpointed
-    with deferred_interrupts(enabled=world == 1) as interrupt, _closing(env, writer, bar):
+    with deferred_interrupts(enabled=world == 1) as interrupt, ExitStack() as closing:
+        closing.callback(env.close)  # last: it may raise where an environment's process died
+        if writer is not None:
+            closing.callback(writer.close)
+        closing.callback(bar.close)
         if rank == 0 and writer is not None and validate is not None and not history:
             _validate(validate, net, writer, out, history, update=update, env_steps=env_steps,
                       config=config, record=record, recognizer_sha256=recognizer_sha256)
@@ -813,18 +817,6 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
         _check_ranks_agree(net)
     return {"updates": update, "env_steps": env_steps, "history": history, "returns": returns,
             "init": record}
-
-
-@contextmanager
-def _closing(env: RecognitionReward, writer: SummaryWriter | None, bar: tqdm) -> Iterator[None]:
-    """Close the run's environments, TensorBoard writer and progress bar however it ends."""
-    try:
-        yield
-    finally:
-        bar.close()
-        if writer is not None:
-            writer.close()
-        env.close()  # last: it may raise where an environment's process died
 
 
 def _validate(validate: Validate, net: PolicyNetwork, writer: SummaryWriter, out: Path,

@@ -11,6 +11,7 @@ agent's trace (distance, visibility, actions) on all of them."""
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -291,11 +292,9 @@ def _mean_over_seeds(values: Sequence[Any]) -> Any:
 def _nanmean(values: Sequence[Any]) -> np.ndarray:
     """The mean over seeds (axis 0) of the seeds where a measure is defined (e.g. AUROC u ->
     error at a step where one seed made no error), NaN where none is."""
-    array = np.asarray(values, np.float64)
-    defined = ~np.isnan(array)
-    count = defined.sum(0)
-    total = np.where(defined, array, 0.0).sum(0)
-    return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+    with warnings.catch_warnings():  # "mean of empty slice" where no seed defines it
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmean(np.asarray(values, np.float64), axis=0)
 
 
 def answers(belief: np.ndarray) -> np.ndarray:

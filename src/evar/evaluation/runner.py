@@ -265,10 +265,9 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
         acting = policies | shipped_policies(built, policies)
         claimed = _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints,
                                    acting, discard_stale=discard_stale)
-        shas = [c["sha256"] for c in claimed["checkpoints"]]
         return _evaluate_claimed(episodes, episodes_path, built, heads, resolution,
-                                 checkpoints, shas, policies, claimed["policies"], acting,
-                                 seeds, fusions, params, workers, parts_dir, compile, progress)
+                                 checkpoints, claimed, policies, acting, seeds, fusions, params,
+                                 workers, parts_dir, compile, progress)
 
 
 def _chunk_records(paths: Sequence[Path], chunks: Sequence[Sequence[Episode]]) -> Records:
@@ -299,22 +298,24 @@ def _finished(paths: Sequence[Path]) -> bool:
 
 def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[str, Agent],
                       heads: list[str], resolution: tuple[int, int],
-                      checkpoints: Sequence[Path], shas: Sequence[str],
-                      policies: Mapping[str, Path], policy_shas: Mapping[str, str],
-                      acting: Mapping[str, Path], seeds: Sequence[int],
+                      checkpoints: Sequence[Path], claimed: Mapping[str, Any],
+                      policies: Mapping[str, Path], acting: Mapping[str, Path],
+                      seeds: Sequence[int],
                       fusions: Sequence[str],
                       params: Sequence[Mapping[str, Mapping[str, Any]]], workers: int,
                       parts_dir: Path, compile: str, progress: bool) -> list[dict[str, Any]]:
-    """The rollouts still missing from ``parts_dir``, then the rows. ``policies``: the
+    """The rollouts still missing from ``parts_dir``, then the rows. ``claimed``: the parts'
+    manifest (:func:`_claim_parts_dir`: the contents the workers check); ``policies``: the
     checkpoints given for learned agents; ``acting``: those plus the shipped ones used."""
     agents = list(built)
     chunks = _chunks(episodes)
-    names = [(str(c), sha) for c, sha in zip(checkpoints, shas, strict=True)]
+    names = [(str(c), held["sha256"])
+             for c, held in zip(checkpoints, claimed["checkpoints"], strict=True)]
     jobs: list[_Job] = []
     paths: dict[tuple[str, int, int], list[Path]] = {}
     stochastic = {name: agent.stochastic for name, agent in built.items()}
-    policy = {name: (str(policies[name]), policy_shas[name]) if name in policies else None
-              for name in agents}
+    policy = {name: (str(policies[name]), claimed["policies"][name])
+              if name in policies else None for name in agents}
     recorded_policy = {name: portable_path(path) for name, path in acting.items()}
     for agent in agents:
         for seed in seeds:
