@@ -150,7 +150,7 @@ class PolicyEncoder(nn.Sequential):
     flatten; channels_last. In eval mode each BatchNorm's affine map (its running statistics)
     is folded into the convolution before it, differentiably: the same function up to
     rounding, with one convolution per block instead of a convolution and a pass over its
-    output (about a fifth of the encoder's time on a CPU, forward and backward)."""
+    output, forward and backward."""
 
     def __init__(self, channels: int) -> None:
         blocks: list[nn.Module] = []
