@@ -15,7 +15,6 @@ finished file.
 from __future__ import annotations
 
 import json
-import multiprocessing
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -37,6 +36,7 @@ from evar.recognition.checkpoint import check_task_classes, load_recognizer
 from evar.recognition.inference import Predictor
 from evar.recognition.precision import default_bf16
 from evar.task import NUM_CLASSES
+from evar.workers import unordered
 from evar.world.episodes.records import Episode, load_episodes
 
 CHUNK = 30
@@ -331,13 +331,8 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
     todo = sum(len(job[3]) for job in jobs)
     bar = tqdm(total=sum(sizes.values()), initial=sum(sizes.values()) - todo,
                desc="eval rollouts", unit="ep", disable=not progress)
-    if workers > 1 and jobs:
-        with multiprocessing.get_context("spawn").Pool(workers, _single_thread) as pool:
-            for done in pool.imap_unordered(_job, jobs):
-                bar.update(sizes[tuple(done)])
-    else:
-        for job in jobs:
-            bar.update(sizes[tuple(_job(job))])
+    for done in unordered(_job, jobs, workers, initializer=_single_thread):
+        bar.update(sizes[tuple(done)])
     bar.close()
     rows = []
     for k, (checkpoint, head) in enumerate(zip(checkpoints, heads, strict=True)):

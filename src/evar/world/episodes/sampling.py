@@ -12,7 +12,6 @@ category still short after that is named on stderr.
 from __future__ import annotations
 
 import math
-import multiprocessing
 import sys
 import zlib
 from collections import Counter
@@ -32,6 +31,7 @@ from evar.task import (
     difficulty_level,
     difficulty_score,
 )
+from evar.workers import unordered
 from evar.world.episodes.records import Episode
 from evar.world.scene.apartment import Apartment, build_apartment
 from evar.world.sim.kinematics import AgentConfig, AgentPose
@@ -239,16 +239,9 @@ def _run_jobs(jobs: list[Job], workers: int, desc: str, total: int, progress: bo
     """Run sampling jobs (in ``workers`` processes), results keyed by apartment."""
     results: dict[int, list[Episode]] = {}
     bar = tqdm(total=total, desc=desc, unit="ep", disable=not progress)
-    if workers == 1:
-        for job in jobs:
-            index, episodes = _work(job)
-            results[index] = episodes
-            bar.update(len(episodes))
-    else:
-        with multiprocessing.get_context("spawn").Pool(workers) as pool:
-            for index, episodes in pool.imap_unordered(_work, jobs):
-                results[index] = episodes
-                bar.update(len(episodes))
+    for index, episodes in unordered(_work, jobs, workers):
+        results[index] = episodes
+        bar.update(len(episodes))
     bar.close()
     return results
 
