@@ -242,8 +242,10 @@ def test_online_training_builds_each_apartment_once(monkeypatch):
     monkeypatch.setattr(env_module, "build_apartment", counting)
     environment = make_env(split="train", height=32, width=40, seed=11, train_pool=False)
     obs, info = environment.reset()
+    first = info["episode_id"]
     obs, info = environment.reset()
     assert info["episode_id"].startswith("train-") and obs["target_visible"] == 1
+    assert info["episode_id"] != first  # online episodes have ids of their own
     assert 3.0 <= info["distance"] <= 6.0
     obs, *_ = environment.step(0)
     environment.close()

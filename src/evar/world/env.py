@@ -154,6 +154,7 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         self._cache: OrderedDict[tuple[str, int], tuple[Apartment, Renderer]] = OrderedDict()
         self._cache_size = cache_apartments
         self._samplers: OrderedDict[int, EpisodeSampler] = OrderedDict()
+        self._online_sampled = 0  # numbers this env's online episodes: unique ids
         self._order: Iterator[Episode] | None = None
         self.next_episode_id: str | None = None
         """The episode the next ``reset()`` replays (set per sub-environment of a vector env
@@ -225,8 +226,10 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
                 self._samplers[seed] = EpisodeSampler(apartment, agent=self.agent)
                 while len(self._samplers) > self._cache_size:
                     self._samplers.popitem(last=False)[1].close()
-            episode = self._samplers[seed].sample(self.np_random, f"train-{seed:05d}-online")
+            episode = self._samplers[seed].sample(
+                self.np_random, f"train-{seed:05d}-online-{self._online_sampled:06d}")
             if episode is not None:
+                self._online_sampled += 1
                 return episode
         raise EvarError("could not sample a training episode in 20 apartments")
 
