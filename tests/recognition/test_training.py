@@ -195,6 +195,24 @@ def test_sigterm_checkpoints_the_iteration_then_stops(frames_dir, val_file, tmp_
     assert read_checkpoint(tmp_path / "run" / "last.safetensors")[1]["iteration"] == 2
 
 
+def test_sigterm_in_the_last_iteration_lets_the_run_finish(frames_dir, val_file, tmp_path,
+                                                          monkeypatch, sigterm_terminates):
+    import os
+    import signal
+
+    original = train_module._step
+
+    def terminated_in_the_last_step(*args):
+        if args[5] == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return original(*args)
+
+    monkeypatch.setattr(train_module, "_step", terminated_in_the_last_step)
+    config = _config(frames_dir, val_file, iterations=3, checkpoint_every=100)
+    assert train(config, tmp_path / "run", progress=False)["iterations"] == 3
+    assert read_checkpoint(tmp_path / "run" / "last.safetensors")[1]["iteration"] == 3
+
+
 def test_checkpoint_round_trip_and_bad_files(tmp_path):
     torch.manual_seed(0)
     model = build_recognizer().eval()

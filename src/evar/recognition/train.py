@@ -312,9 +312,9 @@ def train(config: TrainConfig, out: str | Path, *, val_views: ValViews | None = 
             if (iteration % config.checkpoint_every == 0 or done or overdue
                     or interrupt.pending):
                 checkpoint(iteration)
-            interrupt.raise_if_pending()
-            if over_budget:
+            if done:  # a finished run ends normally, as a policy's does
                 break
+            interrupt.raise_if_pending()
     bar.close()
     if writer is not None:
         writer.close()
