@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from evar.cli.parsing import (
     add_compile_argument,
@@ -112,6 +113,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     recognizer.set_defaults(func=run_recognizer)
 
 
+def _publish(args: argparse.Namespace, result: dict[str, Any], table: str) -> int:
+    """Print a benchmark's table and, with ``--json``, write its result (atomically)."""
+    print(table)
+    if args.json:
+        print(f"wrote {atomic_write_json(args.json, result)}")
+    return 0
+
+
 def run_fusion(args: argparse.Namespace) -> int:
     """Run the fusion benchmark and print its table."""
     if args.json:
@@ -120,10 +129,7 @@ def run_fusion(args: argparse.Namespace) -> int:
 
     result = bench_fusion(rule=args.rule, batches=args.batches, steps=args.steps,
                           num_classes=args.classes, min_total_s=args.min_time)
-    print(format_fusion(result))
-    if args.json:
-        print(f"wrote {atomic_write_json(args.json, result)}")
-    return 0
+    return _publish(args, result, format_fusion(result))
 
 
 def run_world(args: argparse.Namespace) -> int:
@@ -135,10 +141,7 @@ def run_world(args: argparse.Namespace) -> int:
     result = bench_world(seed=args.seed, height=args.height, width=args.width,
                          episodes=args.episodes, apartments=args.apartments,
                          resets=args.resets, motion_episodes=args.motion_episodes)
-    print(format_world(result))
-    if args.json:
-        print(f"wrote {atomic_write_json(args.json, result)}")
-    return 0
+    return _publish(args, result, format_world(result))
 
 
 def run_recognizer(args: argparse.Namespace) -> int:
@@ -158,10 +161,7 @@ def run_recognizer(args: argparse.Namespace) -> int:
     result = bench_recognizer(profiles, repeats=args.repeats,
                               fast=False if args.fp32 else default_bf16(),
                               compile=resolve_compile(compile_mode(args)))
-    print(format_recognizer(result))
-    if args.json:
-        print(f"wrote {atomic_write_json(args.json, result)}")
-    return 0
+    return _publish(args, result, format_recognizer(result))
 
 
 def run_policy(args: argparse.Namespace) -> int:
@@ -173,8 +173,5 @@ def run_policy(args: argparse.Namespace) -> int:
 
     result = bench_policy(load_ppo_config(args.config), updates=args.updates,
                           two_processes=not args.one_process)
-    print(format_policy(result))
-    if args.json:
-        print(f"wrote {atomic_write_json(args.json, result)}")
-    return 0
+    return _publish(args, result, format_policy(result))
 
