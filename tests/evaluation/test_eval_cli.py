@@ -1,4 +1,5 @@
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -180,6 +181,12 @@ def test_several_recognizers_share_one_rollout(tiny, capsys):
                  "--recognizer-checkpoint", f"{checkpoint},{wide}", "--json",
                  str(root / "wide.json")])
     assert code == 2 and "different resolutions" in capsys.readouterr().err
+    twin = shutil.copy(checkpoint, root / "twin.safetensors")
+    code = main(["eval", "--episodes", str(episodes), "--agents", "fixation",
+                 "--recognizer-checkpoint", f"{checkpoint},{twin}", "--json",
+                 str(root / "twin.json")])
+    assert code == 2 and "two checkpoints with the evidential head" in capsys.readouterr().err
+    assert not (root / "twin.json").exists()
 
 
 def _strict(text):

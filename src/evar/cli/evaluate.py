@@ -46,7 +46,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="comma-separated shipped recognizers: evidential, softmax "
                              "(default evidential); several recognise the same rollouts")
     parser.add_argument("--recognizer-checkpoint",
-                        help="comma-separated checkpoint files instead of the shipped ones")
+                        help="comma-separated checkpoint files instead of the shipped ones, "
+                             "at most one per head (evidential, softmax): rows are told apart "
+                             "by their recognizer's head")
     parser.add_argument("--fusions",
                         help=f"comma-separated fusion rules of {', '.join(FUSION_RULES)} "
                              f"(default {','.join(DEFAULT_FUSIONS)}; by default ds_discount "

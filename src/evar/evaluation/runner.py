@@ -145,6 +145,10 @@ def validate_inputs(episodes_path: Path, agents: Sequence[str], checkpoints: Seq
     if len(resolutions) > 1:
         raise ConfigError(f"the checkpoints were trained at different resolutions "
                           f"{sorted(resolutions)}; evaluate them in separate runs")
+    repeated = sorted({h for h in heads if heads.count(h) > 1})
+    if repeated:  # rows are told apart by their recognizer's head (tables, report)
+        raise ConfigError(f"two checkpoints with the {repeated[0]} head: one evaluation "
+                          "compares one recognizer per head; evaluate them in separate runs")
     height, width = resolutions.pop()
     return episodes, heads, (height, width), built
 
