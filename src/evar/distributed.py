@@ -2,16 +2,24 @@
 
 from __future__ import annotations
 
+import datetime
 import os
 
-import torch
 import torch.distributed as dist
 
+COLLECTIVE_TIMEOUT = datetime.timedelta(hours=6)
+"""How long a rank waits in a collective: long enough for rank 0's warm start (behaviour
+cloning a look-ahead teacher on one core takes hours) before the first broadcast; a rank that
+dies does not leave the others waiting, since ``torchrun`` then stops them all."""
 
-def rank_and_world() -> tuple[int, int]:
+
+def rank_and_world(device: str = "cpu") -> tuple[int, int]:
     """This process's rank and the number of processes (``WORLD_SIZE`` set by ``torchrun``;
-    ``(0, 1)`` without it). Joins the process group once: nccl on a GPU, gloo on the CPU."""
+    ``(0, 1)`` without it). Joins the process group once, with the backend for the tensors'
+    ``device``: gloo for ``cpu`` (where evar's trainers keep their tensors, even on a machine
+    with a GPU), nccl for ``cuda``."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world > 1 and not dist.is_initialized():
-        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+        dist.init_process_group("nccl" if device == "cuda" else "gloo",
+                                timeout=COLLECTIVE_TIMEOUT)
     return (dist.get_rank(), world) if world > 1 else (0, 1)

@@ -108,6 +108,10 @@ def test_rewards_on_hand_made_opinions():
     np.testing.assert_array_equal(step_reward(belief, labels, "binary"), [1.0, 1.0, 0.0])
     with pytest.raises(UnknownNameError):
         step_reward(belief, labels, "accuracy")
+    # a vacuous opinion (an empty query box) names no class, not class 0 ("door")
+    vacuous = np.zeros((2, 3))
+    np.testing.assert_array_equal(step_reward(vacuous, [0, 1], "binary"), [0.0, 0.0])
+    np.testing.assert_array_equal(step_reward(vacuous, [0, 1], "uncertainty"), [0.0, 0.0])
 
 
 @pytest.mark.parametrize("kind", ["uncertainty", "binary"])
@@ -436,6 +440,7 @@ def test_training_resumes_identically_after_a_kill(tiny_run, monkeypatch):
     assert all(0 <= h["top1"] <= 100 for h in history)
     best = read_policy(full / ppo.BEST)[1]
     assert best["update"] == ppo.best_validation(history)["update"]
+    assert best["returns"] == result["returns"][:best["update"]]  # the curve up to it
     assert best["history"] == history[:[h["update"] for h in history].index(best["update"]) + 1]
     assert any((full / "tensorboard").iterdir())
     killed = root / "killed"
@@ -466,6 +471,11 @@ def test_training_resumes_identically_after_a_kill(tiny_run, monkeypatch):
     assert [steps for steps, _ in meta_a["returns"]] == [18, 36, 54]
     assert all(0 <= ret <= 9 for _, ret in meta_a["returns"])
     assert meta_a["precision"] == PolicyNetwork(config.policy_config()).precision
+    assert meta_a["world"] == 1
+    monkeypatch.setattr(ppo, "rank_and_world", lambda: (0, 2))  # as under 2 torchrun ranks
+    with pytest.raises(ConfigError, match=r"trained by 1 process.*this run has 2"):
+        train_policy(config, killed, resume=True, progress=False)
+    monkeypatch.undo()
     import dataclasses
 
     with pytest.raises(ConfigError, match="differs in lr"):
@@ -543,6 +553,13 @@ def test_resume_refuses_another_precision(tiny_run, tmp_path, monkeypatch, train
     with pytest.raises(ConfigError, match=f"policy encoder in {net.precision}.*resume with "
                                           f"EVAR_BF16={trained} to continue identically"):
         train_policy(config, tmp_path, resume=True, progress=False)
+
+
+def test_validation_subset_spreads_over_the_file():
+    episodes = list(range(1000))  # stand-ins, in file (apartment) order
+    assert ppo.validation_subset(episodes, 100) == list(range(0, 1000, 10))
+    assert ppo.validation_subset(episodes, 300) == list(range(0, 900, 3))
+    assert ppo.validation_subset(episodes[:7], 100) == list(range(7))
 
 
 def test_walk_continues_and_fast_forwards(tiny_run):
@@ -633,6 +650,7 @@ def test_trained_policy_is_an_agent(tiny_run):
     ({"vector": "threads"}, "vector must be async or sync"),
     ({"minibatches": 9}, "minibatches must not exceed"),
     ({"policy_width": 70}, "multiples of 16"),
+    ({"policy_height": 48}, "height 256 must be a whole multiple of policy_height 48"),
     ({"lr": float("inf")}, "PPOConfig.lr must be float"),
     ({"critic_warmup_updates": -1}, "critic_warmup_updates"),
     ({"group_size": 3}, "group_size \\(3\\) must divide num_envs"),

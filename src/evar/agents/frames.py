@@ -41,7 +41,9 @@ class CollectConfig:
         fixation_tolerance: the fixation policy's centring tolerance (horizontal, vertical
             image fractions). The shipped recognizers' frames used (0.12, 0.12), which makes
             the policy tilt up and down around small vertical offsets (more varied views);
-            :class:`FixationAgent`'s evaluation default is (0.129, 0.162).
+            :class:`FixationAgent`'s evaluation default is
+            :func:`~evar.agents.heuristics.centring_tolerance` of the camera (the 36 deg
+            camera of world v4 at 256x320: about (0.152, 0.190)).
         fixation_stuck_difference: the fixation policy's ``stuck_difference``. The shipped
             recognizers' frames used 3.0, the value before the evaluation default was
             raised to :data:`~evar.agents.heuristics.STUCK_DIFFERENCE` (world v3).

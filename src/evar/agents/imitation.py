@@ -101,7 +101,8 @@ def training_episodes(count: int, seed: int) -> list[Episode]:
     try:
         pool = load_episodes(split_file("train"))
     except DataFileError as error:
-        raise ConfigError(f"--init bc-fixation needs the training pool ({error})") from None
+        raise ConfigError(f"behaviour cloning (--init bc-TEACHER) needs the training pool "
+                          f"({error})") from None
     groups: dict[int, list[Episode]] = {}
     for episode in pool:
         groups.setdefault(episode.apartment_seed, []).append(episode)
@@ -262,8 +263,9 @@ def clone_teacher(net: PolicyNetwork, config: PPOConfig, teacher: str = "fixatio
         net.eval()
         own = gather(episodes[begin:begin + config.dagger_episodes],
                      PolicyAgent(None, network=net))
-        rounds.append({"episodes": len(own),
-                       "agreement_on_own_states": imitation_metrics(net, own)["agreement"]})
+        # the share of the clone's own actions that the teacher would have taken
+        agreement = float((own.actions == own.labels).double().mean())
+        rounds.append({"episodes": len(own), "agreement_on_own_states": agreement})
         demos = demos + own
         clone(demos, config.dagger_epochs, config.seed + r + 1)
     return {"kind": f"bc-{teacher}", "episodes": len(demos), "epochs": config.bc_epochs,

@@ -6,7 +6,7 @@ wrapped in :class:`~evar.agents.rewards.RecognitionReward`, recurrent minibatche
 episodes (each starting from a zero hidden state, as every episode does), atomic safetensors
 checkpoints that resume identically, TensorBoard logs, and DD-PPO-style data parallelism
 under ``torchrun`` (each rank collects its own rollouts; gradients and BatchNorm statistics
-are averaged across ranks; gloo on CPU, nccl on GPU).
+are averaged across ranks, over gloo: the learner runs on the CPU).
 
 Every episode lasts T = 10 observations (9 actions), so the N environments of a rank stay in
 lockstep: an update collects ``episodes_per_rollout`` rounds of N episodes. The env
@@ -69,6 +69,7 @@ from evar.task import EPISODE_STEPS, GENERATOR_VERSION, TEST_SPLITS
 
 if TYPE_CHECKING:
     from evar.recognition.model import QueryBoxRecognizer
+    from evar.world.episodes.records import Episode
 
 FORMAT = "evar-policy-1"
 LAST = "last.safetensors"
@@ -108,7 +109,8 @@ class PPOConfig:
         reward: ``uncertainty`` (r = b_y) or ``binary`` (1 when the top class is right).
         compile: ``torch.compile`` the recognizer (``auto``, ``on``, ``off``).
         val_episodes: split name or file validated on every ``eval_every`` updates.
-        val_limit: validation episodes (the first N of the file; never the test split).
+        val_limit: validation episodes (N spread evenly over the file, so over its
+            apartments: :func:`validation_subset`; never the test split).
         eval_every, checkpoint_every, log_every: in updates.
         seed: the run's seed.
         threads: torch threads per rank (0: torch's default).
@@ -207,6 +209,11 @@ class PPOConfig:
             raise ConfigError(f"group_size ({self.group_size}) must divide num_envs "
                               f"({self.num_envs})")
         self.policy_config()  # validates the architecture
+        for frame, pooled in (("height", "policy_height"), ("width", "policy_width")):
+            if getattr(self, frame) % getattr(self, pooled):
+                raise ConfigError(f"{frame} {getattr(self, frame)} must be a whole multiple of "
+                                  f"{pooled} {getattr(self, pooled)} (the policy's views are "
+                                  "block averages of the frame)")
 
     def policy_config(self) -> PolicyConfig:
         """The network's architecture."""
@@ -454,10 +461,8 @@ def _average_buffers(net: torch.nn.Module, world: int) -> None:
     """BatchNorm statistics averaged over ranks, so that every rank acts alike."""
     if world == 1:
         return
+    # num_batches_tracked counts alike on every rank (and momentum is fixed): left as it is
     _all_reduce_mean([b for b in net.buffers() if b.is_floating_point()], world)
-    for name, buffer in net.named_buffers():
-        if name.endswith("num_batches_tracked"):
-            dist.broadcast(buffer, 0)
 
 
 # -- checkpoints ------------------------------------------------------------------------------
@@ -467,12 +472,12 @@ def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: in
                 env_steps: int, history: list[dict[str, Any]], recognizer_sha256: str,
                 optimizer: torch.optim.Optimizer | None = None, half: bool = False,
                 init: dict[str, Any] | None = None,
-                returns: list[list[float]] | None = None) -> Path:
+                returns: list[list[float]] | None = None, world: int = 1) -> Path:
     """One ``.safetensors`` file: the network (``model.``), Adam's state (``optim.``) and
     JSON metadata (config, recognizer sha256, versions, progress, the val history,
     ``returns``: ``[env steps, mean episode return]`` of every update's rollouts so far, the
-    encoder's ``precision``, and how the policy was initialised: ``init``, e.g. the
-    behaviour-cloning stage's record); atomic."""
+    encoder's ``precision``, the number of DD-PPO processes ``world``, and how the policy was
+    initialised: ``init``, e.g. the behaviour-cloning stage's record); atomic."""
     tensors = {f"model.{k}": (half_where_it_fits(v) if half else v).contiguous()
                for k, v in net.state_dict().items()}
     steps = {}
@@ -491,6 +496,7 @@ def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: in
                 "env_steps": str(env_steps), "history": json.dumps(history),
                 "returns": json.dumps(returns or []),
                 "optimizer_steps": json.dumps(steps), "precision": net.precision,
+                "world": str(world),
                 "init": json.dumps(init or {"kind": "none"}),
                 "versions": json.dumps({"evar": __version__, "torch": torch.__version__,
                                         "world": GENERATOR_VERSION})}
@@ -499,7 +505,8 @@ def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: in
 
 def read_policy(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
     """Tensors and decoded metadata of a policy checkpoint; one :class:`DataFileError` for a
-    file that is not one. ``precision`` is None in a file written before it was recorded."""
+    file that is not one. ``precision`` and ``world`` are None in a file written before they
+    were recorded."""
     path = Path(path)
     tensors, meta = read_safetensors(path, "policy checkpoint")
     try:
@@ -512,7 +519,8 @@ def read_policy(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, An
         decoded.setdefault("returns", [])
         decoded |= {"update": int(meta["update"]), "env_steps": int(meta["env_steps"]),
                     "recognizer_sha256": meta["recognizer_sha256"],
-                    "precision": meta.get("precision")}
+                    "precision": meta.get("precision"),
+                    "world": int(meta["world"]) if "world" in meta else None}
     except Exception as error:  # any unreadable file is the user's input
         raise DataFileError(f"{path}: not an evar policy checkpoint ({error})") from None
     return tensors, decoded
@@ -544,17 +552,18 @@ def export_policy(source: str | Path, out: str | Path, *, half: bool = True) -> 
     return save_policy(Path(out), net, config=config, update=meta["update"],
                        env_steps=meta["env_steps"], history=meta["history"],
                        recognizer_sha256=meta["recognizer_sha256"], half=half,
-                       init=meta["init"], returns=meta["returns"])
+                       init=meta["init"], returns=meta["returns"], world=meta["world"] or 1)
 
 
 def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
-             optimizer: torch.optim.Optimizer, recognizer_sha256: str, resume: bool
-             ) -> tuple[int, int, list[dict[str, Any]], list[list[float]],
-                        dict[str, Any] | None]:
+             optimizer: torch.optim.Optimizer, recognizer_sha256: str, resume: bool,
+             world: int = 1) -> tuple[int, int, list[dict[str, Any]], list[list[float]],
+                                      dict[str, Any] | None]:
     """(update, env steps, history, returns, init record) of the run in ``out`` (zeros,
     empty lists and None for a new run), its network and Adam state loaded. Refuses another
-    config (except ``total_env_steps``), another recognizer, or an encoder precision other
-    than the recorded one."""
+    config (except ``total_env_steps``), another recognizer, an encoder precision other
+    than the recorded one, or another number of processes ``world`` (each rank walks its
+    own episodes: another count would not continue the run)."""
     if not (out / LAST).exists():
         return 0, 0, [], [], None
     if not resume:
@@ -570,6 +579,10 @@ def _restore(out: Path, config: PPOConfig, net: PolicyNetwork,
     if meta["recognizer_sha256"] != recognizer_sha256:
         raise ConfigError(f"{out / LAST} was trained with another recognizer; resume needs "
                           "the same checkpoint contents")
+    if (meta["world"] or 1) != world:
+        raise ConfigError(f"{out / LAST} was trained by {meta['world'] or 1} process(es), this "
+                          f"run has {world}; resume with the same torchrun --nproc_per_node "
+                          "(and nodes), or use a new --out")
     saved_precision = meta["precision"]
     if saved_precision not in (None, net.precision):
         switch = "on" if saved_precision == "bf16" else "off"
@@ -599,8 +612,8 @@ Validate = Callable[[PolicyNetwork], dict[str, Any]]
 def validation(config: PPOConfig, *, greedy: bool = True) -> Validate:
     """Top-1 of the ds-fused answer at T (and of the first view alone) and the final belief
     in the true class, with the network acting (greedily, or sampling with ``greedy=False``)
-    on the first ``val_limit`` episodes of ``val_episodes`` (seed 0, the training
-    recognizer)."""
+    on ``val_limit`` episodes of ``val_episodes`` (:func:`validation_subset`; seed 0, the
+    training recognizer)."""
     from evar.agents.learned import OursAgent
     from evar.agents.loop import run_episodes
     from evar.data import episodes_path
@@ -608,7 +621,8 @@ def validation(config: PPOConfig, *, greedy: bool = True) -> Validate:
     from evar.recognition.inference import Predictor
     from evar.world.episodes.records import load_episodes
 
-    episodes = load_episodes(episodes_path(config.val_episodes))[:config.val_limit]
+    episodes = validation_subset(load_episodes(episodes_path(config.val_episodes)),
+                                 config.val_limit)
     if any(episode.split in TEST_SPLITS for episode in episodes):
         raise ConfigError(f"val_episodes {config.val_episodes!r} holds test episodes; "
                           "training is validated on val episodes only")
@@ -626,12 +640,24 @@ def validation(config: PPOConfig, *, greedy: bool = True) -> Validate:
         unc = torch.from_numpy(out["uncertainty"].reshape(count, steps)).double()
         fused = fuse(belief.transpose(0, 1), unc.transpose(0, 1), "ds")
         labels = torch.from_numpy(rollout.labels)
-        return {"top1": float((fused.belief.argmax(-1) == labels).double().mean() * 100),
-                "top1_first_view": float((belief[:, 0].argmax(-1) == labels).double().mean()
-                                         * 100),
+        return {"top1": _top1(fused.belief, labels), "top1_first_view": _top1(belief[:, 0], labels),
                 "b_y_final": float(belief[torch.arange(count), -1, labels].mean())}
 
     return validate
+
+
+def _top1(belief: torch.Tensor, labels: torch.Tensor) -> float:
+    """Top-1 (%) of beliefs [N, K]; a vacuous opinion (all beliefs 0) names no class."""
+    right = (belief.argmax(-1) == labels) & (belief.max(-1).values > 0)
+    return float(right.double().mean() * 100)
+
+
+def validation_subset(episodes: list[Episode], limit: int) -> list[Episode]:
+    """``limit`` episodes spread evenly over ``episodes`` (every ``len // limit``-th, from
+    the first; all of them where there are no more than ``limit``): a file ordered by
+    apartment is sampled across its apartments and categories, not in its first few."""
+    stride = max(1, len(episodes) // limit)
+    return episodes[::stride][:limit]
 
 
 def walk_seeds(config: PPOConfig, rank: int) -> list[int]:
@@ -686,7 +712,8 @@ def make_training_env(config: PPOConfig, rank: int) -> RecognitionReward:
 
 def _initialise(init: str, record: dict[str, Any] | None, out: Path, config: PPOConfig,
                 net: PolicyNetwork, optimizer: torch.optim.Optimizer, recognizer_sha256: str,
-                lead: bool, progress: bool, init_from: Path | None) -> dict[str, Any]:
+                lead: bool, progress: bool, init_from: Path | None, world: int = 1
+                ) -> dict[str, Any]:
     """The run's init record: a resumed run's own (``init`` and ``init_from`` must agree
     with it, or be left out); for a new one with ``bc-fixation``, behaviour cloning on the
     lead rank, or with ``init_from`` that policy checkpoint's network, checkpointed at
@@ -708,7 +735,8 @@ def _initialise(init: str, record: dict[str, Any] | None, out: Path, config: PPO
     else:
         return {"kind": init}
     save_policy(out / LAST, net, config=config, update=0, env_steps=0, history=[],
-                recognizer_sha256=recognizer_sha256, optimizer=optimizer, init=record)
+                recognizer_sha256=recognizer_sha256, optimizer=optimizer, init=record,
+                world=world)
     return record
 
 
@@ -760,9 +788,12 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     net = PolicyNetwork(config.policy_config())
     optimizer = make_optimizer(net, config.lr, config.adam_eps)
     update, env_steps, history, returns, record = _restore(out, config, net, optimizer,
-                                                           recognizer_sha256, resume)
+                                                           recognizer_sha256, resume, world)
+    if world > 1:  # every rank has seen whether the run is new before rank 0 writes to it
+        dist.barrier()
     record = _initialise(init, record, out, config, net, optimizer, recognizer_sha256,
-                         rank == 0, progress, None if init_from is None else Path(init_from))
+                         rank == 0, progress, None if init_from is None else Path(init_from),
+                         world)
     if world > 1:  # every rank starts from rank 0's parameters
         for tensor in net.state_dict().values():
             dist.broadcast(tensor, 0)
@@ -785,7 +816,8 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
         closing.callback(bar.close)
         if rank == 0 and writer is not None and validate is not None and not history:
             _validate(validate, net, writer, out, history, update=update, env_steps=env_steps,
-                      config=config, record=record, recognizer_sha256=recognizer_sha256)
+                      config=config, record=record, recognizer_sha256=recognizer_sha256,
+                      returns=returns, world=world)
         while update < total_updates:
             seed = _update_seed(config, rank, update)
             rollout = collect(env, net, config, seed, restart=restart)
@@ -804,13 +836,14 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
                                              or update == total_updates):
                     _validate(validate, net, writer, out, history, update=update,
                               env_steps=env_steps, config=config, record=record,
-                              recognizer_sha256=recognizer_sha256)
+                              recognizer_sha256=recognizer_sha256, returns=returns,
+                              world=world)
                 if (update % config.checkpoint_every == 0 or update == total_updates
                         or interrupt.pending):
                     save_policy(out / LAST, net, config=config, update=update,
                                 env_steps=env_steps, history=history,
                                 recognizer_sha256=recognizer_sha256, optimizer=optimizer,
-                                init=record, returns=returns)
+                                init=record, returns=returns, world=world)
             if update < total_updates:  # a finished run ends normally
                 interrupt.raise_if_pending()
     if world > 1:
@@ -821,10 +854,10 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
 
 def _validate(validate: Validate, net: PolicyNetwork, writer: SummaryWriter, out: Path,
               history: list[dict[str, Any]], *, update: int, env_steps: int,
-              config: PPOConfig, record: dict[str, Any] | None, recognizer_sha256: str
-              ) -> None:
+              config: PPOConfig, record: dict[str, Any] | None, recognizer_sha256: str,
+              returns: list[list[float]], world: int) -> None:
     """Validate ``net``, append the metrics to ``history`` (TensorBoard, ``history.json``)
-    and, where they are the best so far, write :data:`BEST`."""
+    and, where they are the best so far, write :data:`BEST` (with the returns so far)."""
     metrics = validate(net) | {"update": update, "env_steps": env_steps}
     history.append(metrics)
     for key, value in metrics.items():
@@ -833,7 +866,8 @@ def _validate(validate: Validate, net: PolicyNetwork, writer: SummaryWriter, out
     atomic_write_json(out / "history.json", history)
     if update > 0 and best_validation(history) is metrics:
         save_policy(out / BEST, net, config=config, update=update, env_steps=env_steps,
-                    history=history, recognizer_sha256=recognizer_sha256, init=record)
+                    history=history, recognizer_sha256=recognizer_sha256, init=record,
+                    returns=returns, world=world)
 
 
 def best_validation(history: list[dict[str, Any]]) -> dict[str, Any]:

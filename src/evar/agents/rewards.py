@@ -4,7 +4,7 @@
 (t = 2..T: the view each action leads to). With an evidential recognizer it is low both when
 the view shows another class and when the view shows nothing recognisable (high u).
 ``binary`` is 1 when step t's top class is the true one (the paper's "w/o u-aware reward"
-ablation).
+ablation; 0 for a vacuous opinion, which names no class).
 
 Both need the target's class: an open-set target (label ``UNKNOWN_CLASS``, -1, of split
 ``test-open``) is refused by :func:`known_targets` rather than read as the last class.
@@ -44,7 +44,8 @@ def step_reward(belief: np.ndarray, labels: np.ndarray, kind: str) -> np.ndarray
     labels = known_targets(labels)
     if kind == "uncertainty":
         return belief[np.arange(len(labels)), labels].astype(np.float32)
-    return (belief.argmax(axis=-1) == labels).astype(np.float32)
+    named = belief.max(axis=-1) > 0  # a vacuous opinion (all beliefs 0) names no class
+    return ((belief.argmax(axis=-1) == labels) & named).astype(np.float32)
 
 
 class RecognitionReward(gym.vector.VectorWrapper):

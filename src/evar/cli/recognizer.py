@@ -47,8 +47,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "cross-entropy for the softmax head. Logs to OUT/tensorboard, validates on first "
             "views every eval_every iterations, writes OUT/last.safetensors atomically. "
             "--resume continues a killed run exactly. Data-parallel with `torchrun "
-            "--nproc_per_node N -m evar.cli.main recognizer train ...` (gloo on CPU, nccl on "
-            "GPU)."),
+            "--nproc_per_node N -m evar.cli.main recognizer train ...` (gloo: training runs "
+            "on the CPU)."),
     )
     train.add_argument("--config", required=True, type=Path, help="YAML config file")
     train.add_argument("--out", required=True, type=Path, help="run directory")
