@@ -21,3 +21,13 @@ def test_a_missing_config_is_named(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     with pytest.raises(ConfigError, match=r"configs/policy/nope\.yaml: config file does not exist"):
         load_ppo_config("configs/policy/nope.yaml")
+
+
+def test_a_yaml_syntax_error_is_one_line_naming_where(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("lr: 0.1\nnum_envs: [1,\n")
+    with pytest.raises(ConfigError) as caught:
+        load_ppo_config(bad)
+    message = str(caught.value)
+    assert "\n" not in message
+    assert message.startswith(f"{bad}: not valid YAML (") and "line 3" in message

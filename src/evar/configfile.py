@@ -33,7 +33,7 @@ def load_yaml_config(path: str | Path, cls: type[T], **overrides: Any) -> T:
     except (OSError, UnicodeDecodeError) as error:  # a directory, unreadable, not text
         raise ConfigError(f"{path}: cannot read the config file ({error})") from None
     except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML ({error})") from None
+        raise ConfigError(f"{path}: not valid YAML ({_one_line(error)})") from None
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: expected a mapping of config keys")
     valid = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
@@ -47,3 +47,13 @@ def load_yaml_config(path: str | Path, cls: type[T], **overrides: Any) -> T:
         return cls(**raw)
     except TypeError as error:
         raise ConfigError(f"{path}: {error}") from None
+
+
+def _one_line(error: yaml.YAMLError) -> str:
+    """A YAML error as one line: what is wrong and where (its message spans several, with
+    the offending text and a caret)."""
+    problem = getattr(error, "problem", None)
+    mark = getattr(error, "problem_mark", None)
+    if problem and mark is not None:
+        return f"{problem} at line {mark.line + 1}, column {mark.column + 1}"
+    return " ".join(str(error).split())
