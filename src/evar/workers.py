@@ -53,7 +53,7 @@ def unordered(function: Callable[[J], R], jobs: Iterable[J], workers: int, *,
             f"out-of-memory killer: rerun with fewer workers than {workers})") from None
     except (KeyboardInterrupt, GeneratorExit):
         for process in processes:  # the executor has no public way to stop running jobs
-            process.terminate()
+            process.kill()  # SIGKILL: a job cannot ignore it
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)

@@ -46,6 +46,7 @@ def test_check_env(env):
 def test_episode_has_ten_observations(env, episodes):
     obs, info = env.reset(options={"episode_id": episodes[0].episode_id})
     assert obs["rgb"].shape == (64, 80, 3) and obs["target_mask"].shape == (64, 80)
+    assert obs["rgb"].flags.c_contiguous  # torch.from_numpy(obs["rgb"]) works as it is
     assert obs["target_visible"] == 1 and info["step"] == 0
     assert info["target_category"] == episodes[0].target_category
     assert info["distance"] == pytest.approx(episodes[0].euclidean_distance)
@@ -200,7 +201,10 @@ def test_vector_env_workers_leave_signals_to_the_parent(episodes):
     import signal
     import time
 
+    handlers = [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)]
     vec = make_vector_env(2, episodes=episodes, height=32, width=40, seed=0)
+    # the environment gymnasium makes here to read the spaces leaves this process's alone
+    assert [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)] == handlers
     try:
         vec.reset(seed=0)
         for process, signum in zip(vec.processes, (signal.SIGINT, signal.SIGTERM),
@@ -246,6 +250,7 @@ def test_online_training_builds_each_apartment_once(monkeypatch):
     obs, info = environment.reset()
     assert info["episode_id"].startswith("train-") and obs["target_visible"] == 1
     assert info["episode_id"] != first  # online episodes have ids of their own
+    assert environment.reset(seed=11)[1]["episode_id"] == first  # the same walk, the same ids
     assert 3.0 <= info["distance"] <= 6.0
     obs, *_ = environment.step(0)
     environment.close()

@@ -154,6 +154,10 @@ def test_bad_files_name_the_file_and_field(tmp_path, sampled):
         episode_from_record(dict(SHOWER, target_categrory="lamp"))
     with pytest.raises(DataFileError, match="difficulty"):
         episode_from_record(dict(SHOWER, difficulty=3))
+    other_level = (sampled[0].difficulty + 1) % 3
+    with pytest.raises(DataFileError, match=f"difficulty {other_level} contradicts "
+                                            "difficulty_score"):
+        episode_from_record(sampled[0].to_record() | {"difficulty": other_level})
 
 
 @pytest.mark.parametrize("change,message", [
@@ -167,8 +171,17 @@ def test_bad_files_name_the_file_and_field(tmp_path, sampled):
     ({"apartment_seed": 2.5}, "'apartment_seed' = 2.5 is not an integer"),
     ({"difficulty_score": None}, "'difficulty_score' = None is not a number"),
     ({"difficulty_score": float("nan")}, "'difficulty_score' = nan is not a number"),
+    ({"start_rotation": [0.0, 0.0, 0.0, 0.0]}, "is not a unit quaternion [0, y, 0, w]"),
+    ({"start_rotation": [0.7071068, 0.0, 0.0, 0.7071068]}, "about the vertical axis"),
+    ({"obs_pixels_all": 12.9}, "'obs_pixels_all' = 12.9 is not a whole number of pixels"),
+    ({"obs_pixels_unocc": 10**8}, "obs_pixels_unocc <= obs_pixels_vis_all <= obs_pixels_all"),
+    ({"difficulty_score": 0.1}, "difficulty_score 0.1 contradicts its fields"),
+    ({"split": "bogus"}, "split 'bogus' is not one of train, val"),
+    ({"reference_resolution": [-5, 0.5]}, "reference_resolution must be two whole numbers"),
+    ({"generator": 4}, "'generator' = 4 is not a string"),
 ])
 def test_invalid_fields_are_refused_not_coerced(sampled, change, message):
+    assert episode_from_record(sampled[0].to_record(), "ep") == sampled[0]  # as it was made
     record = sampled[0].to_record() | change
     with pytest.raises(DataFileError, match=re.escape(message)):
         episode_from_record(record, "ep")

@@ -52,12 +52,22 @@ def test_registering_a_category_touches_one_registry():
         parts.box((0, 0, side), (side, side, side), parts.mat("wood"))
         return Shape((side, side), 2 * side, variant="crate")
 
+    before = build_apartment(4, "train")
     register_category("test_crate", build_crate, rooms=dict.fromkeys(ROOM_PRIORS, 3.0))
     try:
         apartment = build_apartment(4, "train")
         crates = [o for o in apartment.objects if o.category == "test_crate"]
-        assert crates and all(o in apartment.targets for o in crates)
+        # built and placed, but no target: it is not a class of the task (nor open-set)
+        assert crates and not any(o in apartment.targets for o in crates)
+        assert apartment.targets and all(o.category in CATEGORIES for o in apartment.targets)
         assert category_builder("test_crate") is build_crate
+        ROOM_PRIORS["bedroom"]["test_crate"] = ROOM_PRIORS["office"]["test_crate"] = 1e-9
+        for kind in ROOM_PRIORS:
+            if kind not in ("bedroom", "office"):
+                del ROOM_PRIORS[kind]["test_crate"]
+        same = build_apartment(4, "train")  # none drawn: the apartment is as it was
+        assert np.array_equal(same.model.geom_pos, before.model.geom_pos)
+        assert np.array_equal(same.model.geom_size, before.model.geom_size)
         with pytest.raises(ValueError, match="already registered"):
             register_category("test_crate", build_crate, rooms={})
     finally:

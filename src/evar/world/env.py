@@ -6,7 +6,7 @@ Registered as ``evar/ActiveRecognition-v0`` (:func:`register_envs`, also run thr
 
 from __future__ import annotations
 
-import functools
+import dataclasses
 import math
 import os
 import signal
@@ -117,8 +117,9 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
 
     Args:
         episodes: an episodes file or a list of :class:`Episode`; or ``split`` instead:
-            ``val`` / ``test`` (the shipped files) or ``train`` (the shipped pool of
-            pre-sampled training episodes, ``data/episodes/train.json.gz``; sampled online
+            a shipped split (``val``, ``val-shift``, ``test``, ``test-open``) or ``train``
+            (the shipped pool of pre-sampled training episodes,
+            ``data/episodes/train.json.gz``; sampled online
             from the training apartments, measured at 640x800, where it is missing or with
             ``train_pool=False``). ``reset()`` without an episode id walks the episodes
             apartment by apartment in a seeded random order (:func:`apartment_groups`).
@@ -154,7 +155,7 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
         self._cache: OrderedDict[tuple[str, int], tuple[Apartment, Renderer]] = OrderedDict()
         self._cache_size = cache_apartments
         self._samplers: OrderedDict[int, EpisodeSampler] = OrderedDict()
-        self._online_sampled = 0  # numbers this env's online episodes: unique ids
+        self._online_sampled = 0  # numbers the walk's online episodes: ids unique in it
         self._order: Iterator[Episode] | None = None
         self.next_episode_id: str | None = None
         """The episode the next ``reset()`` replays (set per sub-environment of a vector env
@@ -238,13 +239,16 @@ class ActiveRecognitionEnv(gym.Env[dict[str, Any], np.int64]):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Start an episode: ``options={"episode_id": ID}`` (or :attr:`next_episode_id`)
-        replays one, else the next is drawn; ``options={"skip_episodes": n}`` first draws and
-        discards n (a resumed trainer continuing its walk without replaying it)."""
+        replays one, ``options={"episode": Episode}`` plays that one (any episode, e.g. one
+        made or edited in code, checked as a file's would be), else the next is drawn;
+        ``options={"skip_episodes": n}`` first draws and discards n (a resumed trainer
+        continuing its walk without replaying it)."""
         if seed is None and not self._seeded:
             seed = self._seed
         super().reset(seed=seed)
         if seed is not None:
             self._order = None  # a new seed starts a new walk
+            self._online_sampled = 0  # ... and its online episodes' numbering
         self._seeded = True
         self.episode, self._scene = None, None  # a failed reset leaves no stale episode
         episode = self._next_episode(options)
@@ -361,15 +365,23 @@ def make_env(episodes: str | os.PathLike[str] | Sequence[Episode] | None = None,
                                 **options)
 
 
-def _worker_env(**kwargs: Any) -> ActiveRecognitionEnv:
-    """An environment for a vector env's subprocess, which ignores SIGINT and SIGTERM: Ctrl-C
-    reaches the terminal's whole process group, and a job scheduler or ``kill -TERM -PGID``
-    signals every process of the job, but the parent decides when to stop (e.g. after a
-    training update's checkpoint). The worker ends when the parent closes it or its pipe
-    (also when the parent dies), or on SIGKILL."""
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, signal.SIG_IGN)
-    return make_env(**kwargs)
+@dataclasses.dataclass(frozen=True)
+class _WorkerEnv:
+    """Makes one environment of a vector env. In its subprocess it first ignores SIGINT and
+    SIGTERM: Ctrl-C reaches the terminal's whole process group, and a job scheduler or ``kill
+    -TERM -PGID`` signals every process of the job, but the parent decides when to stop (e.g.
+    after a training update's checkpoint); the worker ends when the parent closes it or its
+    pipe (also when the parent dies), or on SIGKILL. The parent (``parent``, its pid), which
+    makes one to read the spaces, keeps its own handlers."""
+
+    kwargs: dict[str, Any]
+    parent: int
+
+    def __call__(self) -> ActiveRecognitionEnv:
+        if os.getpid() != self.parent:
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(signum, signal.SIG_IGN)
+        return make_env(**self.kwargs)
 
 
 def make_vector_env(num_envs: int, **kwargs: Any) -> gym.vector.AsyncVectorEnv:
@@ -379,8 +391,7 @@ def make_vector_env(num_envs: int, **kwargs: Any) -> gym.vector.AsyncVectorEnv:
     seed = kwargs.pop("seed", None)
 
     def factory(i: int) -> Any:
-        return functools.partial(_worker_env, seed=None if seed is None else seed + i,
-                                 **kwargs)
+        return _WorkerEnv(kwargs | {"seed": None if seed is None else seed + i}, os.getpid())
 
     return gym.vector.AsyncVectorEnv([factory(i) for i in range(num_envs)],
                                      context="forkserver")

@@ -28,15 +28,12 @@ from evar.task import (
     CATEGORIES,
     OPEN_SET_CATEGORIES,
     REFERENCE_RESOLUTION,
+    SPLITS,
+    difficulty_level,
     difficulty_score,
     target_class_index,
 )
 
-RELEASED_FIELDS: tuple[str, ...] = (
-    "episode_id", "scene_id", "start_position", "start_rotation", "target_category",
-    "target_id", "target_center", "euclidean_distance", "unocc_percent", "vis_percent",
-    "difficulty", "obs_pixels_unocc", "obs_pixels_vis_all", "obs_pixels_all",
-)
 MISSPELLED_CATEGORY = "target_categrory"
 
 
@@ -159,6 +156,42 @@ def _text(record: dict[str, Any], name: str, where: str) -> str:
     return str(value)
 
 
+def _count(record: dict[str, Any], name: str, where: str) -> int:
+    value = _number(record, name, where, 0, 1e9)
+    if not value.is_integer():
+        raise DataFileError(f"{where}: field {name!r} = {value!r} is not a whole number of "
+                            "pixels")
+    return int(value)
+
+
+def _check_consistent(record: dict[str, Any], where: str, *, distance: float,
+                      rotation: list[float], pixels: list[int], score: float) -> None:
+    """An evar-made record's fields agree with each other (the paper's released ones are
+    taken as they are): the distance with the positions, a unit quaternion about the vertical
+    axis, pixel counts in order (in-window unoccluded <= visible <= amodal), the difficulty
+    score with its formula and the level with the score, a known split."""
+    if abs(distance - record["euclidean_distance"]) > 1e-3:
+        raise DataFileError(f"{where}: euclidean_distance {record['euclidean_distance']} "
+                            f"contradicts its positions ({distance:.3f} m apart)")
+    if abs(math.hypot(*rotation) - 1) > 1e-6 or abs(rotation[0]) > 1e-6 or abs(
+            rotation[2]) > 1e-6:
+        raise DataFileError(f"{where}: start_rotation {rotation} is not a unit quaternion "
+                            "[0, y, 0, w] about the vertical axis (the agent's heading)")
+    if not pixels[0] <= pixels[1] <= pixels[2]:
+        raise DataFileError(f"{where}: pixel counts must satisfy obs_pixels_unocc <= "
+                            f"obs_pixels_vis_all <= obs_pixels_all, got {pixels}")
+    formula = difficulty_score(record["vis_percent"], record["euclidean_distance"], pixels[0])
+    if abs(score - formula) > 1e-6:
+        raise DataFileError(f"{where}: difficulty_score {score} contradicts its fields (the "
+                            f"formula gives {formula:.6f})")
+    if record["difficulty"] != difficulty_level(score):
+        raise DataFileError(f"{where}: difficulty {record['difficulty']} contradicts "
+                            f"difficulty_score {score} (level {difficulty_level(score)})")
+    if record.get("split") not in SPLITS:
+        raise DataFileError(f"{where}: split {record.get('split')!r} is not one of "
+                            f"{', '.join(SPLITS)}")
+
+
 def episode_from_record(record: dict[str, Any], where: str = "record") -> Episode:
     """Validate one record (ours or the paper's released format) and convert it.
 
@@ -174,7 +207,7 @@ def episode_from_record(record: dict[str, Any], where: str = "record") -> Episod
     distance = _number(record, "euclidean_distance", where, 0.0, 1e3)
     vis = _number(record, "vis_percent", where, 0.0, 1.0)
     unocc = _number(record, "unocc_percent", where, 0.0, 1.0)
-    pixels = [int(_number(record, name, where, 0, 1e9))
+    pixels = [_count(record, name, where)
               for name in ("obs_pixels_unocc", "obs_pixels_vis_all", "obs_pixels_all")]
     level = _field(record, "difficulty", where)
     if level not in (0, 1, 2) or isinstance(level, bool):
@@ -182,19 +215,27 @@ def episode_from_record(record: dict[str, Any], where: str = "record") -> Episod
     episode_id = _text(record, "episode_id", where)
     resolution = _vector(record, "reference_resolution", where, 2, 1e5) if (
         "reference_resolution" in record) else list(REFERENCE_RESOLUTION)
+    if min(resolution) < 1 or any(v != int(v) for v in resolution):
+        raise DataFileError(f"{where}: reference_resolution must be two whole numbers >= 1, "
+                            f"got {resolution}")
     start = from_habitat(_vector(record, "start_position", where, 3))
     center = from_habitat(_vector(record, "target_center", where, 3))
-    generator = str(record.get("generator", "released"))
-    if generator != "released" and abs(math.dist(start, center) - distance) > 1e-3:
-        raise DataFileError(f"{where}: euclidean_distance {distance} contradicts its positions "
-                            f"({math.dist(start, center):.3f} m apart)")
+    rotation = _vector(record, "start_rotation", where, 4)
+    generator = record.get("generator", "released")
+    if not isinstance(generator, str):
+        raise DataFileError(f"{where}: field 'generator' = {generator!r} is not a string")
+    score = _number(record, "difficulty_score", where, -1e9, 1e9) if (
+        "difficulty_score" in record) else difficulty_score(vis, distance, pixels[0])
+    if generator != "released":
+        _check_consistent(record, where, distance=math.dist(start, center), rotation=rotation,
+                          pixels=pixels, score=score)
     return Episode(
         episode_id=episode_id,
         scene_id=_text(record, "scene_id", where),
         split=str(record.get("split", "released")),
         apartment_seed=_integer(record, "apartment_seed", where, -1, default=-1),
         start_position=start,
-        start_yaw=quaternion_to_yaw(_vector(record, "start_rotation", where, 4)),
+        start_yaw=quaternion_to_yaw(rotation),
         target_id=_integer(record, "target_id", where, 0),
         target_category=category,
         target_center=center,
@@ -205,8 +246,7 @@ def episode_from_record(record: dict[str, Any], where: str = "record") -> Episod
         obs_pixels_vis_all=pixels[1],
         obs_pixels_all=pixels[2],
         difficulty=int(level),
-        difficulty_score=_number(record, "difficulty_score", where, -1e9, 1e9)
-        if "difficulty_score" in record else difficulty_score(vis, distance, pixels[0]),
+        difficulty_score=score,
         generator=generator,
         reference_resolution=(int(resolution[0]), int(resolution[1])),
         start_tilt_deg=_number(record, "start_tilt_deg", where, -90.0, 90.0)

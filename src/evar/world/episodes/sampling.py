@@ -298,8 +298,9 @@ def make_episodes(split: str, *, count: int | None = None, apartments: int | Non
     if split not in SPLIT_DEFAULTS:
         raise ConfigError(f"unknown split {split!r}; valid: {', '.join(SPLIT_DEFAULTS)}")
     default_apartments, per = SPLIT_DEFAULTS[split]
-    apartments = apartments or (default_apartments if count is None else
-                                max(1, min(default_apartments, math.ceil(count / per))))
+    if apartments is None:
+        apartments = (default_apartments if count is None else
+                      max(1, min(default_apartments, math.ceil(count / per))))
     count = default_apartments * per if count is None else count
     if count < 1 or apartments < 1 or workers < 1:
         raise ConfigError("count, apartments and workers must be >= 1")

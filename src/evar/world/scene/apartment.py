@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from evar.errors import ConfigError
-from evar.task import SPLITS
+from evar.task import CATEGORIES, OPEN_SET_CATEGORIES, SPLITS
 from evar.world.scene.layout import (
     WALL_THICKNESS,
     FloorPlan,
@@ -107,8 +107,11 @@ class Apartment:
     @property
     def targets(self) -> list[PlacedObject]:
         """Objects of a category (clutter excluded): the 27 task categories, and in
-        ``test-open`` apartments the open-set ones too."""
-        return [o for o in self.objects if o.category is not None]
+        ``test-open`` apartments the open-set ones too. A category added with
+        :func:`~evar.world.scene.objects.register_category` but in neither list is built and
+        placed, not targeted: no episode could name its class."""
+        known = CATEGORIES + OPEN_SET_CATEGORIES
+        return [o for o in self.objects if o.category in known]
 
 
 def apartment_rng(split: str, seed: int) -> np.random.Generator:
@@ -129,6 +132,9 @@ class _Builder:
 
     def __init__(self, split: str, seed: int, config: ApartmentConfig) -> None:
         self.rng = apartment_rng(split, seed)
+        # register_category's categories draw their counts from a stream of their own
+        self.registered_rng = np.random.default_rng(np.random.SeedSequence(
+            [zlib.crc32(b"registered categories"), zlib.crc32(split.encode()), seed]))
         self.split, self.seed, self.config = split, seed, config
         self.plan = generate_floor_plan(self.rng, rooms=config.rooms, area=config.area)
         self.grid = OccupancyGrid(self.plan)
@@ -270,8 +276,10 @@ class _Builder:
         front = self.placer.entrance_door(placed.shape, entrance)
         if front is not None:
             self._commit(parts, placed, front, entrance)
+        registered = [c for c in CATEGORY_BUILDERS if c not in CATEGORIES]
         for room in self.plan.rooms:
-            counts = {c: int(self.rng.poisson(m)) for c, m in ROOM_PRIORS[room.kind].items()}
+            counts = {c: int(self.rng.poisson(m)) for c, m in ROOM_PRIORS[room.kind].items()
+                      if c in CATEGORIES}
             later = ("cushion", "curtain", "towel", "clothes", "tv_monitor")
             for category in [c for c in CATEGORY_BUILDERS if c in counts and c not in later] + (
                     list(later)):
@@ -287,6 +295,10 @@ class _Builder:
             for _ in range(int(self.rng.poisson(self.config.clutter_per_room))):
                 kind = CLUTTER_KINDS[int(self.rng.choice(len(CLUTTER_KINDS), p=CLUTTER_SHARES))]
                 self.add(None, kind, room)
+            for category in registered:  # last: a room where none is drawn is unchanged
+                mean = ROOM_PRIORS[room.kind].get(category, 0.0)
+                for _ in range(int(self.registered_rng.poisson(mean))):
+                    self.add(category, category, room, SURFACE_HOSTS.get(category))
 
     def _companions(self, host: PlacedObject, room: Room) -> None:
         category, chance = COMPANIONS[host.category or ""]

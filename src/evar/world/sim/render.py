@@ -110,11 +110,16 @@ class Renderer:
         self.vfov_deg = vertical_fov(self.agent.hfov_deg, height, width)
         self.cull = cull
         _load_torchvision_first()
+        self._gl = None
         try:
             self._gl = mujoco.GLContext(MAX_OFFSCREEN[1], MAX_OFFSCREEN[0])
+            _current[0] = None  # no renderer's context is current once this one was made so
             self._gl.make_current()
             self._context = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_100)
         except Exception as error:
+            if self._gl is not None:  # the context was made, its MjrContext failed
+                self._gl.free()
+                self._gl = None
             raise RenderError(
                 f"cannot create an offscreen OpenGL context with MUJOCO_GL="
                 f"{os.environ.get('MUJOCO_GL', '(unset)')}: {error}. Install libegl1 "
@@ -143,12 +148,13 @@ class Renderer:
 
     def close(self) -> None:
         """Release the GL context (also done when the renderer is garbage collected)."""
-        if getattr(self, "_gl", None) is not None:
+        gl = getattr(self, "_gl", None)
+        if gl is not None:
             # free the GL objects in their own context (freeing them while another renderer's
             # context is current would delete that one's textures and buffers instead)
-            self._gl.make_current()
+            gl.make_current()
             self._context.free()
-            self._gl.free()
+            gl.free()
             self._gl = None
             _current[0] = None  # the next render of any renderer binds its own context
 
@@ -196,7 +202,10 @@ class Renderer:
         color = np.empty((height, width, 3), dtype=np.uint8) if rgb else None
         zbuf = np.empty((height, width), dtype=np.float32) if depth else None
         mujoco.mjr_readPixels(color, zbuf, viewport, self._context)
-        return (None if color is None else color[::-1]), (None if zbuf is None else zbuf[::-1])
+        # OpenGL's rows run bottom-up: flipped into C-contiguous arrays (torch.from_numpy and
+        # other users refuse negative strides)
+        return (None if color is None else np.ascontiguousarray(color[::-1]),
+                None if zbuf is None else np.ascontiguousarray(zbuf[::-1]))
 
     def _apply_culling(self, pose: AgentPose, fovy: float, width: int, height: int) -> None:
         if self._culling is None:

@@ -76,9 +76,10 @@ def register_category(name: str, builder: Builder, *, rooms: Mapping[str, float]
         rooms: Poisson mean count per room kind (see :data:`ROOM_PRIORS`).
         hosts: for a ``surface`` item, the categories it may stand on.
 
-    The new category's draws come after the existing ones in each room, so apartments that
-    had none of it are unchanged. It is not a class of the task (``evar.task.CATEGORIES``):
-    recognizers are not trained on it.
+    Its counts come from a random stream of their own and its objects are placed last in
+    each room, so an apartment where none is drawn is unchanged. It is not a class of the task
+    (``evar.task.CATEGORIES``) until added there (then recognizers must be retrained), nor an
+    open-set one: its objects are scenery, never an episode's target.
     """
     if name in CATEGORY_BUILDERS:
         raise ValueError(f"category {name!r} is already registered")
