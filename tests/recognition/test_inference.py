@@ -125,6 +125,26 @@ def test_compiled_matches_eager_per_model(model, frames):
         predictor(images[:4], np.full_like(boxes[:4], np.nan))
 
 
+def test_device_is_named_and_checked(model, frames):
+    on_cpu = Predictor(model, batch_size=5, bf16=False, device="cpu")
+    assert on_cpu.device == torch.device("cpu")
+    np.testing.assert_array_equal(on_cpu(*frames)["belief"],
+                                  Predictor(model, batch_size=5, bf16=False)(*frames)["belief"])
+    with pytest.raises(ConfigError, match="device must be one of cpu, cuda, got 'tpu'"):
+        Predictor(model, device="tpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(ConfigError, match="torch sees no CUDA GPU"):
+            Predictor(model, device="cuda")
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA GPU")
+def test_cuda_matches_the_cpu(model, frames):
+    cpu = Predictor(model, batch_size=5, bf16=False)(*frames)
+    gpu = Predictor(model, batch_size=5, bf16=False, device="cuda")(*frames)
+    for key in ("belief", "uncertainty"):
+        np.testing.assert_allclose(gpu[key], cpu[key], atol=1e-3)
+
+
 def test_bench_profile_reports_ours_and_torchvision(monkeypatch):
     from evar.bench import recognizer as bench
 

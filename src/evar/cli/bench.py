@@ -14,6 +14,7 @@ from evar.cli.parsing import (
     positive_float,
     positive_int,
 )
+from evar.devices import DEVICES
 from evar.evidence import FUSION_RULES
 from evar.fileio import atomic_write_json, check_output_file
 
@@ -105,9 +106,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                             help="comma-separated: default, paper (default both)")
     recognizer.add_argument("--fp32", action="store_true",
                             help="plain fp32 (default: channels_last + bf16 autocast where the "
-                                 "CPU has native bf16, else fp32; $EVAR_BF16=on|off forces)")
+                                 "CPU (or GPU) has native bf16, else fp32; $EVAR_BF16=on|off "
+                                 "forces on the CPU)")
     recognizer.add_argument("--repeats", type=positive_int, default=3,
                             help="timed repeats (default 3)")
+    recognizer.add_argument("--device", choices=DEVICES, default="cpu",
+                            help="where the networks run (default cpu; cuda: the current GPU, "
+                                 "to check the paper profile there)")
     add_compile_argument(recognizer)
     recognizer.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
     recognizer.set_defaults(func=run_recognizer)
@@ -148,7 +153,10 @@ def run_recognizer(args: argparse.Namespace) -> int:
     """Run the recognizer benchmark."""
     if args.json:
         check_output_file(args.json)  # before the work
+    import torch
+
     from evar.bench.recognizer import PROFILES, bench_recognizer, format_recognizer
+    from evar.devices import torch_device
     from evar.errors import UnknownNameError
     from evar.recognition.inference import resolve_compile
 
@@ -158,9 +166,11 @@ def run_recognizer(args: argparse.Namespace) -> int:
             raise UnknownNameError("profile", name, list(PROFILES))
     from evar.recognition.precision import default_bf16
 
+    device = torch_device(args.device)
+    native = (torch.cuda.is_bf16_supported() if device.type == "cuda" else default_bf16())
     result = bench_recognizer(profiles, repeats=args.repeats,
-                              fast=False if args.fp32 else default_bf16(),
-                              compile=resolve_compile(compile_mode(args)))
+                              fast=False if args.fp32 else native,
+                              compile=resolve_compile(compile_mode(args)), device=args.device)
     return _publish(args, result, format_recognizer(result))
 
 

@@ -5,7 +5,8 @@ and the filmstrips use.
 has native bf16 (:mod:`evar.recognition.precision`; fp32 elsewhere) and, when asked,
 compiles the network with ``torch.compile`` (Inductor with weight freezing: about 3x the eager
 rate on a CPU with AMX, after a one-off compile of ~30 s per process). Compiled inference runs
-fixed-size batches (the last one padded) so that the graph compiles once.
+fixed-size batches (the last one padded) so that the graph compiles once. With
+``device="cuda"`` it runs on the GPU (bf16 autocast where the GPU supports it).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 import torch
 from torch._inductor import config as inductor_config
 
+from evar.devices import torch_device
 from evar.errors import ConfigError
 from evar.evidence import projected_probability
 from evar.recognition.model import QueryBoxRecognizer, RecognizerOutput
@@ -54,23 +56,30 @@ def resolve_compile(mode: str) -> bool:
 class Predictor:
     """Opinions of one recognizer for batches of uint8 images [N, H, W, 3] and boxes [N, 4].
 
-    Runs a :meth:`~QueryBoxRecognizer.fused` copy (``model`` itself is left as it is).
-    With ``compile="auto"`` a compilation that fails (on the first batch) falls back to eager
-    with one warning; errors after that are raised.
+    Runs a :meth:`~QueryBoxRecognizer.fused` copy (``model`` itself is left as it is, unless
+    it is fused already) on ``device`` (``cpu`` or ``cuda``); ``bf16`` defaults to what the
+    device runs natively. With ``compile="auto"`` a compilation that fails (on the first
+    batch) falls back to eager with one warning; errors after that are raised.
     """
 
     def __init__(self, model: QueryBoxRecognizer, *, batch_size: int = 32,
                  channels_last: bool = True, bf16: bool | None = None,
-                 compile: CompileMode | str = "off") -> None:
+                 compile: CompileMode | str = "off",
+                 device: str | torch.device = "cpu") -> None:
         if batch_size < 1:
             raise ConfigError(f"batch_size must be >= 1, got {batch_size}")
+        self.device = torch_device(device)
         self.head = model.config.head
         self.num_classes = model.config.num_classes
         self.batch_size = batch_size
         self.channels_last = channels_last
-        self.bf16 = default_bf16() if bf16 is None else bf16
+        if bf16 is None:
+            bf16 = (torch.cuda.is_bf16_supported() if self.device.type == "cuda"
+                    else default_bf16())
+        self.bf16 = bf16
         self._strict = compile == "on"
         net = model if model.is_fused else model.fused()  # BatchNorm folded: ~1.4x faster
+        net = net.to(self.device)
         self._eager = net.to(memory_format=torch.channels_last) if channels_last else net
         # weights are frozen into the graph (oneDNN prepacks them): read by Dynamo from the
         # global Inductor config at trace time, so it is patched around each call
@@ -101,11 +110,13 @@ class Predictor:
         for start in range(0, len(images), self.batch_size):
             x = torch.from_numpy(np.ascontiguousarray(images[start:start + self.batch_size]))
             b = torch.from_numpy(np.asarray(boxes[start:start + self.batch_size], np.float32))
+            x, b = x.to(self.device), b.to(self.device)
             out = self._forward(x.permute(0, 3, 1, 2).float() / 255.0, b)
-            probability = (projected_probability(out.belief.float(), out.uncertainty.float())
-                           if out.evidence is not None else out.belief.float())
-            parts["belief"].append(out.belief.float().numpy())
-            parts["uncertainty"].append(out.uncertainty.float().numpy())
+            belief, uncertainty = out.belief.float().cpu(), out.uncertainty.float().cpu()
+            probability = (projected_probability(belief, uncertainty)
+                           if out.evidence is not None else belief)
+            parts["belief"].append(belief.numpy())
+            parts["uncertainty"].append(uncertainty.numpy())
             parts["probability"].append(probability.numpy())
         result = {k: np.concatenate(v) for k, v in parts.items()}
         if self.head == "softmax":
@@ -122,7 +133,7 @@ class Predictor:
             boxes = torch.cat([boxes, boxes[-1:].expand(pad, -1)])
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bf16):
             out = self._run(x, boxes)
         evidence = None if out.evidence is None else out.evidence[:count]
         return RecognizerOutput(out.logits[:count], evidence, out.belief[:count],
