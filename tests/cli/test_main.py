@@ -90,3 +90,15 @@ def test_counts_must_be_integers_in_range(argv, message, capsys, tmp_path, monke
     err = capsys.readouterr().err
     assert exit_info.value.code == 2 and err.count("\n") == 1 and message in err
     assert not any(tmp_path.iterdir())  # nothing was written
+
+
+def test_a_closed_pipe_ends_quietly(monkeypatch, capsys):
+    """`evar ... | head`: the reader stops, the command ends without an error message."""
+    import evar.cli.bench as bench_cli
+
+    def reader_gone(args):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(bench_cli, "run_fusion", reader_gone)
+    assert main(["bench", "fusion"]) == 141
+    assert capsys.readouterr().err == ""

@@ -250,6 +250,10 @@ def test_cli_train_and_eval(frames_dir, val_file, tmp_path, capsys):
                       "bf16: false\n")
     out = tmp_path / "run"
     assert main(["recognizer", "train", "--config", str(config), "--out", str(out)]) == 0
+    assert f"{out} holds no run: starting a new one" in capsys.readouterr().err
+    assert main(["recognizer", "train", "--config", str(config), "--out", str(out),
+                 "--resume"]) == 0  # finished: nothing left to train
+    assert f"resuming the run in {out}" in capsys.readouterr().err
     result = tmp_path / "eval.json"
     assert main(["recognizer", "eval", "--checkpoint", str(out / "last.safetensors"),
                  "--episodes", str(val_file), "--json", str(result)]) == 0
@@ -273,6 +277,15 @@ def test_cli_train_and_eval(frames_dir, val_file, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a checkpoint" in err
     assert not (tmp_path / "x.json").exists()
+    import dataclasses
+
+    from evar.world.episodes.records import load_episodes, save_episodes
+
+    open_set = save_episodes(tmp_path / "open.json.gz", [dataclasses.replace(
+        load_episodes(val_file)[0], split="test-open", target_category="piano")])
+    assert main(["recognizer", "eval", "--checkpoint", str(out / "last.safetensors"),
+                 "--episodes", str(open_set), "--json", str(tmp_path / "x.json")]) == 2
+    assert "1 episodes target open-set objects" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -144,6 +144,9 @@ def test_bad_files_name_the_file_and_field(tmp_path, sampled):
         load_episodes(truncated)
     with pytest.raises(DataFileError, match="does not exist"):
         load_episodes(tmp_path / "missing.json.gz")
+    with pytest.raises(DataFileError, match=r"tset: episodes file does not exist \(nor a "
+                                            r"split: train, val, test"):
+        load_episodes("tset")  # a mistyped split name
     record = sampled[0].to_record()
     del record["vis_percent"]
     missing = tmp_path / "missing_field.json.gz"

@@ -27,7 +27,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "Roll each agent over every episode for T = 10 steps, record each step's opinion, "
             "visibility, pixels and distance, and derive every fusion rule from the same "
             "rollout; several recognizers recognise the same rollouts. Agents whose actions do "
-            "not depend on the seed (single-view, fixation) are rolled out once for all seeds. "
+            "not depend on the seed (single-view, fixation, and the greedy learned ones: ours, "
+            "ours-binary) are rolled out once for all seeds. "
             "Writes one JSON object per (recognizer, agent, fusion). Finished chunks are kept "
             "in JSON.parts/ so an interrupted run resumes (tied to the episodes file and the "
             "checkpoints' contents: another evaluation's parts are refused); the JSON is "
@@ -42,13 +43,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--policy-checkpoint", type=name_path_pairs, default={},
                         metavar="NAME=PATH[,NAME=PATH]",
                         help="a learned agent's checkpoint instead of its shipped one")
-    parser.add_argument("--recognizer", default="evidential",
-                        help="comma-separated shipped recognizers: evidential, softmax "
-                             "(default evidential); several recognise the same rollouts")
-    parser.add_argument("--recognizer-checkpoint",
-                        help="comma-separated checkpoint files instead of the shipped ones, "
-                             "at most one per head (evidential, softmax): rows are told apart "
-                             "by their recognizer's head")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--recognizer", default="evidential",
+                       help="comma-separated shipped recognizers: evidential, softmax "
+                            "(default evidential); several recognise the same rollouts")
+    which.add_argument("--recognizer-checkpoint",
+                       help="comma-separated checkpoint files instead of the shipped ones, "
+                            "at most one per head (evidential, softmax): rows are told apart "
+                            "by their recognizer's head")
     parser.add_argument("--fusions",
                         help=f"comma-separated fusion rules of {', '.join(FUSION_RULES)} "
                              f"(default {','.join(DEFAULT_FUSIONS)}; by default ds_discount "

@@ -31,10 +31,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     calibrate.add_argument("--agent", default="fixation",
                            help="the moving agent whose rollouts are fused (default "
                                 "fixation)")
-    calibrate.add_argument("--recognizer", default="evidential",
-                           help="a shipped recognizer: evidential, softmax (default evidential)")
-    calibrate.add_argument("--recognizer-checkpoint", type=Path,
-                           help="a checkpoint file instead of the shipped one")
+    which = calibrate.add_mutually_exclusive_group()
+    which.add_argument("--recognizer", default="evidential",
+                       help="a shipped recognizer: evidential, softmax (default evidential)")
+    which.add_argument("--recognizer-checkpoint", type=Path,
+                       help="a checkpoint file instead of the shipped one")
     calibrate.add_argument("--limit", type=positive_int, help="first N episodes only")
     calibrate.add_argument("--seed", type=nonnegative_int, default=0,
                            help="rollout seed (default 0)")

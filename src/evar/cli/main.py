@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -47,6 +48,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except EvarError as error:
         print(f"evar: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader of stdout (e.g. `| head`) stopped reading: quietly
+        _silence_stdout()
+        return 141  # as a process killed by SIGPIPE
     except OSError as error:  # the last resort for a file the checks above did not foresee
         print(f"evar: error: {error}", file=sys.stderr)
         return 2
@@ -60,3 +64,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that Python's flush at exit does not fail again."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (AttributeError, OSError, ValueError):  # a stdout without a file descriptor
+        pass

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import NoReturn
@@ -114,3 +115,16 @@ def add_export_arguments(parser: argparse.ArgumentParser, checkpoint_help: str) 
     parser.add_argument("--checkpoint", required=True, type=Path, help=checkpoint_help)
     parser.add_argument("--out", required=True, type=Path, help="output .safetensors")
     parser.add_argument("--fp32", action="store_true", help="keep fp32 weights")
+
+
+def announce_run(out: Path, resume: bool) -> None:
+    """Say on stderr (rank 0 only) whether a training command resumes the run in ``out`` or
+    starts one: ``--resume`` also starts a run where ``out`` holds none, so a mistyped
+    ``--out`` shows at once."""
+    if os.environ.get("RANK", "0") != "0":
+        return
+    if (out / "last.safetensors").exists():
+        if resume:  # without --resume the command refuses the run with its own message
+            print(f"resuming the run in {out}", file=sys.stderr)
+    else:
+        print(f"{out} holds no run: starting a new one", file=sys.stderr)

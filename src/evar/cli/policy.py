@@ -7,7 +7,7 @@ import argparse
 import os
 from pathlib import Path
 
-from evar.cli.parsing import add_export_arguments, positive_int
+from evar.cli.parsing import add_export_arguments, announce_run, positive_int
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -33,13 +33,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "averaged (DD-PPO)."),
     )
     train.add_argument("--config", required=True, type=Path,
-                       help="YAML config (configs/policy/default.yaml)")
+                       help="YAML config, e.g. configs/policy/default.yaml (the shipped "
+                            "recipe)")
     train.add_argument("--reward", choices=("uncertainty", "binary"),
                        help="override the config's reward")
     train.add_argument("--out", required=True, type=Path, help="run directory")
     train.add_argument("--resume", action="store_true",
                        help="continue the run in OUT (same config, except total_env_steps, "
-                            "and the same encoder precision)")
+                            "and the same encoder precision); where OUT holds none, start one "
+                            "(either is said on stderr)")
     train.add_argument("--total-env-steps", type=positive_int,
                        help="override the config's budget")
     train.add_argument(
@@ -90,6 +92,7 @@ def run_train(args: argparse.Namespace) -> int:
 
     config = load_ppo_config(args.config, reward=args.reward,
                              total_env_steps=args.total_env_steps)
+    announce_run(args.out, args.resume)
     result = train_policy(config, args.out, validate=validation(config), resume=args.resume,
                           init=args.init, init_from=args.init_from)
     if os.environ.get("RANK", "0") == "0":

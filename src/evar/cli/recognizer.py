@@ -6,7 +6,7 @@ import argparse
 import os
 from pathlib import Path
 
-from evar.cli.parsing import add_export_arguments, nonnegative_int, positive_int
+from evar.cli.parsing import add_export_arguments, announce_run, nonnegative_int, positive_int
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -52,7 +52,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     train.add_argument("--config", required=True, type=Path, help="YAML config file")
     train.add_argument("--out", required=True, type=Path, help="run directory")
-    train.add_argument("--resume", action="store_true", help="continue OUT/last.safetensors")
+    train.add_argument("--resume", action="store_true",
+                       help="continue the run in OUT/last.safetensors; where OUT holds none, "
+                            "start one (either is said on stderr)")
     train.add_argument("--backbone-weights", type=Path,
                        help="local ImageNet ResNet state dict (.pth or .safetensors)")
     train.add_argument("--iterations", type=positive_int, help="override the config's iterations")
@@ -103,6 +105,7 @@ def run_train(args: argparse.Namespace) -> int:
     config = load_train_config(
         args.config, iterations=args.iterations, time_budget_min=args.time_budget_min,
         backbone_weights=str(args.backbone_weights) if args.backbone_weights else None)
+    announce_run(args.out, args.resume)
     result = train(config, args.out, val_views=validation_views(config, args.out),
                    resume=args.resume)
     if os.environ.get("RANK", "0") != "0":
@@ -117,15 +120,21 @@ def run_eval(args: argparse.Namespace) -> int:
     """Evaluate a checkpoint on episodes' first views."""
     from evar.agents.first_views import cached_first_views
     from evar.data import episodes_path, recognizer_checkpoint
+    from evar.errors import ConfigError
     from evar.fileio import atomic_write_json, check_output_file
     from evar.recognition.checkpoint import check_task_classes, load_recognizer
     from evar.recognition.evaluate import evaluate_views, reliability_plot
-    from evar.task import NUM_CLASSES
+    from evar.task import NUM_CLASSES, OPEN_SET_CATEGORIES
     from evar.world.episodes.records import load_episodes
 
     check_output_file(args.json)
     episodes = episodes_path(args.episodes)
-    load_episodes(episodes)  # validate before loading the model
+    unknown = sum(e.target_category in OPEN_SET_CATEGORIES
+                  for e in load_episodes(episodes)[:args.limit])  # validated before the model
+    if unknown:
+        raise ConfigError(f"{episodes}: {unknown} episodes target open-set objects, which no "
+                          "recognizer knows (first-view top-1 would count them wrong); `evar "
+                          "eval --episodes test-open` scores their rejection (open_set rows)")
     checkpoint = args.checkpoint or recognizer_checkpoint("evidential")
     model, meta = load_recognizer(checkpoint, num_classes=NUM_CLASSES)
     check_task_classes(checkpoint, meta)

@@ -258,7 +258,9 @@ def _load_json(path: Path) -> Any:
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise DataFileError(f"{path}: episodes file does not exist") from None
+        hint = (f" (nor a split: {', '.join(SPLITS)})" if path.parent == Path(".")
+                and not path.suffix else "")
+        raise DataFileError(f"{path}: episodes file does not exist{hint}") from None
     except OSError as error:
         raise DataFileError(f"{path}: cannot read ({error.strerror})") from None
     if raw[:2] == b"\x1f\x8b":
