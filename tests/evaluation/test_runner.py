@@ -35,11 +35,13 @@ def test_parts_are_tied_to_the_checkpoint_contents_and_episode_count(tiny, tmp_p
     moved.mkdir()
     _fixation(shutil.copy(episodes, moved), shutil.copy(checkpoint, moved), parts)
     assert file_sha256(part) == old_records
-    with pytest.raises(ConfigError, match="parts of another evaluation"):
+    with pytest.raises(ConfigError, match=r"parts of another evaluation \(other number of "
+                                          r"episodes \(--limit\)\); pass "
+                                          r"--discard-stale-parts"):
         _fixation(episodes, checkpoint, parts, limit=2)  # other chunks
     torch.manual_seed(5)  # a retrained model written over the same path
     save_checkpoint(checkpoint, build_recognizer().eval(), resolution=(64, 80))
-    with pytest.raises(ConfigError, match="other episodes, checkpoint contents"):
+    with pytest.raises(ConfigError, match=r"\(other recognizer checkpoints\)"):
         _fixation(episodes, checkpoint, parts)
     capsys.readouterr()
     fresh = _fixation(episodes, checkpoint, parts, discard_stale=True)
@@ -59,7 +61,8 @@ def test_parts_are_tied_to_the_recognizers_precision(tiny, tmp_path, monkeypatch
     _fixation(episodes, checkpoint, parts)
     assert json.loads((parts / MANIFEST).read_text())["precision"] == "fp32"
     monkeypatch.setenv("EVAR_BF16", "on")
-    with pytest.raises(ConfigError, match="this run's is bf16, EVAR_BF16=off switches it"):
+    with pytest.raises(ConfigError, match="other recognizer precision; this run's precision "
+                                          "is bf16, EVAR_BF16=off switches it"):
         _fixation(episodes, checkpoint, parts)
 
 

@@ -179,13 +179,16 @@ def fusion_params_for(checkpoints: Sequence[Path], heads: Sequence[str],
     return params
 
 
-def _identity(manifest: Any) -> Any:
-    """What ties parts to an evaluation: the manifest without its paths (None for an
-    unreadable one)."""
+def _identity(manifest: Any) -> dict[str, Any] | None:
+    """What ties parts to an evaluation, by what it names: the manifest without its paths
+    (None for an unreadable one)."""
     try:
-        return (manifest["episodes"]["sha256"], manifest["episodes_evaluated"],
-                [c["sha256"] for c in manifest["checkpoints"]], manifest["policies"],
-                manifest["records_version"], manifest["chunk"], manifest["precision"])
+        return {"episodes file": manifest["episodes"]["sha256"],
+                "number of episodes (--limit)": manifest["episodes_evaluated"],
+                "recognizer checkpoints": [c["sha256"] for c in manifest["checkpoints"]],
+                "policy checkpoints": manifest["policies"],
+                "records version": manifest["records_version"],
+                "chunk size": manifest["chunk"], "recognizer precision": manifest["precision"]}
     except (KeyError, TypeError):
         return None
 
@@ -215,14 +218,20 @@ def _claim_parts_dir(parts_dir: Path, episodes_path: Path, count: int,
             held = json.loads(manifest.read_text())
         except (OSError, ValueError):
             held = None
-        if _identity(held) == _identity(wanted):
+        held_identity, wanted_identity = _identity(held), _identity(wanted)
+        if held_identity == wanted_identity:
             return wanted
         if not discard_stale:
-            other = "off" if precision == "bf16" else "on"
+            assert wanted_identity is not None
+            differ = (["manifest (unreadable, or from an older evar)"] if held_identity is None
+                      else [k for k in wanted_identity if held_identity[k] != wanted_identity[k]])
+            hint = ""
+            if "recognizer precision" in differ:
+                other = "off" if precision == "bf16" else "on"
+                hint = f"; this run's precision is {precision}, EVAR_BF16={other} switches it"
             raise ConfigError(f"{parts_dir} holds the parts of another evaluation (other "
-                              f"episodes, checkpoint contents or recognizer precision: this "
-                              f"run's is {precision}, EVAR_BF16={other} switches it); delete "
-                              "it or write the results elsewhere")
+                              f"{', '.join(differ)}{hint}); pass --discard-stale-parts to "
+                              "replace them, or write the results elsewhere")
     stale = sorted(parts_dir.glob("*.npz")) if parts_dir.is_dir() else []
     if stale and not discard_stale:
         raise ConfigError(f"{parts_dir} holds parts without a {MANIFEST}; delete it or "
