@@ -227,8 +227,22 @@ def test_checkpoint_round_trip_and_bad_files(tmp_path):
         load_recognizer(path, num_classes=10)
     with pytest.raises(DataFileError, match="trained at 64x80"):
         load_recognizer(path, resolution=(256, 320))
+    from evar.recognition.checkpoint import checkpoint_world, world_note
+    from evar.task import GENERATOR_VERSION
+
+    assert checkpoint_world(path) == GENERATOR_VERSION and world_note(path) is None
+    older = save_checkpoint(tmp_path / "v3.safetensors", model, resolution=(64, 80),
+                            world="evar-apartments-3")
+    assert "trained on evar-apartments-3 frames" in world_note(older)
+    from evar.cli.main import main
+
+    exported = tmp_path / "v3-fp16.safetensors"
+    assert main(["recognizer", "export", "--checkpoint", str(older), "--out",
+                 str(exported)]) == 0
+    assert checkpoint_world(exported) == "evar-apartments-3"  # not today's: its frames'
     junk = tmp_path / "junk.safetensors"
     junk.write_bytes(b"\x00" * 64)
+    assert checkpoint_world(junk) is None
     with pytest.raises(DataFileError, match="not a checkpoint"):
         load_recognizer(junk)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from evar.cli.parsing import (
@@ -95,10 +96,14 @@ def run_eval(args: argparse.Namespace) -> int:
     from evar.evaluation.tables import three_decimals
     from evar.evidence import DEFAULT_FUSIONS
     from evar.fileio import atomic_write_json, check_output_file
+    from evar.recognition.checkpoint import world_note
 
     mode = compile_mode(args)
     check_output_file(args.json)  # before any rollout
     checkpoints = recognizer_checkpoints(args.recognizer, args.recognizer_checkpoint)
+    for checkpoint in checkpoints:
+        if (note := world_note(checkpoint)) is not None:
+            print(note, file=sys.stderr)
     calibration_files = [Path(p) for p in args.fusion_calibration.split(",") if p]
     rows = evaluate(episodes_path(args.episodes), [a for a in args.agents.split(",") if a],
                     checkpoints, seeds=args.seeds,

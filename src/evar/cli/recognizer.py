@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 from evar.cli.parsing import add_export_arguments, announce_run, nonnegative_int, positive_int
@@ -122,7 +123,7 @@ def run_eval(args: argparse.Namespace) -> int:
     from evar.data import episodes_path, recognizer_checkpoint
     from evar.errors import ConfigError
     from evar.fileio import atomic_write_json, check_output_file
-    from evar.recognition.checkpoint import check_task_classes, load_recognizer
+    from evar.recognition.checkpoint import check_task_classes, load_recognizer, world_note
     from evar.recognition.evaluate import evaluate_views, reliability_plot
     from evar.task import NUM_CLASSES, OPEN_SET_CATEGORIES
     from evar.world.episodes.records import load_episodes
@@ -137,6 +138,8 @@ def run_eval(args: argparse.Namespace) -> int:
                           "eval --episodes test-open` scores their rejection (open_set rows)")
     checkpoint = args.checkpoint or recognizer_checkpoint("evidential")
     model, meta = load_recognizer(checkpoint, num_classes=NUM_CLASSES)
+    if (note := world_note(checkpoint)) is not None:
+        print(note, file=sys.stderr)
     check_task_classes(checkpoint, meta)
     height, width = meta["resolution"]
     views = cached_first_views(episodes, height, width, limit=args.limit)
@@ -159,12 +162,14 @@ def run_export(args: argparse.Namespace) -> int:
     """Export a checkpoint for shipping."""
     from evar.fileio import check_not_source
     from evar.recognition.checkpoint import load_recognizer, save_checkpoint
+    from evar.task import GENERATOR_VERSION
 
     check_not_source(args.checkpoint, args.out)
     model, meta = load_recognizer(args.checkpoint)
     path = save_checkpoint(args.out, model, resolution=tuple(meta["resolution"]),
                            iteration=meta["iteration"], train_config=meta["train_config"],
-                           half=not args.fp32)
+                           half=not args.fp32,
+                           world=meta.get("versions", {}).get("world", GENERATOR_VERSION))
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB, "
           f"{'fp32' if args.fp32 else 'fp16'}, iteration {meta['iteration']})")
     return 0

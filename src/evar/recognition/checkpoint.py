@@ -30,8 +30,10 @@ def save_checkpoint(path: str | Path, model: QueryBoxRecognizer, *,
                     resolution: tuple[int, int], iteration: int = 0,
                     train_config: dict[str, Any] | None = None,
                     optimizer: torch.optim.Optimizer | None = None,
-                    scheduler: Any = None, half: bool = False) -> Path:
-    """Write a checkpoint atomically; ``half`` stores float weights as fp16 (for shipping)."""
+                    scheduler: Any = None, half: bool = False,
+                    world: str = GENERATOR_VERSION) -> Path:
+    """Write a checkpoint atomically; ``half`` stores float weights as fp16 (for shipping);
+    ``world``: the world version of its training frames (an export keeps the recorded one)."""
     tensors: dict[str, torch.Tensor] = {}
     for name, value in model.state_dict().items():
         value = value.detach().cpu().contiguous()
@@ -50,11 +52,36 @@ def save_checkpoint(path: str | Path, model: QueryBoxRecognizer, *,
         "resolution": json.dumps(list(resolution)),
         "versions": json.dumps({"evar": __version__, "torch": torch.__version__,
                                 "torchvision": torchvision.__version__,
-                                "world": GENERATOR_VERSION}),
+                                "world": world}),
         "iteration": str(iteration),
         "scheduler": json.dumps(scheduler.state_dict() if scheduler is not None else {}),
     }
     return atomic_write_bytes(path, save_bytes(tensors, metadata=metadata))
+
+
+def checkpoint_world(path: str | Path) -> str | None:
+    """The world version a checkpoint records (its header alone is read; None where it
+    records none or is no safetensors file)."""
+    from safetensors import safe_open
+
+    try:
+        with safe_open(str(path), framework="pt") as handle:
+            versions = json.loads((handle.metadata() or {}).get("versions", "{}"))
+    except Exception:  # not a checkpoint: loading it names the problem
+        return None
+    world = versions.get("world") if isinstance(versions, dict) else None
+    return world if isinstance(world, str) else None
+
+
+def world_note(checkpoint: str | Path) -> str | None:
+    """One line saying that ``checkpoint`` was trained on another world version than this
+    evar builds (its scores on today's episodes are not the ones it was trained for), or
+    None."""
+    world = checkpoint_world(checkpoint)
+    if world is None or world == GENERATOR_VERSION:
+        return None
+    return (f"note: {checkpoint} was trained on {world} frames; these episodes are "
+            f"{GENERATOR_VERSION}'s")
 
 
 def read_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
