@@ -695,7 +695,7 @@ def test_curves_plots_runs_and_prints_their_last_validation(tiny_run, tmp_path, 
     history = read_policy(full / "last.safetensors")[1]["history"]
     best = ppo.best_validation(history)
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| full")]
-    assert len(rows) == 1 and f"| 54 | none | {history[-1]['top1']:.1f} |" in rows[0]
+    assert len(rows) == 1 and f"| 54 (update 3) | none | {history[-1]['top1']:.1f} |" in rows[0]
     assert rows[0].endswith(f"| {best['top1']:.1f} ({best['update']}) |")
     assert main(["policy", "curves", str(tmp_path / "nothing"), "--out", str(png)]) != 0
     err = capsys.readouterr().err.strip().splitlines()

@@ -102,3 +102,11 @@ def test_a_closed_pipe_ends_quietly(monkeypatch, capsys):
     monkeypatch.setattr(bench_cli, "run_fusion", reader_gone)
     assert main(["bench", "fusion"]) == 141
     assert capsys.readouterr().err == ""
+
+
+def test_demo_refuses_an_unwritable_out_before_any_work(tmp_path, capsys):
+    taken = tmp_path / "a-file"
+    taken.write_text("x")
+    assert main(["demo", "--out", str(taken)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and f"cannot write to {taken}" in err

@@ -76,6 +76,10 @@ def test_calibrate_then_eval_uses_w(tiny, tmp_path, capsys):
     assert rows["ds"]["fusion_params"] == {} and rows["ds"]["fusion_calibration"] is None
     fused = {rule: np.array(row["uncertainty_by_step"]["fused"]) for rule, row in rows.items()}
     assert np.all(fused["ds_discount"] > fused["ds"])  # less evidence per view: more u
+    capsys.readouterr()
+    assert main(["fusion", "calibrate", "--episodes", str(episodes), "--agent", "fixation",
+                 "--recognizer-checkpoint", str(own)]) == 0  # again: it says what it replaces
+    assert f"wrote {written} (replacing w = 0.25" in capsys.readouterr().out
 
 
 def test_eval_notes_each_uncalibrated_checkpoint(tiny, tmp_path, capsys):

@@ -211,8 +211,10 @@ def _replay_episode(row: dict[str, Any], episode: Episode, agent: str, out: Path
 def run_demo(args: argparse.Namespace) -> int:
     """Fusion example, world tour, evaluation of every agent, a worked episode, report."""
     from evar.evaluation.report import build_report
+    from evar.fileio import check_writable
 
     mode = compile_mode(args)
+    check_writable(args.out)  # before any of the work
     fusion_example()
     world_tour(args.out)
     rows = evaluate_agents(args.out, full=args.full, workers=args.workers, seeds=args.seeds,

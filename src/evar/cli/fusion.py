@@ -65,9 +65,22 @@ def run_calibrate(args: argparse.Namespace) -> int:
     check_output_file(out)
     result = calibrate(episodes_path(args.episodes), args.agent, checkpoint, limit=args.limit,
                        seed=args.seed, compile=mode)
+    previous = _previous_w(out)
     atomic_write_json(out, result)
     print(f"w = {result['params']['w']:.3g}: ECE {min(result['ece_by_w']):.4f} "
           f"(ds, w = 1: {result['ece_ds']:.4f}) on {result['episodes_evaluated']} "
           f"{args.agent} rollouts")
-    print(f"wrote {out}")
+    replaced = "" if previous is None else f" (replacing w = {previous:.3g}: evar eval's " \
+        "ds_discount rows for this recognizer now use the new w)"
+    print(f"wrote {out}{replaced}")
     return 0
+
+
+def _previous_w(path: Path) -> float | None:
+    """The ``w`` of the calibration file at ``path`` about to be replaced, if any."""
+    import json
+
+    try:
+        return float(json.loads(path.read_text())["params"]["w"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None

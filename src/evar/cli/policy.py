@@ -125,8 +125,12 @@ def run_curves(args: argparse.Namespace) -> int:
             cells.append(f"{best['top1']:.1f} ({best['update']})")
         except ValueError:  # no validation after update 0
             cells.append("-")
-        print(f"| {label} | {meta['env_steps']} | {meta['init']['kind']} | "
-              + " | ".join(cells) + " |")
+        print(f"| {label} | {meta['env_steps']} (update {meta['update']}) | "
+              f"{meta['init']['kind']} | " + " | ".join(cells) + " |")
+    unrecorded = [label for label, meta in runs if not meta["returns"]]
+    if unrecorded:
+        print(f"no training returns recorded in {', '.join(unrecorded)} (a best checkpoint "
+              "written before they were kept with it)")
     print(f"wrote {args.out}")
     return 0
 

@@ -138,7 +138,11 @@ def learning_curves(runs: Sequence[tuple[str, dict[str, Any]]], path: Path) -> P
     for ax in (returns_ax, top1_ax):
         ax.set_xlabel("env steps")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.lines:
+            ax.legend(fontsize=7)
+        else:  # e.g. a best checkpoint written before returns were kept with it
+            ax.text(0.5, 0.5, "not recorded", ha="center", va="center",
+                    transform=ax.transAxes, color="grey")
     fig.tight_layout()
     return _save(fig, path)
 
