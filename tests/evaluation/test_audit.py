@@ -31,17 +31,35 @@ def test_features_are_scale_free():
                           knn_predict(train * scaled, labels, query * scaled, 5))
 
 
-def test_world_audit_cli_on_a_small_split(tiny, tmp_path, capsys):
+def test_audit_fitted_and_scored_on_the_same_views_finds_each_itself(tiny):
+    from evar.evaluation.audit import shortcut_audit
+    from evar.world.episodes.records import load_episodes
+
     _, _, episodes = tiny
+    same = load_episodes(episodes)
+    result = shortcut_audit(same, same, height=64, width=80, k=1, progress=False)
+    # k = 1 on the views it was fitted on: each view is its own neighbour
+    assert result["box_top1"] == 100.0 and result["box_colour_top1"] == 100.0
+
+
+def test_world_audit_cli_on_a_small_split(tiny, tmp_path, capsys):
+    from evar.world.episodes.records import load_episodes, save_episodes
+
+    _, _, episodes = tiny
+    loaded = load_episodes(episodes)
+    fit = save_episodes(tmp_path / "fit.json.gz", loaded[:2])
+    score = save_episodes(tmp_path / "score.json.gz", loaded[2:])
     out = tmp_path / "audit.json"
-    assert main(["world", "audit", "--fit", str(episodes), "--score", str(episodes),
+    assert main(["world", "audit", "--fit", str(fit), "--score", str(score),
                  "--k", "1", "--height", "64", "--width", "80", "--json", str(out)]) == 0
     result = json.loads(out.read_text())
-    # fitted and scored on the same episodes with k = 1: each view is its own neighbour
-    assert result["box_top1"] == 100.0 and result["box_colour_top1"] == 100.0
-    assert result["fit_episodes"] == result["score_episodes"] == 4
-    assert sum(r["count"] for r in result["box_by_category"].values()) == 4
+    assert 0 <= result["box_top1"] <= 100 and 0 <= result["box_colour_top1"] <= 100
+    assert result["fit_episodes"] == result["score_episodes"] == 2
+    assert sum(r["count"] for r in result["box_by_category"].values()) == 2
     assert "box + visible colour" in capsys.readouterr().out
+    assert main(["world", "audit", "--fit", str(episodes), "--score", str(episodes),
+                 "--json", str(tmp_path / "same.json")]) == 2
+    assert "--fit and --score share 4 episodes" in capsys.readouterr().err
 
 
 def test_open_set_targets_are_left_out_of_the_audit(tiny):

@@ -64,7 +64,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "evidential and softmax recognizers, Tables 1 and 2 printed; one hard episode "
             "acted by ours and by fixation, with the recognizer's per-step and fused "
             "opinions and each one's filmstrip; and the "
-            "HTML report written to OUT/report/index.html."),
+            "HTML report written to OUT/report/index.html. About 5-7 minutes on 2 cores "
+            "(README)."),
     )
     demo.add_argument("--out", type=Path, default=Path("out/demo"),
                       help="output directory (default out/demo)")

@@ -33,7 +33,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "Writes one JSON object per (recognizer, agent, fusion). Finished chunks are kept "
             "in JSON.parts/ so an interrupted run resumes (tied to the episodes file and the "
             "checkpoints' contents: another evaluation's parts are refused); the JSON is "
-            "written atomically at the end."),
+            "written atomically at the end. The recognizer's passes dominate the time: one "
+            "moving agent over the whole test split with both recognizers and 2 workers took "
+            "about 7.5 min on a 2-core CPU with native bf16 and about 36 min on 2 AVX2 cores "
+            "(fp32)."),
     )
     parser.add_argument("--episodes", default="test",
                         help="a shipped split (val, val-shift, test, test-open) or an "

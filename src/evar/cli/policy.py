@@ -28,7 +28,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "policy encoder's recorded precision: bf16 or fp32, EVAR_BF16). Logs to "
             "OUT/tensorboard and validates on a fixed val subset (the initialisation too, "
             "before the first update) into OUT/history.json, keeping PPO's best validation's "
-            "checkpoint as OUT/best.safetensors. "
+            "checkpoint as OUT/best.safetensors. The shipped config's 40,000 env-steps took "
+            "about 30 min of PPO per run on a core with native bf16 (AMX; two runs side by "
+            "side), plus the warm start; several times that on an AVX2 core. "
             "Under torchrun each process collects its own rollouts and gradients are "
             "averaged (DD-PPO)."),
     )

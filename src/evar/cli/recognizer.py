@@ -49,7 +49,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "views every eval_every iterations, writes OUT/last.safetensors atomically. "
             "--resume continues a killed run exactly. Data-parallel with `torchrun "
             "--nproc_per_node N -m evar.cli.main recognizer train ...` (gloo: training runs "
-            "on the CPU)."),
+            "on the CPU). The shipped configs' 2,400 iterations take about 1.5 h per "
+            "recognizer on one core with native bf16 (AMX) and about 4-5 h on one AVX2 core "
+            "(fp32)."),
     )
     train.add_argument("--config", required=True, type=Path, help="YAML config file")
     train.add_argument("--out", required=True, type=Path, help="run directory")

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from evar.cli.parsing import nonnegative_int, positive_int
+from evar.task import SPLITS
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -24,8 +25,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     preview.add_argument("--out", required=True, type=Path, help="output directory")
     preview.add_argument("--seed", type=nonnegative_int, default=1,
                          help="apartment seed (default 1)")
-    preview.add_argument("--split", choices=("train", "val", "test"), default="train",
-                         help="apartment split; test uses the held-out style (default train)")
+    preview.add_argument("--split", choices=SPLITS, default="train",
+                         help="apartment split; test and test-open use the held-out style, "
+                              "val-shift its own three, test-open adds open-set objects "
+                              "(default train)")
     preview.add_argument("--variants", type=positive_int, default=4,
                          help="variants per category on the contact sheet (default 4)")
     preview.set_defaults(func=run_preview)
@@ -63,6 +66,7 @@ def run_preview(args: argparse.Namespace) -> int:
 def run_audit(args: argparse.Namespace) -> int:
     """Run the shortcut audit and print it."""
     from evar.data import episodes_path
+    from evar.errors import ConfigError
     from evar.evaluation.audit import format_audit, shortcut_audit
     from evar.fileio import atomic_write_json, check_output_file
     from evar.world.episodes.records import load_episodes
@@ -71,6 +75,11 @@ def run_audit(args: argparse.Namespace) -> int:
         check_output_file(args.json)
     fit = load_episodes(episodes_path(args.fit))
     score = load_episodes(episodes_path(args.score))
+    shared = {e.episode_id for e in fit} & {e.episode_id for e in score}
+    if shared:
+        raise ConfigError(f"--fit and --score share {len(shared)} episodes: a classifier "
+                          "scored on what it was fitted on says nothing; use disjoint splits "
+                          "(default: fit on val, score on test)")
     result = shortcut_audit(fit, score, height=args.height, width=args.width, k=args.k,
                             progress=True)
     result |= {"fit": str(args.fit), "score": str(args.score)}
