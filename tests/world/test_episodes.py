@@ -207,6 +207,8 @@ def test_cli_make_and_stats(tmp_path, capsys):
     stats = json.loads((tmp_path / "s.json").read_text())
     assert stats["episodes"] == 4 and sum(stats["by_difficulty"].values()) == 4
     assert "paper %" in capsys.readouterr().out
+    assert main(["episodes", "stats", "val"]) == 0  # a split name: the shipped file
+    assert "1000 episodes in 50 apartments" in capsys.readouterr().out
 
 
 def test_stats_split_difficulty_by_start_tilt(sampled):

@@ -40,8 +40,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     stats = actions.add_parser(
         "stats", help="counts by category and difficulty, distance/visibility histograms",
         description="Describe an episodes file next to the paper's test-set figures.")
-    stats.add_argument("path", type=Path, help="episodes file (.json.gz or .json)")
-    stats.add_argument("--json", metavar="OUT", help="also write the statistics as JSON")
+    stats.add_argument("path", help="a shipped split (val, val-shift, test, test-open, train) "
+                                    "or an episodes file (.json.gz or .json)")
+    stats.add_argument("--json", metavar="PATH", help="also write the statistics as JSON")
     stats.set_defaults(func=run_stats)
 
 
@@ -77,11 +78,12 @@ def run_make(args: argparse.Namespace) -> int:
 
 def run_stats(args: argparse.Namespace) -> int:
     """Print (and optionally write) the statistics of an episodes file."""
+    from evar.data import episodes_path
     from evar.fileio import atomic_write_json
     from evar.world.episodes.records import load_episodes
     from evar.world.episodes.stats import episode_stats, format_stats
 
-    stats = episode_stats(load_episodes(args.path))
+    stats = episode_stats(load_episodes(episodes_path(args.path)))
     print(format_stats(stats))
     if args.json:
         print(f"wrote {atomic_write_json(args.json, stats)}")
