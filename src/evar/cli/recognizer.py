@@ -70,8 +70,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "category, mean uncertainty by difficulty, AUROC of uncertainty for detecting "
             "errors, ECE; writes JSON and a reliability plot PNG next to it."),
     )
-    evaluate.add_argument("--checkpoint", type=Path,
-                          help="checkpoint (default: the shipped evidential recognizer)")
+    which = evaluate.add_mutually_exclusive_group()
+    which.add_argument("--checkpoint", type=Path,
+                       help="a checkpoint file (default: the shipped recognizer --recognizer)")
+    which.add_argument("--recognizer", choices=("evidential", "softmax"), default="evidential",
+                       help="a shipped recognizer (default evidential)")
     evaluate.add_argument("--episodes", required=True,
                           help="a shipped split (val, val-shift, test) or an episodes file")
     evaluate.add_argument("--limit", type=positive_int, help="first N episodes only")
@@ -138,7 +141,7 @@ def run_eval(args: argparse.Namespace) -> int:
         raise ConfigError(f"{episodes}: {unknown} episodes target open-set objects, which no "
                           "recognizer knows (first-view top-1 would count them wrong); `evar "
                           "eval --episodes test-open` scores their rejection (open_set rows)")
-    checkpoint = args.checkpoint or recognizer_checkpoint("evidential")
+    checkpoint = args.checkpoint or recognizer_checkpoint(args.recognizer)
     model, meta = load_recognizer(checkpoint, num_classes=NUM_CLASSES)
     if (note := world_note(checkpoint)) is not None:
         print(note, file=sys.stderr)
