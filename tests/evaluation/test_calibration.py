@@ -88,8 +88,8 @@ def test_eval_notes_each_uncalibrated_checkpoint(tiny, tmp_path, capsys):
     _, checkpoint, episodes = tiny
     calibrated = shutil.copy(checkpoint, tmp_path / "calibrated.safetensors")
     torch.manual_seed(3)
-    plain = save_checkpoint(tmp_path / "plain.safetensors", build_recognizer().eval(),
-                            resolution=(64, 80))
+    plain = save_checkpoint(tmp_path / "plain.safetensors",  # one evaluation: one per head
+                            build_recognizer(head="softmax").eval(), resolution=(64, 80))
     calibration_path(calibrated).write_text(json.dumps(
         {"format": "evar-fusion-calibration-1", "rule": "ds_discount", "params": {"w": 0.5},
          "checkpoint_sha256": file_sha256(calibrated)}))
