@@ -32,6 +32,7 @@ import torch.distributed as dist
 from evar.bench.recognizer import bench_recognizer, format_recognizer
 from evar.recognition.inference import Predictor
 from evar.recognition.model import build_recognizer
+from evar.recognition.precision import default_bf16_on
 
 
 def predictor_agrees(tolerance: float = 1e-3) -> dict[str, Any]:
@@ -76,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
                               "predictor": predictor_agrees()}
     print(f"{result['gpu']}, torch {result['torch']}; predictor GPU vs CPU: "
           f"{result['predictor']['max_difference']:.2e}")
-    bf16 = torch.cuda.is_bf16_supported()
+    bf16 = default_bf16_on(torch.device("cuda"))
     result["gpu_bench"] = bench_recognizer(("default", "paper"), repeats=args.repeats,
                                            fast=bf16, device="cuda")
     print(format_recognizer(result["gpu_bench"]))

@@ -13,13 +13,11 @@ cloning a look-ahead teacher on one core takes hours) before the first broadcast
 dies does not leave the others waiting, since ``torchrun`` then stops them all."""
 
 
-def rank_and_world(device: str = "cpu") -> tuple[int, int]:
+def rank_and_world() -> tuple[int, int]:
     """This process's rank and the number of processes (``WORLD_SIZE`` set by ``torchrun``;
-    ``(0, 1)`` without it). Joins the process group once, with the backend for the tensors'
-    ``device``: gloo for ``cpu`` (where evar's trainers keep their tensors, even on a machine
-    with a GPU), nccl for ``cuda``."""
+    ``(0, 1)`` without it). Joins the process group once, over gloo: evar's trainers keep
+    their tensors on the CPU, also on a machine with a GPU."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world > 1 and not dist.is_initialized():
-        dist.init_process_group("nccl" if device == "cuda" else "gloo",
-                                timeout=COLLECTIVE_TIMEOUT)
+        dist.init_process_group("gloo", timeout=COLLECTIVE_TIMEOUT)
     return (dist.get_rank(), world) if world > 1 else (0, 1)

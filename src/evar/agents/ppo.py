@@ -57,6 +57,7 @@ from evar.errors import (
     check_field_types,
     require_fields,
 )
+from evar.evidence import answers
 from evar.fileio import (
     atomic_write_bytes,
     atomic_write_json,
@@ -648,8 +649,7 @@ def validation(config: PPOConfig, *, greedy: bool = True) -> Validate:
 
 def _top1(belief: torch.Tensor, labels: torch.Tensor) -> float:
     """Top-1 (%) of beliefs [N, K]; a vacuous opinion (all beliefs 0) names no class."""
-    right = (belief.argmax(-1) == labels) & (belief.max(-1).values > 0)
-    return float(right.double().mean() * 100)
+    return float((answers(belief.numpy()) == labels.numpy()).mean() * 100)
 
 
 def validation_subset(episodes: list[Episode], limit: int) -> list[Episode]:

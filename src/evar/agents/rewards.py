@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from evar.errors import ConfigError, UnknownNameError
+from evar.evidence import answers
 from evar.recognition.inference import Predictor
 from evar.task import UNKNOWN_CLASS
 
@@ -44,8 +45,7 @@ def step_reward(belief: np.ndarray, labels: np.ndarray, kind: str) -> np.ndarray
     labels = known_targets(labels)
     if kind == "uncertainty":
         return belief[np.arange(len(labels)), labels].astype(np.float32)
-    named = belief.max(axis=-1) > 0  # a vacuous opinion (all beliefs 0) names no class
-    return ((belief.argmax(axis=-1) == labels) & named).astype(np.float32)
+    return (answers(belief) == labels).astype(np.float32)  # a vacuous opinion: never
 
 
 class RecognitionReward(gym.vector.VectorWrapper):

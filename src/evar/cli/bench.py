@@ -153,7 +153,6 @@ def run_recognizer(args: argparse.Namespace) -> int:
     """Run the recognizer benchmark."""
     if args.json:
         check_output_file(args.json)  # before the work
-    import torch
 
     from evar.bench.recognizer import PROFILES, bench_recognizer, format_recognizer
     from evar.devices import torch_device
@@ -164,10 +163,9 @@ def run_recognizer(args: argparse.Namespace) -> int:
     for name in profiles:
         if name not in PROFILES:
             raise UnknownNameError("profile", name, list(PROFILES))
-    from evar.recognition.precision import default_bf16
+    from evar.recognition.precision import default_bf16_on
 
-    device = torch_device(args.device)
-    native = (torch.cuda.is_bf16_supported() if device.type == "cuda" else default_bf16())
+    native = default_bf16_on(torch_device(args.device))
     result = bench_recognizer(profiles, repeats=args.repeats,
                               fast=False if args.fp32 else native,
                               compile=resolve_compile(compile_mode(args)), device=args.device)

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from evar.evaluation.rollout import Records
-from evar.evidence import RunningFusion
+from evar.evidence import RunningFusion, answers
 from evar.recognition.metrics import auroc, calibration
 from evar.task import ACTIONS, CATEGORIES, LEVELS, UNKNOWN_CLASS
 
@@ -295,13 +295,6 @@ def _nanmean(values: Sequence[Any]) -> np.ndarray:
     with warnings.catch_warnings():  # "mean of empty slice" where no seed defines it
         warnings.simplefilter("ignore", RuntimeWarning)
         return np.nanmean(np.asarray(values, np.float64), axis=0)
-
-
-def answers(belief: np.ndarray) -> np.ndarray:
-    """The class each opinion names, belief [..., K] -> [...]: its highest belief (the first
-    of tied ones), or -1 (no answer, never right) for a vacuous opinion, whose beliefs are
-    all 0."""
-    return np.where(belief.max(-1) > 0, belief.argmax(-1), -1)
 
 
 def _correct(belief: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:

@@ -23,7 +23,13 @@ from evar.evidence.loss import (
     evidence_from_logits,
     kl_to_prior,
 )
-from evar.evidence.opinion import Opinion, opinion, projected_probability, vacuous_opinion
+from evar.evidence.opinion import (
+    Opinion,
+    answers,
+    opinion,
+    projected_probability,
+    vacuous_opinion,
+)
 
 __all__ = [
     "DEFAULT_FUSIONS",
@@ -33,6 +39,7 @@ __all__ = [
     "FusionRule",
     "Opinion",
     "RunningFusion",
+    "answers",
     "bind_fusion",
     "discount",
     "ds_combine",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -65,3 +66,10 @@ def vacuous_opinion(
     """The opinion that knows nothing: every belief 0, uncertainty 1 (the identity of ``ds``)."""
     belief = torch.zeros((*batch_shape, num_classes), dtype=dtype, device=device)
     return Opinion(belief, torch.ones(tuple(batch_shape), dtype=dtype, device=device))
+
+
+def answers(belief: np.ndarray) -> np.ndarray:
+    """The class each opinion names, belief [..., K] -> [...]: its highest belief (the first
+    of tied ones), or -1 (no answer, never right) for a vacuous opinion, whose beliefs are
+    all 0."""
+    return np.where(belief.max(-1) > 0, belief.argmax(-1), -1)

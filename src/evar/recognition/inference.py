@@ -26,7 +26,7 @@ from evar.devices import torch_device
 from evar.errors import ConfigError
 from evar.evidence import projected_probability
 from evar.recognition.model import QueryBoxRecognizer, RecognizerOutput
-from evar.recognition.precision import default_bf16, isolate_kernel_cache
+from evar.recognition.precision import default_bf16_on, isolate_kernel_cache
 
 CompileMode = Literal["auto", "on", "off"]
 COMPILE_MODES: tuple[str, ...] = ("auto", "on", "off")
@@ -73,10 +73,7 @@ class Predictor:
         self.num_classes = model.config.num_classes
         self.batch_size = batch_size
         self.channels_last = channels_last
-        if bf16 is None:
-            bf16 = (torch.cuda.is_bf16_supported() if self.device.type == "cuda"
-                    else default_bf16())
-        self.bf16 = bf16
+        self.bf16 = default_bf16_on(self.device) if bf16 is None else bf16
         self._strict = compile == "on"
         net = model if model.is_fused else model.fused()  # BatchNorm folded: ~1.4x faster
         net = net.to(self.device)

@@ -40,6 +40,11 @@ def default_bf16() -> bool:
     return native_bf16() if mode == "auto" else mode == "on"
 
 
+def default_bf16_on(device: torch.device) -> bool:
+    """:func:`default_bf16` on the CPU; on a CUDA GPU, whether it computes bf16."""
+    return torch.cuda.is_bf16_supported() if device.type == "cuda" else default_bf16()
+
+
 def isa_tag() -> str:
     """The instruction sets torch and oneDNN may use here, e.g. ``AVX512`` or
     ``AVX2-onednn-AVX2`` (a name for caches of compiled kernels)."""
