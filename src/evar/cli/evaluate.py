@@ -35,8 +35,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "checkpoints' contents: another evaluation's parts are refused); the JSON is "
             "written atomically at the end. The recognizer's passes dominate the time: one "
             "moving agent over the whole test split with both recognizers and 2 workers took "
-            "about 7.5 min on a 2-core CPU with native bf16 and about 36 min on 2 AVX2 cores "
-            "(fp32)."),
+            "about 7.5 min on a 2-core CPU with native bf16; on 2 AVX2 cores (fp32, ~27 "
+            "img/s compiled in evar bench recognizer) expect about 36 min."),
     )
     parser.add_argument("--episodes", default="test",
                         help="a shipped split (val, val-shift, test, test-open) or an "
