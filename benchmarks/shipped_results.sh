@@ -24,7 +24,8 @@
 #             decision on test; single-view and fixation on val-shift, and whether an evidence
 #             map chosen there holds on test (calibration-transfer-shift.json)     ~15 min
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
-#   bench     recognizer throughput, eager and compiled                              ~3 min
+#   bench     recognizer throughput, eager and compiled (recognizer.json on a CPU with
+#             native bf16, recognizer_avx2.json otherwise)                       ~3 min
 #   calibrate ds_discount's w for each shipped recognizer, on val-shift fixation rollouts ~10 min
 #   arms      the policy comparison (made on world v2 before the policy's frame change, which
 #             configs/policy/default.yaml now has and the other arms' configs do not;
@@ -165,9 +166,11 @@ for stage in "${stages[@]}"; do
         $EVAR recognizer eval --checkpoint checkpoints/recognizer-$name.safetensors \
           --episodes data/episodes/val.json.gz --json docs/results/$name-val.json
       done ;;
-    bench)
-      $EVAR bench recognizer --profiles default --compile on \
-        --json benchmarks/results/recognizer.json ;;
+    bench)  # the figures of a CPU with native bf16 (RESULTS quotes both) or of a plain AVX2 one
+      native=$($PYTHON -c "from evar.recognition.precision import native_bf16; print(native_bf16())")
+      out=benchmarks/results/recognizer.json
+      [ "$native" = True ] || out=benchmarks/results/recognizer_avx2.json
+      $EVAR bench recognizer --profiles default --compile on --json $out ;;
     calibrate)
       for name in evidential softmax; do
         $EVAR fusion calibrate --episodes val-shift --agent fixation --recognizer $name
