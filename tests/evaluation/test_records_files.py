@@ -69,3 +69,9 @@ def test_evaluation_records_names_a_bad_or_incomplete_file(tmp_path):
     (tmp_path / "fixation-s0-c0001-r0.npz").unlink()
     with pytest.raises(DataFileError, match="c0001"):
         evaluation_records(path, recognizer="evidential")
+
+
+def test_a_row_without_records_files_is_a_data_error(tmp_path):
+    _, rows = _evaluation(tmp_path, ["fixation"])
+    with pytest.raises(DataFileError, match="names no records files"):
+        row_records({**rows[0], "records_files": []})

@@ -76,7 +76,9 @@ class Records:
 
     @classmethod
     def concatenate(cls, parts: Sequence[Records]) -> Records:
-        """Records of several chunks, in order."""
+        """Records of several chunks, in order (at least one)."""
+        if not parts:
+            raise DataFileError("no records to join: the evaluation names no records files")
         return cls(**{name: np.concatenate([getattr(p, name) for p in parts])
                       for name in RECORD_FIELDS})
 
