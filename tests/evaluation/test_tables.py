@@ -2,7 +2,7 @@ import json
 
 from evar.cli.main import main
 from evar.evaluation.metrics import ADDED_ROW_KEYS, summarize
-from evar.evaluation.tables import primary_rows, table1
+from evar.evaluation.tables import primary_rows, showcase_agent, table1, table2
 from evar.fileio import strict_json
 from tests.evaluation.test_metrics import _records
 
@@ -56,3 +56,33 @@ def test_report_shows_selective_beside_accuracy_and_leaves_older_rows_out(tmp_pa
     assert "| Softmax + Fixation | vote |" not in text  # ... not in the selective table
     assert "### `fixation`" in text
     assert "Calibration" not in (tmp_path / "old" / "tables.md").read_text()
+
+
+def test_showcase_agent_is_ours_else_the_last_moving_one():
+    rows = [_row("evidential", a) for a in ("single-view", "fixation", "ours", "ours-binary")]
+    assert showcase_agent(rows) == "ours"  # not the binary-reward ablation written after it
+    assert showcase_agent(rows[:2] + rows[3:]) == "ours-binary"
+    assert showcase_agent(rows[:1]) is None
+
+
+def test_table2_adds_the_binary_reward_ablation_of_ours():
+    ablation = _row("evidential", "ours-binary") | {"top1": dict.fromkeys(LEVELS, 40.0)}
+    text = table2([_row("evidential", "ours"), ablation, _row("evidential", "fixation")],
+                  "ours")
+    assert "| ds (Ours, ours) | 50.0 | 50.0 | 50.0 | 50.0 | 75.0 |" in text
+    assert ("| w/o u-aware reward (Ours + binary reward, ours) | 40.0 | 40.0 | 40.0 | 40.0 | "
+            "75.0 |") in text
+    assert "Fixation" not in text
+    assert "w/o u-aware reward (Ours" not in table2([ablation], "fixation")
+
+
+def test_report_refuses_results_of_different_episodes(tmp_path):
+    paths = []
+    for name, episodes in (("test", 10), ("open", 12)):
+        row = summarize([_records()], agent="fixation", recognizer="evidential", fusion="ds")
+        row |= {"episodes_file": f"data/episodes/{name}.json.gz", "episodes": episodes,
+                "recognizer": "evidential" if name == "test" else "softmax"}
+        paths.append(tmp_path / f"{name}.json")
+        paths[-1].write_text(json.dumps(strict_json([row]), allow_nan=False))
+    code = main(["report", *map(str, paths), "--out", str(tmp_path / "out"), "--filmstrips", "0"])
+    assert code != 0 and not (tmp_path / "out").exists()

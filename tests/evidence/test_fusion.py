@@ -154,6 +154,17 @@ def test_vote_tie_broken_by_summed_belief():
     assert int(fused.belief.argmax()) == 2
 
 
+def test_vacuous_views_cast_no_vote():
+    # K = 4: three vacuous steps, then two that vote for class 2 (b = 0.6, 0.5)
+    b = torch.zeros(5, 1, 4, dtype=F64)
+    b[3, 0, 2], b[4, 0, 2] = 0.6, 0.5
+    fused = fuse(b, 1 - b.sum(-1), "vote")
+    torch.testing.assert_close(fused.belief[0], torch.tensor([0, 0, 0.55, 0], dtype=F64))
+    torch.testing.assert_close(fused.uncertainty[0], torch.tensor(0.45, dtype=F64))
+    nothing = fuse(torch.zeros(3, 1, 4, dtype=F64), torch.ones(3, 1, dtype=F64), "vote")
+    assert float(nothing.belief.abs().sum()) == 0 and float(nothing.uncertainty) == 1
+
+
 @pytest.mark.parametrize("rule", sorted(FUSION_RULES))
 @given(st.lists(evidence(), min_size=1, max_size=10))
 @settings(max_examples=25)

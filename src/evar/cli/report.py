@@ -66,6 +66,11 @@ def run_report(args: argparse.Namespace) -> int:
     if repeated:
         raise DataFileError(f"rows repeat across the results files: {repeated[0]} (give each "
                             "recognizer's results once)")
+    splits = sorted({(str(r.get("episodes_file")), r["episodes"]) for r in rows})
+    if len(splits) > 1:
+        raise DataFileError("the results files evaluated different episodes ("
+                            + "; ".join(f"{n} of {f}" for f, n in splits)
+                            + "): a table compares agents on the same episodes")
     from evar.evaluation.report import build_report
 
     check_writable(args.out)  # before any figure or filmstrip

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from evar.evaluation.tables import method_name, primary_rows
+from evar.evaluation.tables import method_name, primary_rows, showcase_agent
 from evar.fileio import atomic_write_bytes
 from evar.task import LEVELS
 
@@ -168,14 +168,16 @@ def policy_runs(rows: Sequence[dict[str, Any]]) -> list[tuple[str, dict[str, Any
 
 def write_figures(rows: Sequence[dict[str, Any]], out: Path,
                   runs: Sequence[tuple[str, dict[str, Any]]] = ()) -> list[Path]:
-    """Every figure under ``out``; per-agent figures use the last ``ds`` row of the
+    """Every figure under ``out``; per-agent figures use the ``ds`` row of the
+    :func:`~evar.evaluation.tables.showcase_agent` (else the last ``ds`` row) of the
     :func:`~evar.evaluation.tables.primary_rows` recognizer; ``runs`` (see
     :func:`policy_runs`) adds the learning curves."""
     primary = primary_rows(rows)
     ds_rows = [r for r in primary if r["fusion"] == "ds"]
     if not ds_rows:
         return []
-    main_row = ds_rows[-1]
+    shown = showcase_agent(ds_rows)
+    main_row = next((r for r in ds_rows if r["agent"] == shown), ds_rows[-1])
     curves = [learning_curves(runs, out / "learning_curves.png")] if runs else []
     return [success_by_step(rows, out / "success_by_step.png"),
             uncertainty_by_difficulty(main_row, out / "uncertainty_by_difficulty.png"),

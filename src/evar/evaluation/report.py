@@ -25,6 +25,7 @@ from evar.evaluation.tables import (
     report_markdown,
     selective_agents,
     selective_table,
+    showcase_agent,
     table1,
     table2,
 )
@@ -61,7 +62,8 @@ def _filmstrips(rows: Sequence[dict[str, Any]], out: Path, per_level: int
               and not r["passive"]]
     if not moving or per_level < 1:
         return []
-    row = moving[-1]
+    shown = showcase_agent(moving)
+    row = next(r for r in moving if r["agent"] == shown)
     try:
         episodes = {e.episode_id: e
                     for e in load_episodes(recorded_file(row["episodes_file"]))}

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from evar.agents.loop import Rollout
+from evar.data import recorded_file
 from evar.errors import DataFileError
 from evar.fileio import atomic_write_npz
 from evar.recognition.inference import Predictor
@@ -66,7 +67,7 @@ class Records:
         try:
             with np.load(path) as data:
                 records = cls(**{name: data[name] for name in RECORD_FIELDS})
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as error:
+        except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as error:
             raise DataFileError(f"{path}: not a records file of this version ({error})"
                                 ) from None
         if not (np.isfinite(records.belief).all() and np.isfinite(records.uncertainty).all()):
@@ -93,7 +94,7 @@ class Records:
 def row_records(row: Mapping[str, Any]) -> Records:
     """The records behind one row of ``evar eval --json``: its first seed's rollout, chunk
     by chunk (``records_files``); a missing or bad file raises :class:`DataFileError`."""
-    return Records.concatenate([Records.load(Path(p)) for p in row["records_files"]])
+    return Records.concatenate([Records.load(recorded_file(p)) for p in row["records_files"]])
 
 
 def evaluation_records(evaluation: Path, *, recognizer: str, agent: str | None = None

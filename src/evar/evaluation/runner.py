@@ -279,7 +279,7 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
         claimed = _claim_parts_dir(parts_dir, episodes_path, len(episodes), checkpoints,
                                    acting, discard_stale=discard_stale)
         return _evaluate_claimed(episodes, episodes_path, built, heads, resolution,
-                                 checkpoints, claimed, policies, acting, seeds, fusions, params,
+                                 checkpoints, claimed, acting, seeds, fusions, params,
                                  workers, parts_dir, compile, progress)
 
 
@@ -312,14 +312,14 @@ def _finished(paths: Sequence[Path]) -> bool:
 def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[str, Agent],
                       heads: list[str], resolution: tuple[int, int],
                       checkpoints: Sequence[Path], claimed: Mapping[str, Any],
-                      policies: Mapping[str, Path], acting: Mapping[str, Path],
+                      acting: Mapping[str, Path],
                       seeds: Sequence[int],
                       fusions: Sequence[str],
                       params: Sequence[Mapping[str, Mapping[str, Any]]], workers: int,
                       parts_dir: Path, compile: str, progress: bool) -> list[dict[str, Any]]:
     """The rollouts still missing from ``parts_dir``, then the rows. ``claimed``: the parts'
-    manifest (:func:`_claim_parts_dir`: the contents the workers check); ``policies``: the
-    checkpoints given for learned agents; ``acting``: those plus the shipped ones used."""
+    manifest (:func:`_claim_parts_dir`: the contents the workers check); ``acting``: the
+    checkpoint each learned agent acts from (given or shipped)."""
     agents = list(built)
     chunks = _chunks(episodes)
     names = [(str(c), held["sha256"])
@@ -327,8 +327,9 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
     jobs: list[_Job] = []
     paths: dict[tuple[str, int, int], list[Path]] = {}
     stochastic = {name: agent.stochastic for name, agent in built.items()}
-    policy = {name: (str(policies[name]), claimed["policies"][name])
-              if name in policies else None for name in agents}
+    # every learned agent, given or shipped, acts from its path checked against the manifest
+    policy = {name: (str(acting[name]), claimed["policies"][name])
+              if name in acting else None for name in agents}
     recorded_policy = {name: portable_path(path) for name, path in acting.items()}
     for agent in agents:
         for seed in seeds:

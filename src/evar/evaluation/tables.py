@@ -96,15 +96,22 @@ def table1(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+BINARY_REWARD_AGENT = {"ours": "ours-binary"}
+"""The binary-reward ablation of a learned agent: Table 2's "w/o u-aware reward" line."""
+
+
 def table2(rows: Sequence[dict[str, Any]], agent: str) -> str:
-    """Table 2: the fusion rules for one agent's rollouts, then the paper's."""
+    """Table 2: the fusion rules for one agent's rollouts, its binary-reward ablation's ds
+    line where evaluated, then the paper's."""
     lines = ["| Fusion | Easy top-1 | Moderate top-1 | Hard top-1 | All top-1 | All top-3 |",
              "|" + "---|" * 6]
-    for row in rows:
-        if row["agent"] != agent:
-            continue
+    ablation = BINARY_REWARD_AGENT.get(agent)
+    chosen = [(row["fusion"], row) for row in rows if row["agent"] == agent]
+    chosen += [("w/o u-aware reward", row) for row in rows
+               if row["agent"] == ablation and row["fusion"] == "ds"]
+    for label, row in chosen:
         t1, t3 = row["top1"], row["top3"]
-        lines.append(f"| {row['fusion']} ({method_name(row)}, ours) | {_fmt(t1['easy'])} | "
+        lines.append(f"| {label} ({method_name(row)}, ours) | {_fmt(t1['easy'])} | "
                      f"{_fmt(t1['moderate'])} | {_fmt(t1['hard'])} | {_fmt(t1['all'])} | "
                      f"{_fmt(t3['all'])} |")
     for name, values in PAPER_TABLE2.items():
@@ -197,10 +204,17 @@ def primary_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return [r for r in rows if r["recognizer"] == chosen]
 
 
+def showcase_agent(rows: Sequence[dict[str, Any]]) -> str | None:
+    """The agent whose rollouts Table 2, the per-agent figures and the filmstrips show:
+    ``ours`` where evaluated, else the last moving agent (None without one)."""
+    moving = [r["agent"] for r in rows if not r["passive"]]
+    return "ours" if "ours" in moving else (moving[-1] if moving else None)
+
+
 def fusion_table_agent(rows: Sequence[dict[str, Any]]) -> str:
-    """The agent whose rollouts Table 2 shows: ``ours`` if present, else the last moving one."""
-    agents = [r["agent"] for r in rows if r["fusion"] != "ds"]
-    return "ours" if "ours" in agents else (agents[-1] if agents else "fixation")
+    """The agent whose rollouts Table 2 shows (:func:`showcase_agent`; ``fixation`` names
+    the empty table of an evaluation without a moving agent)."""
+    return showcase_agent(rows) or "fixation"
 
 
 def report_markdown(rows: Sequence[dict[str, Any]]) -> str:

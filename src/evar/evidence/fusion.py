@@ -215,8 +215,10 @@ def _vote_start(belief: Tensor, uncertainty: Tensor) -> dict[str, Tensor]:
 
 def _vote_update(state: dict[str, Tensor], belief: Tensor, uncertainty: Tensor
                  ) -> dict[str, Tensor]:
-    """Per class voted for: the votes and the sums of the voters' opinions."""
+    """Per class voted for: the votes and the sums of the voters' opinions. A vacuous view
+    (no belief: a target not yet seen) casts no vote."""
     choice = torch.nn.functional.one_hot(belief.argmax(dim=-1), belief.shape[-1]).to(belief.dtype)
+    choice = choice * (belief.amax(dim=-1, keepdim=True) > 0).to(belief.dtype)
     return {"belief": state["belief"] + belief, "votes": state["votes"] + choice,
             "belief_by_vote": state["belief_by_vote"]
             + choice.unsqueeze(-1) * belief.unsqueeze(-2),  # [..., K voted, K]
@@ -224,14 +226,17 @@ def _vote_update(state: dict[str, Tensor], belief: Tensor, uncertainty: Tensor
 
 
 def _vote_read(state: dict[str, Tensor]) -> Opinion:
-    """The mean opinion of the steps that voted for the winning class."""
+    """The mean opinion of the steps that voted for the winning class (vacuous where no step
+    voted)."""
     winner = _vote_winner(state["votes"], state["belief"])
     num_classes = state["votes"].shape[-1]
     count = state["votes"].gather(-1, winner.unsqueeze(-1))  # [..., 1]
     index = winner.unsqueeze(-1).unsqueeze(-1).expand(*winner.shape, 1, num_classes)
     summed = state["belief_by_vote"].gather(-2, index).squeeze(-2)
     unc = state["unc_by_vote"].gather(-1, winner.unsqueeze(-1)).squeeze(-1)
-    return Opinion(summed / count, unc / count.squeeze(-1))
+    voters = count.clamp(min=1)
+    return Opinion(summed / voters,
+                   torch.where(count.squeeze(-1) > 0, unc / voters.squeeze(-1), 1.0))
 
 
 def _discounted_start(belief: Tensor, uncertainty: Tensor, *, w: float) -> Opinion:
