@@ -118,7 +118,7 @@ def test_calibration_refusals_are_one_line(tiny, tmp_path, capsys):
                                  "params": {"w": 0.5}, "checkpoint_sha256": "0" * 64}))
     cases = [
         (["fusion", "calibrate", "--episodes", str(test_split), "--recognizer-checkpoint",
-          str(other), "--out", str(tmp_path / "c.json")], "validation episodes only"),
+          str(other), "--json", str(tmp_path / "c.json")], "validation episodes only"),
         (["fusion", "calibrate", "--episodes", str(open_split), "--recognizer-checkpoint",
           str(other), "--out", str(tmp_path / "c.json")], "test-open.json.gz: holds test"),
         (["fusion", "calibrate", "--episodes", str(episodes), "--agent", "single-view",

@@ -39,8 +39,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     calibrate.add_argument("--limit", type=positive_int, help="first N episodes only")
     calibrate.add_argument("--seed", type=nonnegative_int, default=0,
                            help="rollout seed (default 0)")
-    calibrate.add_argument("--out", type=Path,
-                           help="output JSON (default CHECKPOINT.fusion.json next to the "
+    calibrate.add_argument("--json", "--out", dest="out", type=Path, metavar="PATH",
+                           help="output JSON (--out is the older name; default "
+                                "CHECKPOINT.fusion.json next to the "
                                 "checkpoint, where `evar eval` finds it; required with "
                                 "--limit, so a trial on a few episodes never replaces it)")
     add_compile_argument(calibrate)
@@ -57,7 +58,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
     mode = compile_mode(args)
     if args.limit and not args.out:
-        raise ConfigError("--limit calibrates on part of the split: name the file with --out "
+        raise ConfigError("--limit calibrates on part of the split: name the file with --json "
                           "(the default, next to the checkpoint, is what evar eval uses)")
     fusing_agent(args.agent)  # an unknown or passive agent, before any rollout
     checkpoint = args.recognizer_checkpoint or recognizer_checkpoints(args.recognizer, None)[0]
