@@ -1,7 +1,7 @@
 """The Gymnasium environment of active recognition.
 
-Registered as ``evar/ActiveRecognition-v0`` (:func:`register_envs`, also run through the
-``gymnasium.envs`` entry point).
+Registered as ``evar/ActiveRecognition-v0`` for ``gymnasium.make`` by :func:`register_envs`
+(called explicitly: importing evar registers nothing).
 """
 
 from __future__ import annotations
