@@ -265,7 +265,7 @@ for stage in "${stages[@]}"; do
         docs/results/test-full.json --agent fixation \
         --json docs/results/calibration-transfer.json ;;
     report)
-      # the last moving agent's rollouts give the filmstrips: ours
+      # the filmstrips and per-agent figures show ours (evar report picks it in any order)
       $EVAR report docs/results/test-full.json docs/results/test-ours-binary.json \
         docs/results/test-ours.json \
         --out docs/results/test-full-report \
