@@ -119,3 +119,15 @@ def test_shipped_policies_tie_the_parts_and_draw_the_curves():
                             {"agent": "ours", "policy_checkpoint": recorded}])
         assert [agent for agent, _ in runs] == ["ours"]
         assert runs[0][1]["config"]["reward"] == "uncertainty"
+
+
+def test_results_do_not_depend_on_the_number_of_workers(tiny, tmp_path, monkeypatch):
+    """Each chunk of episodes is rolled out on its own (seeded per episode), so two worker
+    processes give byte-identical results to one (the CLI's default is 2)."""
+    _, checkpoint, episodes = tiny
+    monkeypatch.setattr(runner, "CHUNK", 2)  # 4 episodes: two chunks, one per worker
+    one = _fixation(episodes, checkpoint, tmp_path / "one.parts", workers=1)
+    two = _fixation(episodes, checkpoint, tmp_path / "two.parts", workers=2)
+    assert len(list((tmp_path / "two.parts").glob("fixation-s0-c*.npz"))) == 2
+    same_parts = json.dumps(one).replace("one.parts", "two.parts")  # rows name their parts
+    assert json.dumps(two) == same_parts

@@ -67,7 +67,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--seeds", type=seed_list, default=[0],
                         help="comma-separated seeds, e.g. 0,1,2,3,4 (default 0)")
     parser.add_argument("--limit", type=positive_int, help="first N episodes only")
-    parser.add_argument("--workers", type=positive_int, default=1, help="processes (default 1)")
+    parser.add_argument("--workers", type=positive_int, default=2,
+                        help="processes, each with its own world and recognizers; results do "
+                             "not depend on it (default 2, as every other command)")
     parser.add_argument("--json", required=True, type=Path, help="output JSON")
     parser.add_argument("--discard-stale-parts", action="store_true",
                         help="delete JSON.parts/ left by an evaluation of other episodes or "
