@@ -3,7 +3,7 @@
 # from the paper's settings, each for a measured reason.
 # 1. The critic is warmed up before PPO moves the policy. In the default run the value loss
 #    averaged 3.6 over its first 93 updates against 1.5 over its last: the cloned policy's
-#    first advantages came from a critic that had yet to learn the returns (zero-initialised,
+#    first advantages came from a critic that had yet to learn the returns (never trained,
 #    it rates early steps, which have more reward ahead, as better). Here the first 25 updates
 #    (1,800 env-steps of the budget) train the critic head alone at lr 1e-3; on that run's
 #    features with its critic reset, this reached a value loss of 1.1-2.0 within 5 updates.

@@ -6,7 +6,8 @@ would show (:meth:`~evar.world.env.ActiveRecognitionEnv.preview`; recorded by
 would leave once fused (ds, the paper's rule) with the views so far, and takes the best:
 
 - ``oracle``: the fused belief in the true class (privileged: it knows the label; the paper's
-  reward r = b_y, maximised one step ahead);
+  reward r = b_y, but of the fused opinion rather than the new view's, maximised one step
+  ahead);
 - ``confident``: the fused top belief (it needs no label: it seeks the view it would be surest
   about).
 

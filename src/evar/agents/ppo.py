@@ -611,8 +611,8 @@ Validate = Callable[[PolicyNetwork], dict[str, Any]]
 
 
 def validation(config: PPOConfig, *, greedy: bool = True) -> Validate:
-    """Top-1 of the ds-fused answer at T (and of the first view alone) and the final belief
-    in the true class, with the network acting (greedily, or sampling with ``greedy=False``)
+    """Top-1 of the ds-fused answer at T (and of the first view alone) and the last view's
+    belief in the true class (``b_y_final``, not fused), with the network acting (greedily, or sampling with ``greedy=False``)
     on ``val_limit`` episodes of ``val_episodes`` (:func:`validation_subset`; seed 0, the
     training recognizer)."""
     from evar.agents.learned import OursAgent
