@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import evar.agents.ppo as ppo
 from evar.agents.policy_net import (
@@ -19,8 +22,10 @@ from evar.agents.policy_net import (
     policy_inputs,
 )
 from evar.agents.ppo import PPOConfig, compute_gae, read_policy, train_policy, validation
-from evar.agents.rewards import known_targets, step_reward
+from evar.agents.rewards import RecognitionReward, fused_gain, known_targets, step_reward
 from evar.errors import ConfigError, UnknownNameError
+from evar.evidence import fuse
+from evar.evidence.opinion import Opinion
 from evar.fileio import FP16_MAX, file_sha256
 
 REPO = Path(__file__).resolve().parents[2]
@@ -801,3 +806,95 @@ def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer(
         episodes = load_episodes(split_file("val"))[:1]
         rollout = run_episodes(episodes, policy, height=256, width=320, seed=0)
         assert rollout.actions.shape == (1, 9)
+
+
+def test_fused_reward_by_hand():
+    """ds of (0.6, 0.2 | u 0.2) and (0.5, 0.1 | u 0.4): numerators 0.64, 0.12, u 0.08 of a
+    mass 0.84, so b = (0.7619, 0.1429), and the reward is the true class's rise."""
+    fused = Opinion(torch.tensor([[0.6, 0.2], [0.6, 0.2]], dtype=torch.float64),
+                    torch.tensor([0.2, 0.2], dtype=torch.float64))
+    view = Opinion(torch.tensor([[0.5, 0.1], [0.5, 0.1]], dtype=torch.float64),
+                   torch.tensor([0.4, 0.4], dtype=torch.float64))
+    gain, new = fused_gain(fused, view, np.array([0, 1]))
+    np.testing.assert_allclose(new.belief[0].numpy(), [0.64 / 0.84, 0.12 / 0.84])
+    np.testing.assert_allclose(new.uncertainty.numpy(), [0.08 / 0.84] * 2)
+    np.testing.assert_allclose(gain, [0.64 / 0.84 - 0.6, 0.12 / 0.84 - 0.2], rtol=1e-6)
+    assert gain.dtype == np.float32
+    with pytest.raises(ValueError, match="fused_gain"):
+        step_reward(view.belief.numpy(), np.array([0, 1]), "fused")
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(2, 10))
+def test_fused_rewards_sum_to_the_final_fused_belief_less_the_first_views(seed, steps):
+    """Telescoping: an episode's fused rewards add up to fuse(views, "ds")'s b_y at T minus
+    the first view's, which no action changes."""
+    torch.manual_seed(seed)
+    masses = torch.distributions.Dirichlet(torch.ones(5)).sample((steps, 3)).double()
+    belief, unc = masses[..., :4], masses[..., 4]
+    labels = np.array([0, 2, 3])
+    fused, total = Opinion(belief[0], unc[0]), np.zeros(3)
+    for t in range(1, steps):
+        gain, fused = fused_gain(fused, Opinion(belief[t], unc[t]), labels)
+        total += gain
+    final = fuse(belief, unc, "ds").belief[np.arange(3), labels].numpy()
+    np.testing.assert_allclose(total, final - belief[0].numpy()[np.arange(3), labels],
+                               atol=1e-5)
+
+
+class _ScriptedVectorEnv(gym.vector.VectorEnv):
+    """Two environments whose views carry the step number; both end after step 2 and are
+    reset by the next step (gymnasium's next-step autoreset)."""
+
+    def __init__(self) -> None:
+        self.num_envs, self._t = 2, 0
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        return {"rgb": np.full((2, 1, 1, 3), self._t), "query_box": np.zeros((2, 4))}
+
+    def reset(self, **kwargs):
+        self._t = 0
+        return self._obs(), {"target_category_index": np.array([0, 1])}
+
+    def step(self, actions):
+        self._t += 1
+        ended = np.full(2, self._t == 2)
+        return (self._obs(), np.zeros(2), ended, np.zeros(2, bool),
+                {"target_category_index": np.array([0, 1])})
+
+
+class _ScriptedPredictor:
+    """View t's opinion: (0.5, 0.1 | u 0.4) after the first view's (0.6, 0.2 | u 0.2)."""
+
+    def __call__(self, images, boxes):
+        first = images[0, 0, 0, 0] in (0, 3)  # step 3 is the new episode's first view
+        belief = [0.6, 0.2] if first else [0.5, 0.1]
+        return {"belief": np.array([belief] * 2, np.float32),
+                "uncertainty": np.full(2, 0.2 if first else 0.4, np.float32)}
+
+
+def test_fused_reward_restarts_with_each_episode():
+    env = RecognitionReward(_ScriptedVectorEnv(), _ScriptedPredictor(), "fused")
+    env.reset()
+    _, second, *_ = env.step(np.zeros(2))
+    np.testing.assert_allclose(second, [0.64 / 0.84 - 0.6, 0.12 / 0.84 - 0.2], rtol=1e-6)
+    env.step(np.zeros(2))  # the last step of the episode
+    _, reset_step, *_ = env.step(np.zeros(2))  # only resets: no reward, the new first view
+    np.testing.assert_array_equal(reset_step, [0.0, 0.0])
+    np.testing.assert_allclose(env._fused.belief.numpy(), [[0.6, 0.2]] * 2, rtol=1e-6)
+
+
+def test_the_cli_offers_every_reward(capsys):
+    """`evar policy train --reward` takes each of REWARDS (its choices are spelled out so
+    that --help does not import the trainer) and nothing else."""
+    from evar.agents.rewards import REWARDS
+    from evar.cli.main import build_parser
+
+    def parse(reward: str):
+        return build_parser().parse_args(["policy", "train", "--config", "c.yaml", "--out",
+                                          "run", "--reward", reward])
+
+    assert [parse(reward).reward for reward in REWARDS] == list(REWARDS)
+    with pytest.raises(SystemExit):
+        parse("accuracy")
+    assert "'uncertainty', 'binary', 'fused'" in capsys.readouterr().err

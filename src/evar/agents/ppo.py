@@ -107,7 +107,8 @@ class PPOConfig:
         policy_height, policy_width, channels, action_embedding, hidden, box_features,
             frame_change: the :class:`~evar.agents.policy_net.PolicyConfig`.
         recognizer: the frozen recognizer's checkpoint (the reward's source).
-        reward: ``uncertainty`` (r = b_y) or ``binary`` (1 when the top class is right).
+        reward: ``uncertainty`` (r = b_y of the new view), ``binary`` (1 when its top class
+            is right) or ``fused`` (the rise of the ds-fused b_y; not in the paper).
         compile: ``torch.compile`` the recognizer (``auto``, ``on``, ``off``).
         val_episodes: split name or file validated on every ``eval_every`` updates.
         val_limit: validation episodes (N spread evenly over the file, so over its
@@ -612,9 +613,9 @@ Validate = Callable[[PolicyNetwork], dict[str, Any]]
 
 def validation(config: PPOConfig, *, greedy: bool = True) -> Validate:
     """Top-1 of the ds-fused answer at T (and of the first view alone) and the last view's
-    belief in the true class (``b_y_final``, not fused), with the network acting (greedily, or sampling with ``greedy=False``)
-    on ``val_limit`` episodes of ``val_episodes`` (:func:`validation_subset`; seed 0, the
-    training recognizer)."""
+    belief in the true class (``b_y_final``, not fused), with the network acting (greedily,
+    or sampling with ``greedy=False``) on ``val_limit`` episodes of ``val_episodes``
+    (:func:`validation_subset`; seed 0, the training recognizer)."""
     from evar.agents.learned import OursAgent
     from evar.agents.loop import run_episodes
     from evar.data import episodes_path

@@ -4,7 +4,12 @@
 (t = 2..T: the view each action leads to). With an evidential recognizer it is low both when
 the view shows another class and when the view shows nothing recognisable (high u).
 ``binary`` is 1 when step t's top class is the true one (the paper's "w/o u-aware reward"
-ablation; 0 for a vacuous opinion, which names no class).
+ablation; 0 for a vacuous opinion, which names no class). ``fused`` (not in the paper) is how
+much view t raised the belief in the true class of the opinion fused (ds, the paper's Eq. 4)
+over views 1..t: a return of T - 1 such steps is the final fused b_y less the first view's,
+which no action changes, so the policy is paid for what the evaluation scores, the fused
+answer at T, rather than for good views one at a time (views that repeat one another earn
+per-view rewards again and again, but add little once fused).
 
 Both need the target's class: an open-set target (label ``UNKNOWN_CLASS``, -1, of split
 ``test-open``) is refused by :func:`known_targets` rather than read as the last class.
@@ -16,13 +21,18 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch
 
 from evar.errors import ConfigError, UnknownNameError
 from evar.evidence import answers
+from evar.evidence.fusion import ds_combine
+from evar.evidence.opinion import Opinion
 from evar.recognition.inference import Predictor
 from evar.task import UNKNOWN_CLASS
 
-REWARDS: tuple[str, ...] = ("uncertainty", "binary")
+PER_VIEW_REWARDS: tuple[str, ...] = ("uncertainty", "binary")
+"""Rewards of a view's own opinion (:func:`step_reward`)."""
+REWARDS: tuple[str, ...] = (*PER_VIEW_REWARDS, "fused")
 
 
 def known_targets(labels: Any) -> np.ndarray:
@@ -37,15 +47,35 @@ def known_targets(labels: Any) -> np.ndarray:
 
 
 def step_reward(belief: np.ndarray, labels: np.ndarray, kind: str) -> np.ndarray:
-    """Rewards float32[B] of opinions' beliefs [B, K] for the true classes ``labels`` [B]
-    (known ones: see :func:`known_targets`)."""
-    if kind not in REWARDS:
+    """Per-view rewards float32[B] of opinions' beliefs [B, K] for the true classes
+    ``labels`` [B] (known ones: see :func:`known_targets`). ``fused`` depends on the views
+    before: :func:`fused_gain`."""
+    if kind == "fused":
+        raise ValueError("the fused reward depends on the views before: fused_gain")
+    if kind not in PER_VIEW_REWARDS:
         raise UnknownNameError("reward", kind, REWARDS)
     belief = np.asarray(belief)
     labels = known_targets(labels)
     if kind == "uncertainty":
         return belief[np.arange(len(labels)), labels].astype(np.float32)
     return (answers(belief) == labels).astype(np.float32)  # a vacuous opinion: never
+
+
+def as_opinion(opinion: dict[str, np.ndarray]) -> Opinion:
+    """A recognizer's ``belief`` [B, K] and ``uncertainty`` [B] as a float64 opinion."""
+    return Opinion(torch.from_numpy(np.asarray(opinion["belief"], np.float64)),
+                   torch.from_numpy(np.asarray(opinion["uncertainty"], np.float64)))
+
+
+def fused_gain(fused: Opinion, view: Opinion, labels: Any) -> tuple[np.ndarray, Opinion]:
+    """The ``fused`` reward: ``fused`` (the opinion of views 1..t-1, [B, K] and [B]) fused
+    with view t's by ds; returns the rise of the belief in the true classes ``labels`` [B],
+    float32[B], and the new fused opinion."""
+    labels = torch.from_numpy(known_targets(labels))
+    rows = torch.arange(len(labels))
+    new = ds_combine(fused.belief, fused.uncertainty, view.belief, view.uncertainty)
+    gain = new.belief[rows, labels] - fused.belief[rows, labels]
+    return gain.numpy().astype(np.float32), new
 
 
 class RecognitionReward(gym.vector.VectorWrapper):
@@ -55,7 +85,8 @@ class RecognitionReward(gym.vector.VectorWrapper):
     ``step`` returns the reward of the view each action led to; a step that only reset an
     environment (gymnasium's next-step autoreset) gets 0. ``info["belief"]`` [N, K] and
     ``info["uncertainty"]`` [N] hold the recognizer's opinions, ``reset`` includes the first
-    view's (which earns no reward).
+    view's (which earns no reward). For the ``fused`` reward it keeps each environment's
+    opinion fused over its episode's views so far.
 
     A trainer may split a step to overlap the recognizer with rendering: ``step_async``
     (the subprocesses of an ``AsyncVectorEnv`` start rendering), :meth:`score` on the
@@ -69,13 +100,19 @@ class RecognitionReward(gym.vector.VectorWrapper):
         self.predictor, self.kind = predictor, kind
         self._ended = np.zeros(env.num_envs, bool)
         self._actions: Any = None
+        self._fused: Opinion | None = None  # the fused reward's opinions so far
 
     def score(self, obs: dict[str, np.ndarray], labels: Any
               ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """The rewards float32[N] of views ``obs`` for true classes ``labels`` [N], and the
         recognizer's opinions on them (``belief`` [N, K], ``uncertainty`` [N])."""
         opinion = self._opinion(obs)
-        return step_reward(opinion["belief"], labels, self.kind), opinion
+        if self.kind != "fused":
+            return step_reward(opinion["belief"], labels, self.kind), opinion
+        if self._fused is None:
+            raise RuntimeError("RecognitionReward.score before reset")
+        rewards, self._fused = fused_gain(self._fused, as_opinion(opinion), labels)
+        return rewards, opinion
 
     def _opinion(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         out = self.predictor(obs["rgb"], obs["query_box"])
@@ -87,7 +124,10 @@ class RecognitionReward(gym.vector.VectorWrapper):
         obs, info = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
         self._ended[:] = False
         self._actions = None
-        return obs, info | self._opinion(obs)
+        opinion = self._opinion(obs)
+        if self.kind == "fused":
+            self._fused = as_opinion(opinion)
+        return obs, info | opinion
 
     def step_async(self, actions: Any) -> None:
         """Start a step: an ``AsyncVectorEnv`` renders in its subprocesses until
@@ -111,5 +151,11 @@ class RecognitionReward(gym.vector.VectorWrapper):
         obs, _, terminated, truncated, info = self.env.step(actions)
         rewards, opinion = self.score(obs, info["target_category_index"])
         rewards[self._ended] = 0.0  # those environments were only reset
+        if self._fused is not None and self._ended.any():  # ... their first views' opinions
+            first = torch.from_numpy(self._ended)
+            view = as_opinion(opinion)
+            self._fused = Opinion(
+                torch.where(first[:, None], view.belief, self._fused.belief),
+                torch.where(first, view.uncertainty, self._fused.uncertainty))
         self._ended = np.asarray(terminated) | np.asarray(truncated)
         return obs, rewards, terminated, truncated, info | opinion

@@ -37,8 +37,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--config", required=True, type=Path,
                        help="YAML config, e.g. configs/policy/default.yaml (the shipped "
                             "recipe)")
-    train.add_argument("--reward", choices=("uncertainty", "binary"),
-                       help="override the config's reward")
+    train.add_argument("--reward", choices=("uncertainty", "binary", "fused"),  # REWARDS
+                       help="override the config's reward: uncertainty (the paper's r = b_y "
+                            "of each new view), binary (1 when its top class is right: the "
+                            "paper's ablation) or fused (the rise of the ds-fused b_y; not in "
+                            "the paper)")
     train.add_argument("--out", required=True, type=Path, help="run directory")
     train.add_argument("--resume", action="store_true",
                        help="continue the run in OUT (same config, except total_env_steps, "
