@@ -898,3 +898,25 @@ def test_the_cli_offers_every_reward(capsys):
     with pytest.raises(SystemExit):
         parse("accuracy")
     assert "'uncertainty', 'binary', 'fused'" in capsys.readouterr().err
+
+
+def test_collect_with_the_fused_reward(tiny_run):
+    """The same walk as the per-view reward (rewards do not steer sampling here), paid by
+    the fused belief's rise: each episode's return lies in [-1, 1] and differs from the
+    per-view one."""
+    _, config = tiny_run
+    rollouts = {}
+    for reward in ("uncertainty", "fused"):
+        run = dataclasses.replace(config, reward=reward)
+        env = ppo.make_training_env(run, rank=0)
+        try:
+            torch.manual_seed(0)
+            rollouts[reward] = ppo.collect(env, PolicyNetwork(run.policy_config()), run, 5)
+        finally:
+            env.close()
+    per_view, fused = rollouts["uncertainty"], rollouts["fused"]
+    assert torch.equal(per_view.actions, fused.actions)
+    np.testing.assert_array_equal(per_view.belief_true, fused.belief_true)
+    returns = fused.rewards.sum(axis=0)
+    assert np.all(np.abs(returns) <= 1 + 1e-6) and not np.allclose(fused.rewards,
+                                                                    per_view.rewards)
