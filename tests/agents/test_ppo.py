@@ -236,6 +236,25 @@ def test_update_starts_from_the_collecting_policy_and_refreshes_batchnorm_after(
     torch.testing.assert_close(logp, rollout.logprobs, atol=1e-5, rtol=1e-5)
 
 
+def test_update_keeps_batchnorm_statistics_when_told(tiny_run):
+    """refresh_batchnorm: false leaves every buffer as the initialisation had it, while the
+    weights still learn."""
+    _, config = tiny_run
+    run = dataclasses.replace(config, refresh_batchnorm=False)
+    torch.manual_seed(0)
+    net = PolicyNetwork(run.policy_config())
+    env = ppo.make_training_env(run, rank=0)
+    try:
+        rollout = ppo.collect(env, net, run, 0)
+    finally:
+        env.close()
+    buffers = {k: v.clone() for k, v in net.named_buffers()}
+    weights = net.encoder[0].weight.detach().clone()
+    ppo.ppo_update(net, make_optimizer(net, 1e-2, run.adam_eps), rollout, run, 0, 1)
+    assert all(torch.equal(v, buffers[k]) for k, v in net.named_buffers())
+    assert not torch.equal(net.encoder[0].weight, weights)
+
+
 def test_policy_agent_acts_on_running_statistics():
     """A network handed to the agent (validation during training) is switched to eval mode:
     acting neither uses nor changes batch statistics."""

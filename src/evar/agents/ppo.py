@@ -138,6 +138,10 @@ class PPOConfig:
             episode is cancels out of the gradient. These advantages are not standardised
             per minibatch (that would blow the small differences between near-identical
             plays up to full-size steps). The critic still trains. 1: GAE, the paper's.
+        refresh_batchnorm: move the encoder's BatchNorm statistics once per update from the
+            rollout's views (the default). Off, PPO keeps the initialisation's (a clone's,
+            fitted on all its cloning episodes): a rollout holds a few apartments' views, and
+            each refresh changes the policy by an amount no clip bounds.
     """
 
     total_env_steps: int = 40_000
@@ -184,6 +188,7 @@ class PPOConfig:
     critic_warmup_updates: int = 0
     critic_warmup_lr: float = 1e-3
     group_size: int = 1
+    refresh_batchnorm: bool = True
 
     def __post_init__(self) -> None:
         check_field_types(self)
@@ -436,7 +441,7 @@ def ppo_update(net: PolicyNetwork, optimizer: torch.optim.Optimizer, rollout: Ro
         stats = {"policy_loss": policy_loss.item(), "value_loss": value_loss.item(),
                  "entropy": entropy.item(), "approx_kl": float(np.mean(kls)),
                  "clip_fraction": float(np.mean(clipped))}
-    if not critic_only:
+    if not critic_only and config.refresh_batchnorm:
         # BatchNorm's statistics move once per update, after the epochs, from the rollout's
         # views through the updated weights: the next rollout and its epochs then share them,
         # so every ratio starts at 1 (the critic's warm-up leaves the actor as it was)
