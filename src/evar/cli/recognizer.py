@@ -27,7 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     collect.add_argument("--out", required=True, type=Path, help="shard directory")
     collect.add_argument("--shards", type=positive_int, default=120,
-                         help="shards (default 120: about 57,000 frames)")
+                         help="shards (default 120: 56,978 frames of world v4)")
     collect.add_argument("--apartments-per-shard", type=positive_int, default=4,
                          help="training apartments visited per shard (default 4)")
     collect.add_argument("--episodes-per-apartment", type=positive_int, default=12,
@@ -50,8 +50,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "--resume continues a killed run exactly. Data-parallel with `torchrun "
             "--nproc_per_node N -m evar.cli.main recognizer train ...` (gloo: training runs "
             "on the CPU). The shipped configs' 2,400 iterations take about 1.5 h per "
-            "recognizer on one core with native bf16 (AMX) and about 4-5 h on one AVX2 core "
-            "(fp32)."),
+            "recognizer on one core with native bf16 (AMX) and about 5.5 h on one AVX2 core "
+            "beside the other run (fp32, an AMD EPYC: ~8 s per iteration)."),
     )
     train.add_argument("--config", required=True, type=Path, help="YAML config file")
     train.add_argument("--out", required=True, type=Path, help="run directory")
