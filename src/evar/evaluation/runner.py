@@ -345,7 +345,8 @@ def _evaluate_claimed(episodes: list[Episode], episodes_path: Path, built: dict[
     todo = sum(len(job[3]) for job in jobs)
     bar = tqdm(total=sum(sizes.values()), initial=sum(sizes.values()) - todo,
                desc="eval rollouts", unit="ep", disable=not progress)
-    for done in unordered(_job, jobs, workers, initializer=_single_thread):
+    # one chunk to do (a small evaluation, a resumed one near its end): no worker to start
+    for done in unordered(_job, jobs, min(workers, len(jobs)), initializer=_single_thread):
         bar.update(sizes[tuple(done)])
     bar.close()
     rows = []
