@@ -1,7 +1,8 @@
 # An arm measured against the shipped config, not shipped: configs/policy/default.yaml with
 # BatchNorm's statistics kept as the clone left them through PPO (refresh_batchnorm: false;
 # docs/POLICY.md). Why: PPO moved the shipped clone down on val on worlds v3 and v4 (clone 78 %
-# on the first 100 val episodes, 76 after 50 updates, 75 after 100 on world v4), and each
+# on the first 100 val episodes, 76 after 50 updates, 75 after 100 on world v4: the history.json
+# of `benchmarks/shipped_results.sh policy`'s uncertainty run), and each
 # per-update refresh from a rollout of a few apartments' views changes the policy by an amount
 # no clip bounds. `evar policy train --config configs/policy/frozen-bn.yaml --reward
 # uncertainty --init bc-fixation --out runs/policy/frozen-bn-uncertainty` (the same clone as
