@@ -11,7 +11,7 @@ which no action changes, so the policy is paid for what the evaluation scores, t
 answer at T, rather than for good views one at a time (views that repeat one another earn
 per-view rewards again and again, but add little once fused).
 
-Both need the target's class: an open-set target (label ``UNKNOWN_CLASS``, -1, of split
+All three need the target's class: an open-set target (label ``UNKNOWN_CLASS``, -1, of split
 ``test-open``) is refused by :func:`known_targets` rather than read as the last class.
 """
 
@@ -53,7 +53,7 @@ def step_reward(belief: np.ndarray, labels: np.ndarray, kind: str) -> np.ndarray
     if kind == "fused":
         raise ValueError("the fused reward depends on the views before: fused_gain")
     if kind not in PER_VIEW_REWARDS:
-        raise UnknownNameError("reward", kind, REWARDS)
+        raise UnknownNameError("reward", kind, PER_VIEW_REWARDS)
     belief = np.asarray(belief)
     labels = known_targets(labels)
     if kind == "uncertainty":
