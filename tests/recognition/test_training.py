@@ -416,3 +416,15 @@ def test_unset_bf16_follows_the_cpu_and_the_checkpoint_records_it(
     train(_config(frames_dir, val_file, bf16=None, iterations=1), out, progress=False)
     _, meta = read_checkpoint(out / "last.safetensors")
     assert meta["train_config"]["config"]["bf16"] is expected
+
+
+def test_eval_records_shipped_files_by_their_repository_paths(tmp_path):
+    """A record of the shipped split and checkpoint reads on another checkout: no absolute
+    path of this machine in it."""
+    result = tmp_path / "val-shift.json"
+    assert main(["recognizer", "eval", "--recognizer", "softmax", "--episodes", "val-shift",
+                 "--limit", "2", "--json", str(result)]) == 0
+    metrics = json.loads(result.read_text())
+    assert metrics["episodes_file"] == "data/episodes/val-shift.json.gz"
+    assert metrics["checkpoint"] == "checkpoints/recognizer-softmax.safetensors"
+    assert metrics["episodes"] == 2

@@ -125,7 +125,7 @@ def run_train(args: argparse.Namespace) -> int:
 def run_eval(args: argparse.Namespace) -> int:
     """Evaluate a checkpoint on episodes' first views."""
     from evar.agents.first_views import cached_first_views
-    from evar.data import episodes_path, recognizer_checkpoint
+    from evar.data import episodes_path, portable_path, recognizer_checkpoint
     from evar.errors import ConfigError
     from evar.fileio import atomic_write_json, check_output_file
     from evar.recognition.checkpoint import check_task_classes, load_recognizer, world_note
@@ -149,8 +149,8 @@ def run_eval(args: argparse.Namespace) -> int:
     height, width = meta["resolution"]
     views = cached_first_views(episodes, height, width, limit=args.limit)
     metrics = evaluate_views(model, views)
-    metrics |= {"checkpoint": str(checkpoint), "recognizer": model.config.head,
-                "episodes_file": str(episodes), "resolution": [height, width]}
+    metrics |= {"checkpoint": portable_path(checkpoint), "recognizer": model.config.head,
+                "episodes_file": portable_path(episodes), "resolution": [height, width]}
     atomic_write_json(args.json, metrics)
     plot = reliability_plot(metrics, args.json.with_suffix(".png"),
                             f"{model.config.head} recognizer on {episodes.name}")
