@@ -6,6 +6,8 @@
 #     --init bc-oracle --out runs/probe/oracle
 #   evar eval --episodes val --agents ours --policy-checkpoint ours=runs/probe/oracle/last.safetensors \
 #     --limit 200 --recognizer evidential --fusions ds --json runs/probe/val200-oracle-clone.json
+# The recorded probe ran with world v3's evidential recognizer (`git show
+# eb3208d:checkpoints/recognizer-evidential.safetensors`); `recognizer:` below is the shipped one.
 total_env_steps: 72
 num_envs: 4
 vector: async
