@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
 # benchmark table, in order. Stages (default: all but world, train, compare, colour, shift,
-# arms, policy, teachers and group):
+# arms, policy, teachers, group and variants):
 #   world     the five splits (data/episodes/*.json.gz, seed 0, 2 workers), their statistics,
 #             the shortcut audit (docs/results/world-audit.json), the render benchmark at both
 #             resolutions, the camera comparison (benchmarks/results/camera.json) and the
@@ -53,13 +53,21 @@
 #             each; each run's best validation's checkpoint and the shipped policy on the whole
 #             val split (docs/results/policy-group.json, and each best against the
 #             shipped one episode by episode: paired-group*-val.json); nothing is shipped ~40 min
-#   eval      the full test split: fixation alone (timed), then every agent x 3 seeds (the paper used 5)
-#             with both recognizers on the same rollouts (resumes fixation's chunks;
-#             parts of other checkpoints are discarded), then the open-set split with
-#             single-view and fixation; the policies (ours, ours-binary; greedy, so one
-#             rollout stands for the 3 seeds) into docs/results/test-ours*.json, and
-#             ours' paired difference from fixation episode by episode, and
-#             whether a val-fitted calibration of fixation's fused opinion holds on test ~50 min
+#   variants  two PPO variants of the shipped recipe from the same clone (cloning is seeded),
+#             side by side, one core each, at the shipped budget: the fused reward
+#             (--reward fused) and BatchNorm statistics kept through PPO
+#             (configs/policy/frozen-bn.yaml); each run's best validation's checkpoint beside
+#             the shipped uncertainty policy on the whole val split
+#             (docs/results/policy-variants.json, and each against the shipped one episode
+#             by episode: paired-VARIANT-val.json); nothing is shipped           ~150 min
+#   eval      the full test split with both recognizers on the same rollouts: fixation
+#             alone, then the policies (ours, ours-binary; greedy, so one rollout stands
+#             for the 3 seeds) into docs/results/test-ours*.json and ours' paired
+#             difference from fixation episode by episode (each timed), then every
+#             agent x 3 seeds (the paper used 5; resumes fixation's chunks; parts of other
+#             checkpoints are discarded), then the open-set split with single-view,
+#             fixation and ours, and whether a val-fitted calibration of fixation's fused
+#             opinion holds on test    ~50 min with native bf16, ~5 h on 2 AVX2 cores
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -148,6 +156,10 @@ for stage in "${stages[@]}"; do
           checkpoint=checkpoints/recognizer-$name.safetensors suffix=""
           [ $kind = colour ] && checkpoint=runs/recognizer-$name-colour/last.safetensors \
             suffix=-colour
+          if [ ! -f $checkpoint ]; then  # the colour pair is trained by the colour stage
+            echo "no $checkpoint: its val-shift and test rows are not rewritten" >&2
+            continue
+          fi
           for split in val-shift test; do
             $EVAR recognizer eval --checkpoint $checkpoint --episodes $split \
               --json docs/results/$name$suffix-$split.json
@@ -238,28 +250,50 @@ for stage in "${stages[@]}"; do
       done
       $EVAR policy curves runs/policy/group-uncertainty runs/policy/group-lr1e-4-uncertainty \
         --out docs/results/policy-group-curves.png ;;
+    variants)
+      mkdir -p runs/policy
+      OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/default.yaml --reward fused \
+        --init bc-fixation --out runs/policy/bc-fit-fused --resume \
+        > runs/policy/bc-fit-fused.log 2>&1 &
+      OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/frozen-bn.yaml \
+        --reward uncertainty --init bc-fixation --out runs/policy/frozen-bn-uncertainty \
+        --resume > runs/policy/frozen-bn-uncertainty.log 2>&1 &
+      wait
+      $EVAR eval --episodes val --agents ours --workers 2 --json runs/policy/shipped-val.json
+      compared=(shipped=runs/policy/shipped-val.json)
+      for run in bc-fit-fused frozen-bn-uncertainty; do
+        $EVAR eval --episodes val --agents ours --workers 2 \
+          --policy-checkpoint ours=runs/policy/$run/best.safetensors \
+          --json runs/policy/$run-val-best.json
+        compared+=("$run=runs/policy/$run-val-best.json")
+      done
+      $PYTHON benchmarks/policy_arms.py --json docs/results/policy-variants.json "${compared[@]}"
+      for run in bc-fit-fused frozen-bn-uncertainty; do
+        $PYTHON benchmarks/paired_difference.py runs/policy/shipped-val.json \
+          runs/policy/$run-val-best.json --json docs/results/paired-$run-val.json
+      done ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-full.json \
         --discard-stale-parts
-      time $EVAR eval --episodes data/episodes/test.json.gz \
-        --agents single-view,random,fixation --recognizer evidential,softmax \
-        --seeds 0,1,2 --workers 2 --json docs/results/test-full.json
-      $EVAR eval --episodes test-open --agents single-view,fixation \
-        --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json
       for agent in ours ours-binary; do  # greedy policies: one rollout for the 3 seeds
         time $EVAR eval --episodes data/episodes/test.json.gz --agents $agent \
           --recognizer evidential,softmax --seeds 0,1,2 --workers 2 \
           --json docs/results/test-$agent.json --discard-stale-parts
       done
-      $EVAR eval --episodes test-open --agents ours --recognizer evidential,softmax \
-        --workers 2 --json docs/results/test-open-ours.json --discard-stale-parts
       $PYTHON benchmarks/paired_difference.py docs/results/test-full.json \
         docs/results/test-ours.json --agent-a fixation \
         --json docs/results/paired-ours-fixation.json
       $PYTHON benchmarks/paired_difference.py docs/results/test-ours-binary.json \
         docs/results/test-ours.json --agent-a ours-binary \
         --json docs/results/paired-ours-binary.json
+      time $EVAR eval --episodes data/episodes/test.json.gz \
+        --agents single-view,random,fixation --recognizer evidential,softmax \
+        --seeds 0,1,2 --workers 2 --json docs/results/test-full.json
+      $EVAR eval --episodes test-open --agents single-view,fixation \
+        --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json
+      $EVAR eval --episodes test-open --agents ours --recognizer evidential,softmax \
+        --workers 2 --json docs/results/test-open-ours.json --discard-stale-parts
       val_heuristics
       $PYTHON benchmarks/calibration_transfer.py $VAL_HEURISTICS \
         docs/results/test-full.json --agent fixation \
@@ -274,7 +308,7 @@ for stage in "${stages[@]}"; do
         --out docs/results/test-open-report \
         --filmstrips 1 ;;
     *)
-      echo "unknown stage $stage (train, compare, colour, shift, export, bench, calibrate, arms, policy, group, eval, report)" >&2
+      echo "unknown stage $stage (world, train, compare, colour, shift, export, bench, calibrate, arms, policy, teachers, group, variants, eval, report)" >&2
       exit 2 ;;
   esac
 done
