@@ -134,6 +134,10 @@ def test_cli_bc_then_ppo_and_resume_skips_bc(tiny_config, monkeypatch, capsys):
     assert 0 <= record["dagger"][0]["agreement_on_own_states"] <= 1
     assert record["after"]["cross_entropy"] < record["before"]["cross_entropy"]
     assert meta["update"] == 1
+    clone, clone_meta = read_policy(out / "init.safetensors")  # the clone, kept
+    assert clone_meta["update"] == 0 and clone_meta["init"] == record
+    trained = read_policy(out / "last.safetensors")[0]
+    assert any(not torch.equal(clone[k], trained[k]) for k in clone if k.startswith("model."))
 
     def no_second_time(*args, **kwargs):
         raise AssertionError("behaviour cloning ran again on resume")

@@ -620,6 +620,12 @@ def test_init_from_starts_a_run_from_a_checkpoints_network(tiny_run, tmp_path):
     assert meta["init"] == result["init"] and meta["update"] == 1
     start = read_policy(source)[0]
     assert any(not torch.equal(start[k], trained[k]) for k in start if k.startswith("model."))
+    # the warm start stays beside the trained policy: the source's network at update 0
+    kept, kept_meta = read_policy(tmp_path / "run" / "init.safetensors")
+    assert kept_meta["update"] == 0 and kept_meta["init"] == result["init"]
+    assert all(torch.equal(start[k], kept[k]) for k in start if k.startswith("model."))
+    assert not any(k.startswith("optim.") for k in kept)
+    assert not (root / "full" / "init.safetensors").exists()  # no warm start, no init file
     with pytest.raises(ConfigError, match="started with --init checkpoint"):
         train_policy(run, tmp_path / "run", resume=True, progress=False, init="bc-fixation")
     with pytest.raises(ConfigError, match="another architecture"):

@@ -75,6 +75,7 @@ if TYPE_CHECKING:
 FORMAT = "evar-policy-1"
 LAST = "last.safetensors"
 BEST = "best.safetensors"
+INIT = "init.safetensors"  # the warm start PPO began from (bc-* or --init-from), kept
 """The checkpoint of PPO's validation with the highest val top-1 so far (ties: the higher
 final belief in the true class; the first such). The initialisation's validation (update 0)
 is in the history but never the best: a shipped policy is one PPO trained."""
@@ -740,9 +741,10 @@ def _initialise(init: str, record: dict[str, Any] | None, out: Path, config: PPO
         record = clone_teacher(net, config, init.removeprefix("bc-"), progress=progress)
     else:
         return {"kind": init}
-    save_policy(out / LAST, net, config=config, update=0, env_steps=0, history=[],
-                recognizer_sha256=recognizer_sha256, optimizer=optimizer, init=record,
-                world=world)
+    for name, adam in ((INIT, None), (LAST, optimizer)):  # INIT stays, for evaluation or
+        save_policy(out / name, net, config=config, update=0, env_steps=0,  # other runs
+                    history=[], recognizer_sha256=recognizer_sha256, optimizer=adam,
+                    init=record, world=world)
     return record
 
 
@@ -774,7 +776,9 @@ def train_policy(config: PPOConfig, out: str | Path, *, validate: Validate | Non
     (:func:`evar.agents.imitation.clone_teacher`, on rank 0; the other ranks receive its
     parameters), checkpointed with its record before PPO's first update, so a resumed run
     never repeats it. ``init_from`` (a policy checkpoint, e.g. a shipped policy, of the
-    config's architecture) starts a new run from that network instead.
+    config's architecture) starts a new run from that network instead. Either warm start is
+    also kept as ``out/init.safetensors`` (:data:`INIT`, update 0): to evaluate it, or to
+    start other runs from it with ``init_from`` without cloning again.
 
     Returns the updates, env steps, val history, returns (rank 0's rollouts: env steps and
     mean episode return per update) and init record of the run.
