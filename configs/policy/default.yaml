@@ -1,14 +1,14 @@
 # The shipped policies: `evar policy train --config configs/policy/default.yaml
 #   --reward uncertainty --init bc-fixation --out runs/policy-uncertainty` (and --reward binary).
-# Chosen on val among five arms (docs/RESULTS.md, "The learned policy"; the others:
+# Chosen on world v2's val among five arms (docs/RESULTS.md, "The learned policy"; the others:
 # configs/policy/bc.yaml, configs/policy/dagger.yaml, configs/policy/finetune.yaml, and
 # --init none).
 # The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
 # 1 / 0.5 / 0.01, clip 0.2). The budget is in env-steps so that another CPU trains the same
 # amount: 40,000 env-steps (about 4,400 episodes, 556 updates) take about 35 minutes per run
-# when two runs share a 2-core AMX Xeon (about 42 env-steps/s for one run alone), so that
-# both initialisations and both rewards train within one working session; --resume with a
-# larger --total-env-steps continues a run.
+# when two runs share a 2-core AMX Xeon (about 42 env-steps/s for one run alone; world v3),
+# and 1.5-2 h per run on a 2-core AVX2 machine without native bf16 (6-9 env-steps/s each,
+# fp32; world v4); --resume with a larger --total-env-steps continues a run.
 total_env_steps: 40000
 num_envs: 4
 vector: async
