@@ -41,7 +41,9 @@ def test_signal_stops_the_command_and_its_workers(tmp_path, command, sig, code):
     proc = subprocess.Popen([sys.executable, "-m", "evar.cli.main", *argv], cwd=REPO, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.monotonic() + 120
+    # the demo renders its world tour before the evaluation's workers start: minutes on a
+    # loaded 2-core machine
+    deadline = time.monotonic() + 300
     while len(_marked(marker)) < 3 and time.monotonic() < deadline:  # parent + 2 workers
         time.sleep(0.2)
     assert len(_marked(marker)) >= 3, "the workers never started"
