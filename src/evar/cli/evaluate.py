@@ -34,9 +34,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "in JSON.parts/ so an interrupted run resumes (tied to the episodes file and the "
             "checkpoints' contents: another evaluation's parts are refused); the JSON is "
             "written atomically at the end. The recognizer's passes dominate the time: "
-            "fixation over the whole test split (2,924 episodes) with both recognizers and 2 "
-            "workers took 41 min on 2 AVX2 cores (fp32; an AMD EPYC) and about 7.5 min on a "
-            "2-core CPU with native bf16 (AMX; on world v3's split)."),
+            "a moving agent (fixation, or a PPO policy) over the whole test split "
+            "(2,924 episodes) with both recognizers and 2 workers took about 50 min on 2 AVX2 "
+            "cores (fp32; an AMD EPYC) and about 7.5 min on a 2-core CPU with native bf16 "
+            "(AMX; on world v3's split)."),
     )
     parser.add_argument("--episodes", default="test",
                         help="a shipped split (val, val-shift, test, test-open) or an "
