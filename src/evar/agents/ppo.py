@@ -75,10 +75,12 @@ if TYPE_CHECKING:
 FORMAT = "evar-policy-1"
 LAST = "last.safetensors"
 BEST = "best.safetensors"
-INIT = "init.safetensors"  # the warm start PPO began from (bc-* or --init-from), kept
 """The checkpoint of PPO's validation with the highest val top-1 so far (ties: the higher
 final belief in the true class; the first such). The initialisation's validation (update 0)
 is in the history but never the best: a shipped policy is one PPO trained."""
+INIT = "init.safetensors"
+"""The warm start PPO began from (``bc-*`` or ``init_from``), at update 0 without Adam's
+state; it stays after PPO moves on, to evaluate it or to start other runs from it."""
 INITS: tuple[str, ...] = ("none", "bc-fixation", "bc-oracle", "bc-confident")
 """How a new run initialises its policy: at random, or by behaviour cloning a teacher
 (:mod:`evar.agents.imitation`): the fixation heuristic or a look-ahead teacher
@@ -741,10 +743,10 @@ def _initialise(init: str, record: dict[str, Any] | None, out: Path, config: PPO
         record = clone_teacher(net, config, init.removeprefix("bc-"), progress=progress)
     else:
         return {"kind": init}
-    for name, adam in ((INIT, None), (LAST, optimizer)):  # INIT stays, for evaluation or
-        save_policy(out / name, net, config=config, update=0, env_steps=0,  # other runs
-                    history=[], recognizer_sha256=recognizer_sha256, optimizer=adam,
-                    init=record, world=world)
+    for name, adam in ((INIT, None), (LAST, optimizer)):
+        save_policy(out / name, net, config=config, update=0, env_steps=0, history=[],
+                    recognizer_sha256=recognizer_sha256, optimizer=adam, init=record,
+                    world=world)
     return record
 
 
