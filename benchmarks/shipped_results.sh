@@ -53,13 +53,15 @@
 #             each; each run's best validation's checkpoint and the shipped policy on the whole
 #             val split (docs/results/policy-group.json, and each best against the
 #             shipped one episode by episode: paired-group*-val.json); nothing is shipped ~40 min
-#   variants  two PPO variants of the shipped recipe from the same clone (cloning is seeded),
-#             side by side, one core each, at the shipped budget: the fused reward
-#             (--reward fused) and BatchNorm statistics kept through PPO
-#             (configs/policy/frozen-bn.yaml); each run's best validation's checkpoint beside
-#             the shipped uncertainty policy on the whole val split
-#             (docs/results/policy-variants.json, and each against the shipped one episode
-#             by episode: paired-VARIANT-val.json); nothing is shipped           ~150 min
+#   variants  the steadied PPO recipe (configs/policy/steady.yaml: BatchNorm statistics kept,
+#             no entropy bonus, the critic warmed up first) with both rewards from the
+#             shipped runs' clone (cloning is seeded), side by side, one core each, at the
+#             shipped budget; the clone (update 0, init.safetensors), the shipped policies
+#             and each steady run's best validation's checkpoint on the whole val split
+#             (docs/results/policy-variants.json, and each steady run against the shipped
+#             policy of its reward episode by episode: paired-steady-REWARD-val.json),
+#             curves; nothing is shipped by the stage (a steady policy replaces the shipped
+#             one only if it is better on val)                            ~200 min
 #   eval      the full test split with both recognizers on the same rollouts: fixation
 #             alone, then the policies (ours, ours-binary; greedy, so one rollout stands
 #             for the 3 seeds) into docs/results/test-ours*.json and ours' paired
@@ -252,26 +254,34 @@ for stage in "${stages[@]}"; do
         --out docs/results/policy-group-curves.png ;;
     variants)
       mkdir -p runs/policy
-      OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/default.yaml --reward fused \
-        --init bc-fixation --out runs/policy/bc-fit-fused --resume \
-        > runs/policy/bc-fit-fused.log 2>&1 &
-      OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/frozen-bn.yaml \
-        --reward uncertainty --init bc-fixation --out runs/policy/frozen-bn-uncertainty \
-        --resume > runs/policy/frozen-bn-uncertainty.log 2>&1 &
+      for reward in uncertainty binary; do  # one core each, side by side, from the same clone
+        OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/steady.yaml \
+          --reward $reward --init bc-fixation --out runs/policy/steady-$reward --resume \
+          > runs/policy/steady-$reward.log 2>&1 &
+      done
       wait
-      $EVAR eval --episodes val --agents ours --workers 2 --json runs/policy/shipped-val.json
-      compared=(shipped=runs/policy/shipped-val.json)
-      for run in bc-fit-fused frozen-bn-uncertainty; do
+      $EVAR eval --episodes val --agents ours --workers 2 \
+        --policy-checkpoint ours=runs/policy/steady-uncertainty/init.safetensors \
+        --json runs/policy/clone-val.json
+      compared=(clone=runs/policy/clone-val.json)
+      for reward in uncertainty binary; do  # the shipped policy and the steady run's best
         $EVAR eval --episodes val --agents ours --workers 2 \
-          --policy-checkpoint ours=runs/policy/$run/best.safetensors \
-          --json runs/policy/$run-val-best.json
-        compared+=("$run=runs/policy/$run-val-best.json")
+          --policy-checkpoint ours=checkpoints/policy-$reward.safetensors \
+          --json runs/policy/shipped-$reward-val.json
+        $EVAR eval --episodes val --agents ours --workers 2 \
+          --policy-checkpoint ours=runs/policy/steady-$reward/best.safetensors \
+          --json runs/policy/steady-$reward-val-best.json
+        compared+=("shipped-$reward=runs/policy/shipped-$reward-val.json"
+          "steady-$reward=runs/policy/steady-$reward-val-best.json")
       done
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-variants.json "${compared[@]}"
-      for run in bc-fit-fused frozen-bn-uncertainty; do
-        $PYTHON benchmarks/paired_difference.py runs/policy/shipped-val.json \
-          runs/policy/$run-val-best.json --json docs/results/paired-$run-val.json
-      done ;;
+      for reward in uncertainty binary; do  # episode by episode against the shipped policy
+        $PYTHON benchmarks/paired_difference.py runs/policy/shipped-$reward-val.json \
+          runs/policy/steady-$reward-val-best.json \
+          --json docs/results/paired-steady-$reward-val.json
+      done
+      $EVAR policy curves runs/policy/steady-uncertainty runs/policy/steady-binary \
+        --out docs/results/policy-steady-curves.png ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-full.json \
@@ -287,20 +297,27 @@ for stage in "${stages[@]}"; do
       $PYTHON benchmarks/paired_difference.py docs/results/test-ours-binary.json \
         docs/results/test-ours.json --agent-a ours-binary \
         --json docs/results/paired-ours-binary.json
-      time $EVAR eval --episodes data/episodes/test.json.gz \
-        --agents single-view,random,fixation --recognizer evidential,softmax \
-        --seeds 0,1,2 --workers 2 --json docs/results/test-full.json
-      $EVAR eval --episodes test-open --agents single-view,fixation \
-        --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json
-      $EVAR eval --episodes test-open --agents ours --recognizer evidential,softmax \
-        --workers 2 --json docs/results/test-open-ours.json --discard-stale-parts
+      time $EVAR eval --episodes data/episodes/test.json.gz --agents single-view \
+        --recognizer evidential,softmax --workers 2 --json docs/results/test-single-view.json \
+        --discard-stale-parts
       val_heuristics
       $PYTHON benchmarks/calibration_transfer.py $VAL_HEURISTICS \
         docs/results/test-full.json --agent fixation \
-        --json docs/results/calibration-transfer.json ;;
+        --json docs/results/calibration-transfer.json
+      $EVAR eval --episodes test-open --agents single-view,fixation \
+        --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json \
+        --discard-stale-parts
+      $EVAR eval --episodes test-open --agents ours --recognizer evidential,softmax \
+        --workers 2 --json docs/results/test-open-ours.json --discard-stale-parts
+      # one random seed: ~50 min per seed on 2 AVX2 cores; world v3's three seeds differed
+      # by at most 0.4 points (standard error 0.0 and 0.2)
+      time $EVAR eval --episodes data/episodes/test.json.gz --agents random \
+        --recognizer evidential,softmax --seeds 0 --workers 2 \
+        --json docs/results/test-random.json --discard-stale-parts ;;
     report)
       # the filmstrips and per-agent figures show ours (evar report picks it in any order)
-      $EVAR report docs/results/test-full.json docs/results/test-ours-binary.json \
+      $EVAR report docs/results/test-single-view.json docs/results/test-random.json \
+        docs/results/test-full.json docs/results/test-ours-binary.json \
         docs/results/test-ours.json \
         --out docs/results/test-full-report \
         --filmstrips 1

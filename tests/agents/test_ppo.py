@@ -796,18 +796,15 @@ def test_export_keeps_a_batchnorm_variance_beyond_fp16_at_fp32(tiny_run, tmp_pat
                                    rtol=2e-2)
 
 
-@pytest.mark.parametrize(("arm", "changes"), [
-    ("steady", {"refresh_batchnorm": False, "entropy_coef": 0.0, "critic_warmup_updates": 25}),
-    ("frozen-bn", {"refresh_batchnorm": False}),
-])
-def test_an_arm_config_is_the_shipped_one_with_only_its_documented_changes(arm, changes):
+def test_the_steady_arm_is_the_shipped_config_with_only_its_documented_changes():
     from dataclasses import asdict
 
     from evar.data import shipped_file
 
     shipped = asdict(ppo.load_ppo_config(shipped_file("configs/policy/default.yaml")))
-    config = asdict(ppo.load_ppo_config(shipped_file(f"configs/policy/{arm}.yaml")))
-    assert {k: v for k, v in config.items() if shipped[k] != v} == changes
+    steady = asdict(ppo.load_ppo_config(shipped_file("configs/policy/steady.yaml")))
+    assert {k: v for k, v in steady.items() if shipped[k] != v} == {
+        "refresh_batchnorm": False, "entropy_coef": 0.0, "critic_warmup_updates": 25}
 
 
 def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer():
