@@ -63,13 +63,13 @@
 #             curves; nothing is shipped by the stage (a steady policy replaces the shipped
 #             one only if it is better on val)                            ~200 min
 #   eval      the full test split with both recognizers on the same rollouts: fixation
-#             alone, then the policies (ours, ours-binary; greedy, so one rollout stands
-#             for the 3 seeds) into docs/results/test-ours*.json and ours' paired
-#             difference from fixation episode by episode (each timed), then every
-#             agent x 3 seeds (the paper used 5; resumes fixation's chunks; parts of other
-#             checkpoints are discarded), then the open-set split with single-view,
-#             fixation and ours, and whether a val-fitted calibration of fixation's fused
-#             opinion holds on test    ~50 min with native bf16, ~5 h on 2 AVX2 cores
+#             (docs/results/test-full.json), then the policies (ours, ours-binary; greedy,
+#             so one rollout stands for the 3 seeds) into docs/results/test-ours*.json and
+#             ours' paired difference from fixation and from ours-binary episode by episode,
+#             then single-view, the open-set split with single-view, fixation and ours, one
+#             seed of random (the paper used 5), and whether a val-fitted calibration of
+#             fixation's fused opinion holds on test (each test run timed; parts of other
+#             checkpoints are discarded)   ~50 min with native bf16, ~5 h on 2 AVX2 cores
 #   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
@@ -300,10 +300,6 @@ for stage in "${stages[@]}"; do
       time $EVAR eval --episodes data/episodes/test.json.gz --agents single-view \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-single-view.json \
         --discard-stale-parts
-      val_heuristics
-      $PYTHON benchmarks/calibration_transfer.py $VAL_HEURISTICS \
-        docs/results/test-full.json --agent fixation \
-        --json docs/results/calibration-transfer.json
       $EVAR eval --episodes test-open --agents single-view,fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-open.json \
         --discard-stale-parts
@@ -313,7 +309,11 @@ for stage in "${stages[@]}"; do
       # by at most 0.4 points (standard error 0.0 and 0.2)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents random \
         --recognizer evidential,softmax --seeds 0 --workers 2 \
-        --json docs/results/test-random.json --discard-stale-parts ;;
+        --json docs/results/test-random.json --discard-stale-parts
+      val_heuristics
+      $PYTHON benchmarks/calibration_transfer.py $VAL_HEURISTICS \
+        docs/results/test-full.json --agent fixation \
+        --json docs/results/calibration-transfer.json ;;
     report)
       # the filmstrips and per-agent figures show ours (evar report picks it in any order)
       $EVAR report docs/results/test-single-view.json docs/results/test-random.json \
