@@ -30,6 +30,7 @@ import numpy as np
 from evar.errors import EvarError
 from evar.evaluation.metrics import (
     auroc_uncertainty_error,
+    correct,
     expected_calibration_error,
     fused_by_step,
 )
@@ -65,12 +66,12 @@ def mapped_confidence(belief: np.ndarray, unc: np.ndarray, log_c: float, gamma: 
 
 def calibration_grid(belief: np.ndarray, unc: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """ECE [len(GAMMAS), len(LOG_C)] of the mapped top projected probability."""
-    correct = belief.argmax(-1) == labels
+    hits = correct(belief, labels)
     return np.array([[expected_calibration_error(mapped_confidence(belief, unc, lc, g)[0],
-                                                 correct) for lc in LOG_C] for g in GAMMAS])
+                                                 hits) for lc in LOG_C] for g in GAMMAS])
 
 
-def reweighted_top1(val: Records, correct: np.ndarray, test: Records) -> tuple[float, float]:
+def reweighted_top1(val: Records, hits: np.ndarray, test: Records) -> tuple[float, float]:
     """Val top-1 with each (category, difficulty) cell weighted to its share of the test
     split, and the share of test episodes whose cell val has."""
     key_val, key_test = val.labels * 3 + val.difficulty, test.labels * 3 + test.difficulty
@@ -79,26 +80,26 @@ def reweighted_top1(val: Records, correct: np.ndarray, test: Records) -> tuple[f
         in_cell = key_val == key
         if in_cell.any():
             weight[in_cell] = (key_test == key).mean() / in_cell.mean()
-    return 100 * float(np.average(correct, weights=weight)), float(np.isin(key_test,
+    return 100 * float(np.average(hits, weights=weight)), float(np.isin(key_test,
                                                                           key_val).mean())
 
 
 def transfer(val: Records, test: Records) -> dict[str, Any]:
     """Every figure of the module docstring, as one JSON-ready dict."""
     fused = {"val": (val, *fused_at_t(val)), "test": (test, *fused_at_t(test))}
-    correct = {s: b.argmax(-1) == r.labels for s, (r, b, _) in fused.items()}
+    hits = {s: correct(b, r.labels) for s, (r, b, _) in fused.items()}
     grids = {s: calibration_grid(b, u, r.labels) for s, (r, b, u) in fused.items()}
     chosen = np.unravel_index(np.argmin(grids["val"]), grids["val"].shape)
     oracle = np.unravel_index(np.argmin(grids["test"]), grids["test"].shape)
-    ds_ece = {s: expected_calibration_error(mapped_confidence(b, u, 0.0, 1.0)[0], correct[s])
+    ds_ece = {s: expected_calibration_error(mapped_confidence(b, u, 0.0, 1.0)[0], hits[s])
               for s, (r, b, u) in fused.items()}
     auroc = {}
     for split, (_, belief, unc) in fused.items():
         mapped_unc = mapped_confidence(belief, unc, LOG_C[chosen[1]], GAMMAS[chosen[0]])[1]
-        auroc[split] = {"ds": auroc_uncertainty_error(unc, ~correct[split]),
-                        "mapped": auroc_uncertainty_error(mapped_unc, ~correct[split])}
-    weighted, covered = reweighted_top1(val, correct["val"], test)
-    return {"top1": {s: 100 * float(c.mean()) for s, c in correct.items()},
+        auroc[split] = {"ds": auroc_uncertainty_error(unc, ~hits[split]),
+                        "mapped": auroc_uncertainty_error(mapped_unc, ~hits[split])}
+    weighted, covered = reweighted_top1(val, hits["val"], test)
+    return {"top1": {s: 100 * float(c.mean()) for s, c in hits.items()},
             "val_top1_in_test_mix": weighted, "test_cells_in_val": covered,
             "episodes": {s: len(r.labels) for s, (r, _, _) in fused.items()},
             "ece_ds": ds_ece,

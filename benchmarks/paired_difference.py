@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from evar.errors import EvarError
-from evar.evaluation.metrics import fused_by_step
+from evar.evaluation.metrics import correct, fused_by_step
 from evar.evaluation.rollout import Records, evaluation_records
 from evar.fileio import atomic_write_json
 from evar.task import LEVELS
@@ -28,10 +28,11 @@ from evar.task import LEVELS
 def correct_at_t(evaluation: Path, recognizer: str, agent: str | None
                  ) -> tuple[str, Records, np.ndarray]:
     """(agent, records, whether the ds-fused answer at T is right per episode) of ``agent``
-    (default: the only one) in ``evaluation``'s rows for ``recognizer``."""
+    (default: the only one) in ``evaluation``'s rows for ``recognizer``; a vacuous opinion
+    (no view of the target) is never right, as in the rows' top-1."""
     name, records = evaluation_records(evaluation, recognizer=recognizer, agent=agent)
     belief, _ = fused_by_step(records, "ds")
-    return name, records, belief[:, -1].argmax(-1) == records.labels
+    return name, records, correct(belief[:, -1], records.labels)
 
 
 def main(argv: list[str] | None = None) -> int:
