@@ -55,13 +55,15 @@
 #             shipped one episode by episode: paired-group*-val.json); nothing is shipped ~40 min
 #   variants  the steadied PPO recipe (configs/policy/steady.yaml: BatchNorm statistics kept,
 #             no entropy bonus, the critic warmed up first) with both rewards from the
-#             shipped runs' clone (cloning is seeded), side by side, one core each, at the
-#             shipped budget; the clone (update 0, init.safetensors), the shipped policies
+#             shipped runs' clone (cloning is seeded), side by side, one core each, for
+#             14,400 env-steps (200 updates: the shipped runs' best validations came at
+#             updates 200 and 50, so the shipped checkpoints had at least this budget to
+#             be chosen in); the clone (update 0, init.safetensors), the shipped policies
 #             and each steady run's best validation's checkpoint on the whole val split
 #             (docs/results/policy-variants.json, and each steady run against the shipped
 #             policy of its reward episode by episode: paired-steady-REWARD-val.json),
 #             curves; nothing is shipped by the stage (a steady policy replaces the shipped
-#             one only if it is better on val)                            ~200 min
+#             one only if it is better on val)    ~2 h on 2 AVX2 cores (40 min of cloning)
 #   eval      the full test split with both recognizers on the same rollouts: fixation
 #             (docs/results/test-full.json), then the policies (ours, ours-binary; greedy,
 #             so one rollout stands for the 3 seeds) into docs/results/test-ours*.json and
@@ -257,7 +259,7 @@ for stage in "${stages[@]}"; do
       for reward in uncertainty binary; do  # one core each, side by side, from the same clone
         OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/steady.yaml \
           --reward $reward --init bc-fixation --out runs/policy/steady-$reward --resume \
-          > runs/policy/steady-$reward.log 2>&1 &
+          --total-env-steps 14400 > runs/policy/steady-$reward.log 2>&1 &
       done
       wait
       $EVAR eval --episodes val --agents ours --workers 2 \

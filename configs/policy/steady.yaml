@@ -16,7 +16,9 @@
 #    GRU, moved the actor's features.
 #   evar policy train --config configs/policy/steady.yaml --reward uncertainty \
 #     --init bc-fixation --out runs/policy/steady-uncertainty      (and --reward binary)
-# The clone is the shipped runs' (cloning is seeded). Everything below the next lines is
+# (the variants stage of benchmarks/shipped_results.sh adds --total-env-steps 14400: 200
+# updates, where the shipped uncertainty run's best validation was). The clone is the shipped
+# runs' (cloning is seeded). Everything below the next lines is
 # default.yaml's except entropy_coef.
 refresh_batchnorm: false
 critic_warmup_updates: 25
