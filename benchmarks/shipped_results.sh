@@ -43,7 +43,7 @@
 #             validation's (100 val episodes during training) evaluated on the whole val
 #             split, the higher exported fp16 to checkpoints/policy-*.safetensors (checked
 #             to act as its run on >= 99 % of 100 val episodes' steps; the choice in
-#             docs/results/policy-checkpoint-*.json), curves to docs/results      ~75 min
+#             docs/results/policy-checkpoint-*.json), curves to docs/results  ~75 min bf16, ~3 h AVX2
 #   teachers  the look-ahead teachers (oracle, confident) beside fixation, each driving the
 #             first 200 val episodes with the shipped evidential recognizer
 #             (docs/results/lookahead-teachers-val200.json; benchmarks/lookahead_teacher.py;
@@ -71,8 +71,8 @@
 #             then single-view, the open-set split with single-view, fixation and ours, one
 #             seed of random (the paper used 5), and whether a val-fitted calibration of
 #             fixation's fused opinion holds on test (each test run timed; parts of other
-#             checkpoints are discarded)   ~50 min with native bf16, ~5 h on 2 AVX2 cores
-#   report    Tables 1-2, figures and filmstrips of that evaluation                  ~1 min
+#             checkpoints are discarded)   ~50 min with native bf16, ~4.5 h on 2 AVX2 cores
+#   report    Tables 1-2, figures, and the open-set split's filmstrips of ours       ~1 min
 # Usage: benchmarks/shipped_results.sh [STAGE ...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -317,15 +317,15 @@ for stage in "${stages[@]}"; do
         docs/results/test-full.json --agent fixation \
         --json docs/results/calibration-transfer.json ;;
     report)
-      # the filmstrips and per-agent figures show ours (evar report picks it in any order)
+      # the per-agent figures show ours (evar report picks it in any order); the filmstrips
+      # of ours' rollouts are the open-set report's (known and unknown targets), so that the
+      # test tables need only the rows, not the test evaluations' records
+      rm -rf docs/results/test-full-report docs/results/test-open-report
       $EVAR report docs/results/test-single-view.json docs/results/test-random.json \
         docs/results/test-full.json docs/results/test-ours-binary.json \
-        docs/results/test-ours.json \
-        --out docs/results/test-full-report \
-        --filmstrips 1
+        docs/results/test-ours.json --out docs/results/test-full-report --filmstrips 0
       $EVAR report docs/results/test-open.json docs/results/test-open-ours.json \
-        --out docs/results/test-open-report \
-        --filmstrips 1 ;;
+        --out docs/results/test-open-report --filmstrips 1 ;;
     *)
       echo "unknown stage $stage (world, train, compare, colour, shift, export, bench, calibrate, arms, policy, teachers, group, variants, eval, report)" >&2
       exit 2 ;;
