@@ -34,8 +34,10 @@ def test_outputs_do_not_depend_on_batching(model, frames):
     np.testing.assert_allclose(whole["probability"].sum(1), 1.0, atol=1e-5)
 
 
-def _counting(predictor):
-    """Route ``predictor``'s batches through a stand-in compiled graph; returns their sizes."""
+def test_static_batches_pad_the_last_one(model, frames):
+    """The compiled path pads to batch_size; padded rows never reach the caller."""
+    reference = predict(model, *frames, batch_size=4, bf16=False)
+    predictor = Predictor(model, batch_size=4, bf16=False)
     calls = []
 
     def static(x, b):
@@ -43,44 +45,9 @@ def _counting(predictor):
         return predictor._eager(x, b)
 
     predictor._compiled = static
-    return calls
-
-
-def test_static_batches_pad_the_last_one(model, frames):
-    """The compiled path pads to batch_size; padded rows never reach the caller."""
-    images, boxes = frames
-    valid = [0, 1, 2, 4, 0]  # five views with a box in them
-    reference = predict(model, images[valid], boxes[valid], batch_size=4, bf16=False)
-    predictor = Predictor(model, batch_size=4, bf16=False)
-    calls = _counting(predictor)
-    out = predictor(images[valid], boxes[valid])
-    assert calls == [4, 4]  # one full batch and one padded from 1 to 4
+    out = predictor(*frames)
+    assert calls == [4, 4]  # 5 frames: one full batch and one padded from 1 to 4
     np.testing.assert_allclose(out["belief"], reference["belief"], atol=1e-5)
-
-
-@pytest.mark.parametrize("head", ["evidential", "softmax"])
-def test_views_without_a_box_skip_the_network_and_get_its_vacuous_opinion(head, frames):
-    torch.manual_seed(0)
-    net = build_recognizer(head=head).eval()
-    images, boxes = frames
-    boxes = boxes.copy()
-    boxes[1] = [90, 70, 120, 90]  # entirely outside the 64x80 image; boxes[3] has zero width
-    predictor = Predictor(net, batch_size=4, bf16=False)
-    calls = _counting(predictor)
-    out = predictor(images, boxes)
-    assert calls == [4]  # views 0, 2 and 4, padded
-    with torch.no_grad():  # the network's own answer for every view, vacuous ones included
-        x = torch.from_numpy(images).permute(0, 3, 1, 2).float() / 255.0
-        direct = net(x, torch.from_numpy(boxes))
-    np.testing.assert_allclose(out["belief"], direct.belief.numpy(), atol=1e-5)
-    np.testing.assert_allclose(out["uncertainty"], direct.uncertainty.numpy(), atol=1e-5)
-    for i in (1, 3):
-        assert out["belief"][i].max() == 0 and out["uncertainty"][i] == 1
-        assert out["error_score"][i] == 1
-        expected = 1 / 27 if head == "evidential" else 0.0
-        np.testing.assert_allclose(out["probability"][i], expected)
-    none = predictor(images[[1, 3]], boxes[[1, 3]])  # no valid view: no batch at all
-    assert calls == [4] and none["uncertainty"].tolist() == [1, 1]
 
 
 def test_a_failed_compile_falls_back_to_eager_once(model, frames):

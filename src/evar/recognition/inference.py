@@ -25,7 +25,7 @@ from torch._inductor import config as inductor_config
 from evar.devices import torch_device
 from evar.errors import ConfigError
 from evar.evidence import projected_probability
-from evar.recognition.model import QueryBoxRecognizer, RecognizerOutput, valid_boxes
+from evar.recognition.model import QueryBoxRecognizer, RecognizerOutput
 from evar.recognition.precision import default_bf16_on, isolate_kernel_cache
 
 CompileMode = Literal["auto", "on", "off"]
@@ -96,24 +96,17 @@ class Predictor:
         """``belief`` [N, K], ``uncertainty`` [N], ``probability`` [N, K] (evidential: the
         projected probability b + u / K = alpha / S, whatever the prior weight; softmax: the
         softmax) and ``error_score`` [N] (evidential: u; softmax:
-        one minus the top probability), all float32. Views whose box has no area inside the
-        image skip the network and get its vacuous opinion (belief 0, u = 1)."""
+        one minus the top probability), all float32."""
         if len(images) != len(boxes):
             raise ValueError(f"{len(images)} images but {len(boxes)} boxes")
-        boxes = np.asarray(boxes, np.float32)
-        if not np.isfinite(boxes).all():
-            raise ValueError("images or boxes contain NaN or infinite values")
-        valid = valid_boxes(boxes, *images.shape[1:3])
-        if not valid.all() or len(images) == 0:  # the network never sees a view without a box
-            result = self._vacuous(len(images))
-            if valid.any():
-                for key, value in self(images[valid], boxes[valid]).items():
-                    result[key][valid] = value
-            return result
+        if len(images) == 0:
+            empty = np.zeros((0, self.num_classes), np.float32)
+            return {"belief": empty, "uncertainty": np.zeros(0, np.float32),
+                    "probability": empty.copy(), "error_score": np.zeros(0, np.float32)}
         parts: dict[str, list[np.ndarray]] = {"belief": [], "uncertainty": [], "probability": []}
         for start in range(0, len(images), self.batch_size):
             x = torch.from_numpy(np.ascontiguousarray(images[start:start + self.batch_size]))
-            b = torch.from_numpy(boxes[start:start + self.batch_size])
+            b = torch.from_numpy(np.asarray(boxes[start:start + self.batch_size], np.float32))
             x, b = x.to(self.device), b.to(self.device)
             out = self._forward(x.permute(0, 3, 1, 2).float() / 255.0, b)
             belief, uncertainty = out.belief.float().cpu(), out.uncertainty.float().cpu()
@@ -128,17 +121,6 @@ class Predictor:
         else:
             result["error_score"] = result["uncertainty"]
         return result
-
-    def _vacuous(self, count: int) -> dict[str, np.ndarray]:
-        """The model's outputs for ``count`` views without a valid box: belief 0, u = 1
-        (evidential probability 1 / K; softmax probability 0), error score 1."""
-        evidential = self.head != "softmax"
-        return {"belief": np.zeros((count, self.num_classes), np.float32),
-                "uncertainty": np.ones(count, np.float32),
-                "probability": np.full((count, self.num_classes),
-                                       1.0 / self.num_classes if evidential else 0.0,
-                                       np.float32),
-                "error_score": np.ones(count, np.float32)}
 
     def _forward(self, x: torch.Tensor, boxes: torch.Tensor) -> RecognizerOutput:
         count = len(x)

@@ -40,14 +40,6 @@ def clip_boxes(boxes: Tensor, height: int, width: int) -> Tensor:
                         boxes[:, 2].clamp(0, width), boxes[:, 3].clamp(0, height)], 1)
 
 
-def valid_boxes(boxes: np.ndarray, height: int, width: int) -> np.ndarray:
-    """Which xyxy boxes [B, 4] keep a positive area once clipped to the image ([B] bool): the
-    others get a vacuous opinion (:class:`QueryBoxRecognizer`)."""
-    x1, y1 = np.clip(boxes[:, 0], 0, width), np.clip(boxes[:, 1], 0, height)
-    x2, y2 = np.clip(boxes[:, 2], 0, width), np.clip(boxes[:, 3], 0, height)
-    return (x2 > x1) & (y2 > y1)
-
-
 class RecognizerOutput(NamedTuple):
     """Per-image outputs. ``belief`` [B, K] and ``uncertainty`` [B] are the evidential opinion
     (for ``softmax``: the probabilities and u = 0); ``evidence`` is None for ``softmax``."""
@@ -149,8 +141,8 @@ class QueryBoxRecognizer(nn.Module):
     """Recognize the object in a query box.
 
     ``forward(images[B, 3, H, W] float in [0, 1], boxes[B, 4] xyxy pixels)``. A box with zero
-    area or entirely outside the image (:func:`valid_boxes`) gives a vacuous opinion (belief
-    0, u = 1) and zero logits; boxes are clipped to the image otherwise.
+    area or entirely outside the image gives a vacuous opinion (belief 0, u = 1) and zero
+    logits; boxes are clipped to the image otherwise.
     """
 
     MEAN = (0.485, 0.456, 0.406)
