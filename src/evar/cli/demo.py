@@ -28,9 +28,10 @@ SHIPPED_RECOGNIZERS = ("evidential", "softmax")
 DEMO_AGENTS = ("single-view", "random", "fixation", "ours")
 """The heuristics and the paper's agent (its shipped policy, checkpoints/policy-uncertainty)."""
 DEMO_EPISODES = 600  # the first test episodes in file order; --full runs the whole split
-LIGHT_DEMO_EPISODES = 240
+LIGHT_DEMO_EPISODES = 120
 """The demo's evaluation on a CPU without native bf16, where the recognizer runs in fp32 at
-about a seventh of the bf16 rate (docs/RESULTS.md)."""
+about a seventh of the bf16 rate (docs/RESULTS.md): 4 apartments' episodes, which keep the
+demo within minutes of the bf16 one."""
 
 
 def demo_episodes() -> tuple[int, str]:
@@ -64,7 +65,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "evidential and softmax recognizers, Tables 1 and 2 printed; one hard episode "
             "acted by ours and by fixation, with the recognizer's per-step and fused "
             "opinions and each one's filmstrip; and the "
-            "HTML report written to OUT/report/index.html. About 5-7 minutes on 2 cores "
+            "HTML report written to OUT/report/index.html. About 5-8 minutes on 2 cores "
             "(README)."),
     )
     demo.add_argument("--out", type=Path, default=Path("out/demo"),
