@@ -26,49 +26,31 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from evar.errors import EvarError
-from evar.evaluation.metrics import (
-    auroc_uncertainty_error,
-    correct,
-    expected_calibration_error,
-    fused_by_step,
-)
+from evar.evaluation.calibration import GRIDS, fused_ece, grid_eces
+from evar.evaluation.metrics import auroc_uncertainty_error, fused_by_step
 from evar.evaluation.rollout import Records, evaluation_records
+from evar.evidence import evidence_map
 from evar.fileio import atomic_write_json
+from evar.recognition.metrics import topk_correct
 
-GAMMAS = (0.02, 0.03, 0.05, 0.07, 0.1, 0.15, 0.2, 0.3, 0.5, 0.7, 1.0)
-LOG_C = tuple(round(x, 2) for x in np.arange(-12.0, 12.01, 0.25))
-"""The grid of the map ``E -> c E**gamma``: ``gamma`` (1: a plain evidence scale) and
-``ln c``."""
+GRID = GRIDS["ds_calibrated"]
+"""The grid of the map ``E -> c E**gamma`` (``evar fusion calibrate``'s for ds_calibrated):
+``gamma`` (1: a plain evidence scale) and ``ln c``."""
 
 
-def fused_at_t(records: Records) -> tuple[np.ndarray, np.ndarray]:
+def fused_at_t(records: Records) -> tuple[torch.Tensor, torch.Tensor]:
     """ds-fused beliefs [E, K] and uncertainties [E] at T."""
     belief, unc = fused_by_step(records, "ds")
-    return belief[:, -1], unc[:, -1]
+    return torch.from_numpy(belief[:, -1]), torch.from_numpy(unc[:, -1])
 
 
-def mapped_confidence(belief: np.ndarray, unc: np.ndarray, log_c: float, gamma: float
-                      ) -> tuple[np.ndarray, np.ndarray]:
-    """Top projected probability and u after mapping the total evidence ``E = K (1 - u) / u``
-    to ``c E**gamma`` with the classes' shares of it kept (prior weight K, as the recognizer's
-    Dirichlet). A vacuous opinion stays vacuous."""
-    num_classes = belief.shape[-1]
-    unc = np.clip(unc, np.finfo(float).tiny, 1.0)
-    evidence = num_classes * (1 - unc) / unc
-    share = belief.max(-1) / np.maximum(1 - unc, np.finfo(float).tiny)
-    log_e = np.log(np.maximum(evidence, np.finfo(float).tiny))
-    mapped = np.where(evidence > 0, np.exp(np.minimum(log_c + gamma * log_e, 700.0)), 0.0)
-    total = mapped + num_classes
-    return (share * mapped + 1) / total, num_classes / total
-
-
-def calibration_grid(belief: np.ndarray, unc: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """ECE [len(GAMMAS), len(LOG_C)] of the mapped top projected probability."""
-    hits = correct(belief, labels)
-    return np.array([[expected_calibration_error(mapped_confidence(belief, unc, lc, g)[0],
-                                                 hits) for lc in LOG_C] for g in GAMMAS])
+def calibration_grid(records: Records) -> np.ndarray:
+    """ECE [len(gamma), len(ln c)] of ds_calibrated's top projected probability at T."""
+    return np.array(grid_eces(records, "ds_calibrated")).reshape(
+        len(GRID["gamma"]), len(GRID["log_c"]))
 
 
 def reweighted_top1(val: Records, hits: np.ndarray, test: Records) -> tuple[float, float]:
@@ -86,30 +68,31 @@ def reweighted_top1(val: Records, hits: np.ndarray, test: Records) -> tuple[floa
 
 def transfer(val: Records, test: Records) -> dict[str, Any]:
     """Every figure of the module docstring, as one JSON-ready dict."""
-    fused = {"val": (val, *fused_at_t(val)), "test": (test, *fused_at_t(test))}
-    hits = {s: correct(b, r.labels) for s, (r, b, _) in fused.items()}
-    grids = {s: calibration_grid(b, u, r.labels) for s, (r, b, u) in fused.items()}
+    records = {"val": val, "test": test}
+    fused = {s: fused_at_t(r) for s, r in records.items()}
+    hits = {s: topk_correct(fused[s][0].numpy(), r.labels) for s, r in records.items()}
+    grids = {s: calibration_grid(r) for s, r in records.items()}
     chosen = np.unravel_index(np.argmin(grids["val"]), grids["val"].shape)
     oracle = np.unravel_index(np.argmin(grids["test"]), grids["test"].shape)
-    ds_ece = {s: expected_calibration_error(mapped_confidence(b, u, 0.0, 1.0)[0], hits[s])
-              for s, (r, b, u) in fused.items()}
+    gamma, log_c = GRID["gamma"][chosen[0]], GRID["log_c"][chosen[1]]
     auroc = {}
-    for split, (_, belief, unc) in fused.items():
-        mapped_unc = mapped_confidence(belief, unc, LOG_C[chosen[1]], GAMMAS[chosen[0]])[1]
-        auroc[split] = {"ds": auroc_uncertainty_error(unc, ~hits[split]),
-                        "mapped": auroc_uncertainty_error(mapped_unc, ~hits[split])}
+    for split, (belief, unc) in fused.items():
+        mapped_unc = evidence_map(belief, unc, gamma=gamma, log_c=log_c).uncertainty
+        auroc[split] = {"ds": auroc_uncertainty_error(unc.numpy(), ~hits[split]),
+                        "mapped": auroc_uncertainty_error(mapped_unc.numpy(), ~hits[split])}
     weighted, covered = reweighted_top1(val, hits["val"], test)
     return {"top1": {s: 100 * float(c.mean()) for s, c in hits.items()},
             "val_top1_in_test_mix": weighted, "test_cells_in_val": covered,
-            "episodes": {s: len(r.labels) for s, (r, _, _) in fused.items()},
-            "ece_ds": ds_ece,
-            "chosen_on_val": {"gamma": GAMMAS[chosen[0]], "log_c": LOG_C[chosen[1]],
+            "episodes": {s: len(r.labels) for s, r in records.items()},
+            "ece_ds": {s: fused_ece(r, "ds") for s, r in records.items()},
+            "chosen_on_val": {"gamma": gamma, "log_c": log_c,
                               "ece_val": float(grids["val"][chosen]),
                               "ece_test": float(grids["test"][chosen])},
-            "oracle_on_test": {"gamma": GAMMAS[oracle[0]], "log_c": LOG_C[oracle[1]],
+            "oracle_on_test": {"gamma": GRID["gamma"][oracle[0]],
+                               "log_c": GRID["log_c"][oracle[1]],
                                "ece_val": float(grids["val"][oracle]),
                                "ece_test": float(grids["test"][oracle])},
-            "auroc_u_error": auroc, "gammas": list(GAMMAS), "log_c": list(LOG_C)}
+            "auroc_u_error": auroc, "gammas": list(GRID["gamma"]), "log_c": list(GRID["log_c"])}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from evar.errors import EvarError
-from evar.evaluation.metrics import correct, fused_by_step
+from evar.evaluation.metrics import fused_by_step
 from evar.evaluation.rollout import Records, evaluation_records
 from evar.fileio import atomic_write_json
+from evar.recognition.metrics import topk_correct
 from evar.task import LEVELS
 
 
@@ -32,7 +33,7 @@ def correct_at_t(evaluation: Path, recognizer: str, agent: str | None
     (no view of the target) is never right, as in the rows' top-1."""
     name, records = evaluation_records(evaluation, recognizer=recognizer, agent=agent)
     belief, _ = fused_by_step(records, "ds")
-    return name, records, correct(belief[:, -1], records.labels)
+    return name, records, topk_correct(belief[:, -1], records.labels)
 
 
 def main(argv: list[str] | None = None) -> int:

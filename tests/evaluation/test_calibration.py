@@ -1,4 +1,5 @@
-"""Choosing ds_discount's w on val rollouts (evar fusion calibrate) and using it in evar eval."""
+"""Choosing ds_discount's and ds_calibrated's parameters on val rollouts (evar fusion calibrate)
+and using them in evar eval."""
 
 import json
 import shutil
@@ -10,7 +11,14 @@ import torch
 
 from evar.cli.main import main
 from evar.data import recognizer_checkpoint, recorded_file
-from evar.evaluation.calibration import W_GRID, calibration_path, choose_discount, fused_ece
+from evar.evaluation.calibration import (
+    GRIDS,
+    W_GRID,
+    calibration_path,
+    choose_discount,
+    choose_params,
+    fused_ece,
+)
 from evar.evaluation.metrics import summarize
 from evar.fileio import file_sha256
 from evar.recognition.checkpoint import save_checkpoint
@@ -27,6 +35,9 @@ def test_choose_discount_prefers_the_smaller_change_on_ties():
     records.uncertainty[:] = 1.0  # vacuous views: discounting changes nothing
     w, eces = choose_discount(records)
     assert w == 1.0 and len(eces) == len(W_GRID) and len(set(eces)) == 1
+    params, eces = choose_params(records, "ds_calibrated")  # the map changes nothing either
+    assert params == {"gamma": 1.0, "log_c": 0.0} and len(set(eces)) == 1
+    assert len(eces) == len(GRIDS["ds_calibrated"]["gamma"]) * len(GRIDS["ds_calibrated"]["log_c"])
 
 
 def test_fused_ece_hand_computed():
@@ -37,17 +48,20 @@ def test_fused_ece_hand_computed():
     records.belief[0, :, 0] = records.belief[0, :, 1] = 0.5
     records.uncertainty = np.zeros((1, T), np.float32)
     records.labels = np.array([0])
-    assert fused_ece(records, 0.3) == pytest.approx(0.5)
+    assert fused_ece(records, "ds_discount", {"w": 0.3}) == pytest.approx(0.5)
+    assert fused_ece(records, "ds_calibrated", {"gamma": 0.1, "log_c": 3.0}) == pytest.approx(0.5)
 
 
 @pytest.mark.parametrize("unknown", [False, True])
-def test_fused_ece_is_the_ece_evar_eval_reports(unknown):
+@pytest.mark.parametrize(("rule", "params"), [("ds_discount", {"w": 0.4}),
+                                              ("ds_calibrated", {"gamma": 0.3, "log_c": -1.0})])
+def test_fused_ece_is_the_ece_evar_eval_reports(unknown, rule, params):
     records = _records()
     if unknown:
         records.labels = np.array([0, UNKNOWN_CLASS])  # measured on the known target only
     row = summarize([records], agent="fixation", recognizer="evidential",
-                    fusion="ds_discount", fusion_params={"w": 0.4})
-    assert fused_ece(records, 0.4) == row["selective"]["ece"]
+                    fusion=rule, fusion_params=params)
+    assert fused_ece(records, rule, params) == pytest.approx(row["selective"]["ece"], abs=1e-12)
 
 
 def test_calibrate_then_eval_uses_w(tiny, tmp_path, capsys):
@@ -57,34 +71,53 @@ def test_calibrate_then_eval_uses_w(tiny, tmp_path, capsys):
                  "--recognizer-checkpoint", str(own)]) == 0
     written = tmp_path / "rec.fusion.json"  # next to the checkpoint by default
     calibration = json.loads(written.read_text())
-    w = calibration["params"]["w"]
-    assert w in W_GRID and calibration["ece_by_w"][W_GRID.index(w)] == min(
-        calibration["ece_by_w"])
-    assert calibration["ece_ds"] == calibration["ece_by_w"][-1]  # w = 1 is ds
+    assert calibration["format"] == "evar-fusion-calibration-2"
+    discount = calibration["rules"]["ds_discount"]
+    w = discount["params"]["w"]
+    assert w in W_GRID and discount["ece_by_grid"][W_GRID.index(w)] == min(
+        discount["ece_by_grid"]) == discount["ece"]
+    assert calibration["ece_ds"] == discount["ece_by_grid"][-1]  # w = 1 is ds
+    mapped = calibration["rules"]["ds_calibrated"]
+    grid = GRIDS["ds_calibrated"]
+    identity = grid["gamma"].index(1.0) * len(grid["log_c"]) + grid["log_c"].index(0.0)
+    assert mapped["ece_by_grid"][identity] == pytest.approx(calibration["ece_ds"], abs=1e-12)
+    assert mapped["ece"] == min(mapped["ece_by_grid"]) <= calibration["ece_ds"]
+    assert mapped["params"]["gamma"] in grid["gamma"] and mapped["params"]["log_c"] in grid[
+        "log_c"]
     assert calibration["episodes_evaluated"] == 4 and calibration["agent"] == "fixation"
     assert calibration["checkpoint"] == str(own)  # outside the repository: absolute
-    assert f"wrote {written}" in capsys.readouterr().out
-    # a chosen w < 1 (whatever the tiny model's best is) must reach the rows and change them
-    written.write_text(json.dumps(calibration | {"params": {"w": 0.25}}))
+    printed = capsys.readouterr().out
+    assert f"wrote {written}" in printed and "ds_calibrated gamma = " in printed
+    # chosen parameters off the defaults (whatever the tiny model's best is) must reach the
+    # rows and change them
+    calibration["rules"]["ds_discount"]["params"] = {"w": 0.25}
+    calibration["rules"]["ds_calibrated"]["params"] = {"gamma": 0.5, "log_c": -2.0}
+    written.write_text(json.dumps(calibration))
     out = tmp_path / "results.json"
     assert main(["eval", "--episodes", str(episodes), "--agents", "fixation",
-                 "--recognizer-checkpoint", str(own), "--fusions", "ds,ds_discount",
+                 "--recognizer-checkpoint", str(own), "--fusions", "ds,ds_discount,ds_calibrated",
                  "--json", str(out)]) == 0
     rows = {r["fusion"]: r for r in json.loads(out.read_text())}
     assert rows["ds_discount"]["fusion_params"] == {"w": 0.25}
+    assert rows["ds_calibrated"]["fusion_params"] == {"gamma": 0.5, "log_c": -2.0}
     assert rows["ds_discount"]["fusion_calibration"] == str(written)
     assert rows["ds"]["fusion_params"] == {} and rows["ds"]["fusion_calibration"] is None
     fused = {rule: np.array(row["uncertainty_by_step"]["fused"]) for rule, row in rows.items()}
     assert np.all(fused["ds_discount"] > fused["ds"])  # less evidence per view: more u
+    assert np.all(fused["ds_calibrated"] > fused["ds"])  # E -> e^-2 sqrt(E) < E for E > 1
+    assert rows["ds_calibrated"]["top1"] == rows["ds"]["top1"]  # the same answers
+    assert rows["ds_calibrated"]["selective"]["auroc_u_error"] == pytest.approx(
+        rows["ds"]["selective"]["auroc_u_error"], nan_ok=True)  # the same ranking by u
     capsys.readouterr()
     assert main(["fusion", "calibrate", "--episodes", str(episodes), "--agent", "fixation",
                  "--recognizer-checkpoint", str(own)]) == 0  # again: it says what it replaces
-    assert f"wrote {written} (replacing w = 0.25" in capsys.readouterr().out
+    assert (f"wrote {written} (replacing ds_discount w = 0.25; ds_calibrated gamma = 0.5, "
+            "log_c = -2" in capsys.readouterr().out)
 
 
 def test_eval_notes_each_uncalibrated_checkpoint(tiny, tmp_path, capsys):
-    """Of two recognizers only one is calibrated: its ds_discount rows are there, and the
-    other's absence is noted by name."""
+    """Of two recognizers only one is calibrated (with a first-format file: ds_discount only):
+    its ds_discount rows are there, and what is missing is noted by rule and name."""
     _, checkpoint, episodes = tiny
     calibrated = shutil.copy(checkpoint, tmp_path / "calibrated.safetensors")
     torch.manual_seed(3)
@@ -98,8 +131,10 @@ def test_eval_notes_each_uncalibrated_checkpoint(tiny, tmp_path, capsys):
     assert main(["eval", "--episodes", str(episodes), "--agents", "fixation",
                  "--recognizer-checkpoint", f"{calibrated},{plain}", "--json", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert f"ds_discount left out for {plain}: no fusion calibration" in printed
-    assert printed.count("left out") == 1
+    assert f"ds_discount, ds_calibrated left out for {plain}: no fusion calibration" in printed
+    # a file of the first format (ds_discount only) is read: only ds_calibrated is missing
+    assert f"ds_calibrated left out for {calibrated}: no fusion calibration" in printed
+    assert printed.count("left out") == 2
     discounted = [r["checkpoint"] for r in json.loads(out.read_text())
                   if r["fusion"] == "ds_discount"]
     assert discounted == [str(calibrated)]
@@ -116,7 +151,14 @@ def test_calibration_refusals_are_one_line(tiny, tmp_path, capsys):
     stale = tmp_path / "stale.json"
     stale.write_text(json.dumps({"format": "evar-fusion-calibration-1", "rule": "ds_discount",
                                  "params": {"w": 0.5}, "checkpoint_sha256": "0" * 64}))
+    bad_params = tmp_path / "bad.json"
+    bad_params.write_text(json.dumps({
+        "format": "evar-fusion-calibration-2", "checkpoint_sha256": file_sha256(other),
+        "rules": {"ds_calibrated": {"params": {"gamma": -1.0, "log_c": 0.0}}}}))
     cases = [
+        (["eval", "--episodes", str(episodes), "--agents", "fixation",
+          "--recognizer-checkpoint", str(other), "--fusion-calibration", str(bad_params),
+          "--json", str(tmp_path / "r.json")], "bad.json: not a fusion calibration file"),
         (["fusion", "calibrate", "--episodes", str(test_split), "--recognizer-checkpoint",
           str(other), "--json", str(tmp_path / "c.json")], "validation episodes only"),
         (["fusion", "calibrate", "--episodes", str(open_split), "--recognizer-checkpoint",

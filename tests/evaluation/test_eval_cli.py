@@ -19,8 +19,8 @@ def test_eval_writes_the_contract_and_resumes(tiny, capsys):
             "--recognizer-checkpoint", str(checkpoint), "--seeds", "0,1", "--json", str(out)]
     assert main(args) == 0
     rows = json.loads(out.read_text())
-    # ds_discount needs a calibration this checkpoint lacks: left out, with a note
-    assert "ds_discount left out" in capsys.readouterr().out
+    # ds_discount and ds_calibrated need a calibration this checkpoint lacks: left out, noted
+    assert "ds_discount, ds_calibrated left out" in capsys.readouterr().out
     rules = ("ds", "max", "last", "average", "vote", "sl_average")
     assert [(r["agent"], r["fusion"]) for r in rows] == [("single-view", "ds")] + [
         (agent, f) for agent in ("random", "fixation") for f in rules]

@@ -93,15 +93,11 @@ def test_records_load_names_a_bad_file(tmp_path):
         _records().episode("e9")
 
 
-def test_a_vacuous_opinion_names_no_class_and_is_never_right():
-    from evar.evaluation.metrics import answers, correct
+def test_a_vacuous_opinion_names_no_class():
+    from evar.evaluation.metrics import answers
 
     belief = np.array([[[0.0, 0.0, 0.0], [0.1, 0.5, 0.2]]])  # vacuous at t = 1
     assert answers(belief).tolist() == [[-1, 1]]
-    assert correct(belief, np.array([0]), 1).tolist() == [[False, False]]
-    assert correct(belief, np.array([0]), 3).tolist() == [[False, True]]
-    assert correct(belief[:, 0], np.array([0])).tolist() == [False]  # one step: [E, K]
-    assert correct(belief[:, 1], np.array([1])).tolist() == [True]
 
 
 def test_means_over_seeds_skip_a_seed_where_a_measure_is_undefined():

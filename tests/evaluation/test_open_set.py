@@ -176,7 +176,8 @@ def test_selective_metrics_refuse_unknown_labels_and_calibration_skips_them():
         selective_metrics(belief, u, labels)
     records = _records()
     mixed = Records.concatenate([records, _unknown_copy(records)])
-    assert fused_ece(mixed, 0.5) == fused_ece(records, 0.5)
+    assert fused_ece(mixed, "ds_discount", {"w": 0.5}) == fused_ece(records, "ds_discount",
+                                                               {"w": 0.5})
 
 
 def test_open_set_table_and_report_section():

@@ -14,6 +14,7 @@ from evar.evidence import (
     bind_fusion,
     discount,
     ds_combine,
+    evidence_map,
     fuse,
     opinion,
     register_fusion,
@@ -265,6 +266,48 @@ def test_discounting_keeps_more_uncertainty_than_ds(steps, w):
     discounted = fuse(b, u, "ds_discount", {"w": w})
     assert float(discounted.uncertainty) >= float(fuse(b, u, "ds").uncertainty) - 1e-12
     assert float(discounted.belief.sum() + discounted.uncertainty) == pytest.approx(1.0)
+
+
+def test_evidence_map_hand_computed():
+    # K = 3, b = (0.6, 0.2, 0.1), u = 0.1: E = 3 * 0.9 / 0.1 = 27, class shares b / 0.9;
+    # gamma 0.5, ln c 1: c E^gamma = e * sqrt(27), u' = 3 / (3 + e sqrt(27))
+    b = torch.tensor([[0.6, 0.2, 0.1], [0.0, 0.0, 0.0], [0.7, 0.3, 0.0]], dtype=F64)
+    u = torch.tensor([0.1, 1.0, 0.0], dtype=F64)
+    mapped = evidence_map(b, u, gamma=0.5, log_c=1.0)
+    expected_u = 3 / (3 + torch.e * 27 ** 0.5)
+    assert float(mapped.uncertainty[0]) == pytest.approx(expected_u, rel=1e-12)
+    torch.testing.assert_close(mapped.belief[0], b[0] / 0.9 * (1 - expected_u))
+    # vacuous (row 1) and dogmatic (row 2) opinions are returned as they are
+    torch.testing.assert_close(mapped.belief[1:], b[1:], atol=0, rtol=0)
+    torch.testing.assert_close(mapped.uncertainty[1:], u[1:], atol=0, rtol=0)
+    identity = evidence_map(b, u, gamma=1.0, log_c=0.0)
+    torch.testing.assert_close(tuple(identity), (b, u), atol=1e-12, rtol=0)
+    # u near 0, as ds gives after ten agreeing views: finite, no overflow
+    tiny = evidence_map(b[:1], torch.tensor([1e-300], dtype=F64), gamma=0.05, log_c=2.0)
+    assert torch.isfinite(tiny.belief).all() and 0 < float(tiny.uncertainty) < 1
+    for gamma, log_c in ((0.0, 0.0), (-1.0, 0.0), (0.5, float("inf"))):
+        with pytest.raises(ValueError, match="gamma > 0 and a finite log_c"):
+            evidence_map(b, u, gamma=gamma, log_c=log_c)
+
+
+@given(st.integers(2, 6).flatmap(lambda t: st.lists(opinions(), min_size=3 * t,
+                                                    max_size=3 * t)),
+       st.floats(0.02, 1.0), st.floats(-12.0, 12.0))
+@settings(max_examples=40)
+def test_ds_calibrated_keeps_ds_answers_and_its_ranking_by_u(views, gamma, log_c):
+    b = torch.stack([v[0] for v in views]).reshape(-1, 3, 3)  # [T, 3 episodes, K]
+    u = torch.stack([v[1] for v in views]).reshape(-1, 3)
+    ds = fuse(b, u, "ds")
+    mapped = fuse(b, u, "ds_calibrated", {"gamma": gamma, "log_c": log_c})
+    torch.testing.assert_close(tuple(mapped), tuple(evidence_map(*ds, gamma=gamma,
+                                                                 log_c=log_c)))
+    assert float((mapped.belief.sum(-1) + mapped.uncertainty - 1).abs().max()) < 1e-9
+    answered = ds.belief.amax(-1) > 0
+    assert torch.equal(mapped.belief.argmax(-1)[answered], ds.belief.argmax(-1)[answered])
+    order = torch.argsort(ds.uncertainty)  # the map is increasing in u
+    assert bool((mapped.uncertainty[order].diff() >= -1e-12).all())
+    defaults = fuse(b, u, "ds_calibrated")
+    torch.testing.assert_close(tuple(defaults), tuple(ds), atol=1e-9, rtol=0)
 
 
 def test_sl_average_hand_computed():

@@ -28,3 +28,14 @@ def test_topk_and_grouping():
     assert m["top1"] == {"easy": 100.0, "moderate": 0.0, "hard": 0.0, "all": pytest.approx(100 / 3)}
     assert m["uncertainty"]["hard"] == pytest.approx(0.9)
     assert m["auroc_uncertainty_error"] == pytest.approx(1.0)  # errors are the uncertain ones
+
+
+def test_a_vacuous_opinion_is_never_right():
+    belief = np.array([[[0.0, 0.0, 0.0], [0.1, 0.5, 0.2]]])  # [E, T, K], vacuous at t = 1
+    assert topk_correct(belief, np.array([0]), 1).tolist() == [[False, False]]
+    assert topk_correct(belief, np.array([0]), 3).tolist() == [[False, True]]
+    assert topk_correct(belief[:, 0], np.array([0])).tolist() == [False]  # one step: [E, K]
+    assert topk_correct(belief[:, 1], np.array([1])).tolist() == [True]
+    m = recognition_metrics(belief[:, 0], np.array([1.0]), np.full((1, 3), 1 / 3),
+                            np.array([0]), np.array([2]))
+    assert m["top1"]["all"] == 0.0  # a box-less view counted wrong, not as class 0

@@ -59,8 +59,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--fusions",
                         help=f"comma-separated fusion rules of {', '.join(FUSION_RULES)} "
                              f"(default {','.join(DEFAULT_FUSIONS)}; by default ds_discount "
-                             "is left out, with a note, for a recognizer without a fusion "
-                             "calibration; named here, it needs one)")
+                             "and ds_calibrated are left out, with a note, for a recognizer "
+                             "without a fusion calibration; named here, they need one)")
     parser.add_argument("--fusion-calibration", default="", metavar="PATH[,PATH]",
                         help="calibration files written by `evar fusion calibrate` (each "
                              "names its recognizer); default: CHECKPOINT.fusion.json next to "
@@ -97,7 +97,7 @@ def recognizer_checkpoints(names: str, files: str | None) -> list[Path]:
 def run_eval(args: argparse.Namespace) -> int:
     """Evaluate and print a summary table."""
     from evar.data import episodes_path
-    from evar.evaluation.calibration import RULE, find_calibrations
+    from evar.evaluation.calibration import CALIBRATED_RULES, find_calibrations
     from evar.evaluation.runner import evaluate
     from evar.evaluation.tables import three_decimals
     from evar.evidence import DEFAULT_FUSIONS
@@ -141,12 +141,14 @@ def run_eval(args: argparse.Namespace) -> int:
               + "".join(f"{three_decimals(o[key]):>{width}}" for key, width in
                         (("auroc", 9), ("auroc_entropy", 9), ("fpr95", 8),
                          ("auroc_single_view", 7))))
-    if args.fusions is None and RULE in DEFAULT_FUSIONS:
+    tuned = [rule for rule in CALIBRATED_RULES if rule in DEFAULT_FUSIONS]
+    if args.fusions is None and tuned:
         for checkpoint, found in zip(checkpoints, find_calibrations(checkpoints,
                                                                     calibration_files),
                                      strict=True):
-            if found is None:
-                print(f"{RULE} left out for {checkpoint}: no fusion calibration (evar fusion "
-                      f"calibrate --recognizer-checkpoint {checkpoint})")
+            missing = [rule for rule in tuned if found is None or rule not in found["rules"]]
+            if missing:
+                print(f"{', '.join(missing)} left out for {checkpoint}: no fusion calibration "
+                      f"(evar fusion calibrate --recognizer-checkpoint {checkpoint})")
     print(f"wrote {args.json}")
     return 0

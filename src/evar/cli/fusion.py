@@ -11,18 +11,23 @@ from evar.cli.parsing import add_compile_argument, compile_mode, nonnegative_int
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``evar fusion`` and its subcommand."""
     fusion = subparsers.add_parser(
-        "fusion", help="choose fusion parameters (ds_discount's w) on validation rollouts",
+        "fusion", help="choose fusion parameters (ds_discount's w, ds_calibrated's gamma "
+                       "and c) on validation rollouts",
         description="Fusion rules that take parameters, and choosing them.")
     actions = fusion.add_subparsers(dest="fusion_action", metavar="ACTION", required=True)
     calibrate = actions.add_parser(
-        "calibrate", help="choose ds_discount's evidence factor w on validation rollouts",
+        "calibrate", help="choose ds_discount's and ds_calibrated's parameters on validation "
+                          "rollouts",
         description=(
             "Roll a moving agent over validation episodes (never test: test episodes are "
-            "refused; a passive agent has nothing to fuse), recognise every view, and choose "
-            "the factor w (31 log-spaced values from 0.001 to 1) by which ds_discount scales "
-            "each view's evidence before ds: the w whose fused top projected probability "
-            "b + u/K at t = 10 has the lowest ECE (15 bins). Writes a small JSON tied to the "
-            "recognizer checkpoint's sha256 (atomically), which `evar eval` reads."),
+            "refused; a passive agent has nothing to fuse), recognise every view, and choose, "
+            "from that one set of rollouts, the parameters of the two fusion rules that take "
+            "some: ds_discount's factor w (31 log-spaced values from 0.001 to 1) by which it "
+            "scales each view's evidence before ds, and ds_calibrated's map c E^gamma of ds's "
+            "fused evidence E (gamma from 0.02 to 1, ln c from -12 to 12). Each rule gets "
+            "the grid point whose fused top projected probability b + u/K at t = 10 has the "
+            "lowest ECE (15 bins). Writes a small JSON tied to the recognizer checkpoint's "
+            "sha256 (atomically), which `evar eval` reads."),
     )
     calibrate.add_argument("--episodes", default="val-shift",
                            help="a shipped split (val-shift, val) or an episodes file "
@@ -49,7 +54,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
-    """Choose w and write the calibration file."""
+    """Choose the rules' parameters and write the calibration file."""
     from evar.cli.evaluate import recognizer_checkpoints
     from evar.data import episodes_path
     from evar.errors import ConfigError
@@ -66,22 +71,29 @@ def run_calibrate(args: argparse.Namespace) -> int:
     check_output_file(out)
     result = calibrate(episodes_path(args.episodes), args.agent, checkpoint, limit=args.limit,
                        seed=args.seed, compile=mode)
-    previous = _previous_w(out)
+    previous = _previous_params(out)
     atomic_write_json(out, result)
-    print(f"w = {result['params']['w']:.3g}: ECE {min(result['ece_by_w']):.4f} "
-          f"(ds, w = 1: {result['ece_ds']:.4f}) on {result['episodes_evaluated']} "
-          f"{args.agent} rollouts")
-    replaced = "" if previous is None else f" (replacing w = {previous:.3g}: evar eval's " \
-        "ds_discount rows for this recognizer now use the new w)"
+    for rule, entry in result["rules"].items():
+        print(f"{rule} {_params_text(entry['params'])}: ECE {entry['ece']:.4f} (ds: "
+              f"{result['ece_ds']:.4f}) on {result['episodes_evaluated']} {args.agent} rollouts")
+    replaced = "" if not previous else (
+        f" (replacing {'; '.join(f'{r} {_params_text(p)}' for r, p in previous.items())}: "
+        "evar eval's rows of these rules for this recognizer now use the new parameters)")
     print(f"wrote {out}{replaced}")
     return 0
 
 
-def _previous_w(path: Path) -> float | None:
-    """The ``w`` of the calibration file at ``path`` about to be replaced, if any."""
-    import json
+def _params_text(params: dict[str, float]) -> str:
+    return ", ".join(f"{name} = {value:.3g}" for name, value in params.items())
+
+
+def _previous_params(path: Path) -> dict[str, dict[str, float]]:
+    """Each rule's parameters in the calibration file at ``path`` about to be replaced (none
+    where there is no readable file)."""
+    from evar.errors import DataFileError
+    from evar.evaluation.calibration import read_calibration
 
     try:
-        return float(json.loads(path.read_text())["params"]["w"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
+        return {rule: entry["params"] for rule, entry in read_calibration(path)["rules"].items()}
+    except DataFileError:
+        return {}

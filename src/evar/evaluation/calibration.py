@@ -1,41 +1,58 @@
 """Fusion parameters chosen on validation rollouts (``evar fusion calibrate``), and the file
 that carries them to ``evar eval``.
 
-``ds_discount`` scales each view's evidence by ``w`` before ``ds``; ``w`` is the grid value
-whose fused top projected probability (``b + u / K``) at t = T has the lowest ECE on an
-agent's rollouts of validation episodes (known targets only). Test episodes (``test``,
-``test-open``) are refused, and so are passive agents (one view: nothing to fuse). The
-result is a small JSON file tied to the recognizer checkpoint by its sha256, by default next
-to it (``CHECKPOINT.fusion.json``).
+Two rules take parameters (:data:`CALIBRATED_RULES`): ``ds_discount`` scales each view's
+evidence by ``w`` before ``ds``; ``ds_calibrated`` maps ds's fused evidence ``E`` to
+``c E**gamma`` (:func:`~evar.evidence.fusion.evidence_map`). Each rule's parameters are the
+grid point whose fused top projected probability (``b + u / K``) at t = T has the lowest ECE
+on an agent's rollouts of validation episodes (known targets only); one rollout serves both
+rules. Test episodes (``test``, ``test-open``) are refused, and so are passive agents (one
+view: nothing to fuse). The result is a small JSON file tied to the recognizer checkpoint by
+its sha256, by default next to it (``CHECKPOINT.fusion.json``).
 """
 
 from __future__ import annotations
 
+import itertools
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import torch
 from tqdm import tqdm
 
 from evar.agents.base import Agent, make_agent
 from evar.agents.loop import run_episodes
 from evar.data import portable_path
 from evar.errors import ConfigError, DataFileError
-from evar.evaluation.metrics import fused_by_step, selective_metrics
+from evar.evaluation.metrics import expected_calibration_error, fused_by_step
 from evar.evaluation.rollout import Records, recognise
+from evar.evidence import answers, evidence_map, fusion_rule
 from evar.fileio import file_sha256
 from evar.recognition.checkpoint import check_task_classes, load_recognizer
 from evar.recognition.inference import Predictor
 from evar.task import NUM_CLASSES, TEST_SPLITS, UNKNOWN_CLASS
 from evar.world.episodes.records import load_episodes
 
-FORMAT = "evar-fusion-calibration-1"
-RULE = "ds_discount"
-W_GRID: tuple[float, ...] = tuple(float(f"{10 ** ((i - 30) / 10):.3g}") for i in range(31))
-"""The discount factors tried: 31 log-spaced values from 0.001 to 1 (ten per decade), since a
-recognizer trained without the KL term gives evidence hundreds of times larger than one
-trained with it, and the best factor scales with it."""
+FORMAT = "evar-fusion-calibration-2"
+FORMAT_V1 = "evar-fusion-calibration-1"
+"""The first format: ``ds_discount`` alone (``rule`` and ``params``); still read."""
+OBJECTIVE = "ECE (15 bins) of the fused top projected probability at t = 10"
+GRIDS: dict[str, dict[str, tuple[float, ...]]] = {
+    "ds_discount": {"w": tuple(float(f"{10 ** ((i - 30) / 10):.3g}") for i in range(31))},
+    "ds_calibrated": {"gamma": (0.02, 0.03, 0.05, 0.07, 0.1, 0.15, 0.2, 0.3, 0.5, 0.7, 1.0),
+                      "log_c": tuple(round(x, 2) for x in np.arange(-12.0, 12.01, 0.25))},
+}
+"""The parameter values tried per rule (every combination). ``w``: 31 log-spaced values from
+0.001 to 1 (ten per decade), since a recognizer trained without the KL term gives evidence
+hundreds of times larger than one trained with it, and the best factor scales with it.
+``gamma`` and ``ln c``: ds's fused evidence spans some twenty orders of magnitude over ten
+views, hence powers down to 0.02 and ``ln c`` from -12 to 12 in steps of 0.25."""
+CALIBRATED_RULES: tuple[str, ...] = tuple(GRIDS)
+"""The fusion rules whose parameters a calibration file holds."""
+W_GRID = GRIDS["ds_discount"]["w"]
 CHUNK = 30
 
 
@@ -44,22 +61,59 @@ def calibration_path(checkpoint: str | Path) -> Path:
     return Path(checkpoint).with_suffix(".fusion.json")
 
 
-def fused_ece(records: Records, w: float) -> float:
-    """ECE (15 bins) of the ``ds_discount`` fused top projected probability at t = T on the
-    known-target episodes: ``selective_metrics``' ``ece``, as ``evar eval`` reports it.
-    Every step of ``records`` is fused (records of a moving agent)."""
-    belief, unc = fused_by_step(records, RULE, params={"w": w})
+def top_ece(belief: np.ndarray, uncertainty: np.ndarray, labels: np.ndarray) -> float:
+    """ECE (15 bins) of the top projected probability of opinions belief [E, K] and
+    uncertainty [E] for known labels [E]: ``selective_metrics``' ``ece`` at one step."""
+    confidence = (belief + uncertainty[:, None] / belief.shape[-1]).max(-1)
+    return expected_calibration_error(confidence, answers(belief) == labels)
+
+
+def fused_ece(records: Records, rule: str = "ds_discount",
+              params: Mapping[str, float] | None = None) -> float:
+    """ECE of ``rule``'s fused top projected probability at t = T on the known-target
+    episodes, as ``evar eval`` reports it (``selective.ece``). Every step of ``records`` is
+    fused (records of a moving agent)."""
+    belief, unc = fused_by_step(records, rule, params=params)
     known = records.labels != UNKNOWN_CLASS
-    return selective_metrics(belief[known], unc[known], records.labels[known])["ece"]
+    return top_ece(belief[known, -1], unc[known, -1], records.labels[known])
 
 
-def choose_discount(records: Records, grid: Sequence[float] = W_GRID
-                    ) -> tuple[float, list[float]]:
-    """The ``w`` of ``grid`` with the lowest :func:`fused_ece` (ties: the larger ``w``, the
-    smaller change to ``ds``) and the ECE of every grid value."""
-    eces = [fused_ece(records, w) for w in grid]
-    best = min(range(len(grid)), key=lambda i: (eces[i], -grid[i]))
-    return float(grid[best]), eces
+def grid_eces(records: Records, rule: str) -> list[float]:
+    """The ECE of every combination of ``rule``'s grid (in ``itertools.product`` order)."""
+    grid = GRIDS[rule]
+    combos = [dict(zip(grid, values, strict=True)) for values in itertools.product(*grid.values())]
+    if rule != "ds_calibrated":
+        return [fused_ece(records, rule, params) for params in combos]
+    known = records.labels != UNKNOWN_CLASS  # ds once, then the map at T per grid point
+    belief, unc = (torch.from_numpy(a[known, -1]) for a in fused_by_step(records, "ds"))
+    labels = records.labels[known]
+    eces = []
+    for params in combos:
+        mapped = evidence_map(belief, unc, **params)
+        eces.append(top_ece(mapped.belief.numpy(), mapped.uncertainty.numpy(), labels))
+    return eces
+
+
+def choose_params(records: Records, rule: str) -> tuple[dict[str, float], list[float]]:
+    """The parameters of ``rule``'s grid with the lowest fused ECE and the ECE of every grid
+    point. Ties go to the smallest change to ``ds``: the grid point closest to the rule's
+    defaults (``w = 1``; ``gamma = 1, ln c = 0``), measured in grid steps."""
+    grid = GRIDS[rule]
+    defaults = fusion_rule(rule).defaults
+    eces = grid_eces(records, rule)
+    combos = list(itertools.product(*(range(len(values)) for values in grid.values())))
+    home = [min(range(len(values)), key=lambda i: abs(values[i] - defaults[name]))
+            for name, values in grid.items()]
+    best = min(range(len(combos)), key=lambda i: (
+        eces[i], sum(abs(a - b) for a, b in zip(combos[i], home, strict=True))))
+    return ({name: float(values[index]) for (name, values), index
+             in zip(grid.items(), combos[best], strict=True)}, eces)
+
+
+def choose_discount(records: Records) -> tuple[float, list[float]]:
+    """``ds_discount``'s ``w`` (:func:`choose_params`) and the ECE of every grid value."""
+    params, eces = choose_params(records, "ds_discount")
+    return params["w"], eces
 
 
 def fusing_agent(name: str) -> Agent:
@@ -110,51 +164,70 @@ def validation_records(episodes_path: Path, agent_name: str, checkpoint: Path, *
 def calibrate(episodes_path: Path, agent_name: str, checkpoint: Path, *,
               limit: int | None = None, seed: int = 0, compile: str = "off",
               progress: bool = True) -> dict[str, Any]:
-    """Choose ``ds_discount``'s ``w`` on validation rollouts; returns the calibration file's
-    contents (see :func:`load_calibration`). The checkpoint must not change while it runs
-    (its sha256 is taken before and checked after)."""
+    """Choose the parameters of every rule of :data:`CALIBRATED_RULES` on one set of
+    validation rollouts; returns the calibration file's contents (see
+    :func:`load_calibration`). The checkpoint must not change while it runs (its sha256 is
+    taken before and checked after)."""
     sha256 = file_sha256(checkpoint)
     records = validation_records(episodes_path, agent_name, checkpoint, limit=limit,
                                  seed=seed, compile=compile, progress=progress)
     if file_sha256(checkpoint) != sha256:
         raise DataFileError(f"{checkpoint} changed during the calibration; calibrate a copy "
                             "that nothing rewrites")
-    w, eces = choose_discount(records)
-    return {"format": FORMAT, "rule": RULE, "params": {"w": w},
-            "objective": "ECE (15 bins) of the fused top projected probability at t = 10",
-            "grid": list(W_GRID), "ece_by_w": eces,
-            "ece_ds": fused_ece(records, 1.0),
+    rules = {}
+    for rule in CALIBRATED_RULES:
+        params, eces = choose_params(records, rule)
+        rules[rule] = {"params": params, "grid": {k: list(v) for k, v in GRIDS[rule].items()},
+                       "ece": min(eces), "ece_by_grid": eces}
+    return {"format": FORMAT, "rules": rules, "objective": OBJECTIVE,
+            "ece_ds": fused_ece(records, "ds"),
             "checkpoint": portable_path(checkpoint), "checkpoint_sha256": sha256,
             "episodes": portable_path(episodes_path),
             "episodes_sha256": file_sha256(episodes_path),
             "episodes_evaluated": len(records.labels), "agent": agent_name, "seed": seed}
 
 
-def _read_calibration(path: Path) -> dict[str, Any]:
-    """A calibration file's contents, its format checked."""
+def _valid_params(rule: str, params: Any) -> bool:
+    """Whether ``params`` are a full set of numbers for ``rule`` within its domain."""
+    if not isinstance(params, dict) or set(params) != set(GRIDS[rule]):
+        return False
+    if not all(isinstance(v, float) and np.isfinite(v) for v in params.values()):
+        return False
+    if rule == "ds_discount":
+        return 0 < params["w"] <= 1
+    return params["gamma"] > 0
+
+
+def read_calibration(path: Path) -> dict[str, Any]:
+    """A calibration file's contents, its format checked; a first-format file (ds_discount
+    only) is read as the current one."""
     try:
         data = json.loads(Path(path).read_text())
     except FileNotFoundError:
         raise DataFileError(f"{path}: fusion calibration file does not exist") from None
     except (OSError, ValueError) as error:
         raise DataFileError(f"{path}: not a fusion calibration file ({error})") from None
-    params = data.get("params") if isinstance(data, dict) else None
-    if (not isinstance(data, dict) or data.get("format") != FORMAT
-            or data.get("rule") != RULE or not isinstance(params, dict)
-            or not isinstance(params.get("w"), float) or not 0 < params["w"] <= 1):
+    if isinstance(data, dict) and data.get("format") == FORMAT_V1 \
+            and data.get("rule") == "ds_discount":
+        data = data | {"format": FORMAT, "rules": {"ds_discount": {"params": data.get("params")}}}
+    rules = data.get("rules") if isinstance(data, dict) else None
+    if (not isinstance(rules, dict) or data.get("format") != FORMAT or not rules
+            or not all(rule in GRIDS and isinstance(entry, dict)
+                       and _valid_params(rule, entry.get("params"))
+                       for rule, entry in rules.items())):
         raise DataFileError(f"{path}: not a fusion calibration file ({FORMAT})")
     return data | {"path": str(path)}
 
 
 def load_calibration(path: Path, checkpoint: Path) -> dict[str, Any]:
-    """A calibration file for ``checkpoint``: its ``rule``, ``params``, provenance and
-    ``path``.
+    """A calibration file for ``checkpoint``: its ``rules`` (each with its ``params``),
+    provenance and ``path``.
 
     Raises:
         DataFileError: for a missing or malformed file, or one made for another checkpoint
             (or for this path before the checkpoint was rewritten).
     """
-    data = _read_calibration(path)
+    data = read_calibration(path)
     if data.get("checkpoint_sha256") != file_sha256(checkpoint):
         raise DataFileError(f"{path}: calibrated for another recognizer than {checkpoint} "
                             "(rerun evar fusion calibrate)")
@@ -172,7 +245,7 @@ def find_calibrations(checkpoints: Sequence[Path], files: Sequence[Path] = ()
     shas = [file_sha256(c) for c in checkpoints]
     found: list[dict[str, Any] | None] = [None] * len(checkpoints)
     for path in files:
-        data = _read_calibration(path)
+        data = read_calibration(path)
         if data.get("checkpoint_sha256") not in shas:
             raise DataFileError(f"{path}: calibrated for none of the recognizer checkpoints")
         found[shas.index(data["checkpoint_sha256"])] = data

@@ -20,7 +20,7 @@ import torch
 
 from evar.evaluation.rollout import Records
 from evar.evidence import RunningFusion, answers
-from evar.recognition.metrics import auroc, calibration
+from evar.recognition.metrics import auroc, calibration, topk_correct
 from evar.task import ACTIONS, CATEGORIES, LEVELS, UNKNOWN_CLASS
 
 GROUPS = (*LEVELS, "all")
@@ -297,14 +297,6 @@ def _nanmean(values: Sequence[Any]) -> np.ndarray:
         return np.nanmean(np.asarray(values, np.float64), axis=0)
 
 
-def correct(belief: np.ndarray, labels: np.ndarray, k: int = 1) -> np.ndarray:
-    """Whether the label is in the top ``k`` of each fused belief, belief [E, ..., K] and
-    labels [E] -> [E, ...] (never for a vacuous opinion: :func:`answers`)."""
-    top = np.argsort(-belief, axis=-1, kind="stable")[..., :k]
-    label = labels.reshape(labels.shape + (1,) * (belief.ndim - 1))
-    return (top == label).any(-1) & (belief.max(-1) > 0)
-
-
 def _by_group(values: np.ndarray, difficulty: np.ndarray) -> dict[str, np.ndarray]:
     """Mean over episodes of ``values`` [E, ...] per difficulty group."""
     masks = {level: difficulty == i for i, level in enumerate(LEVELS)} | {
@@ -349,10 +341,10 @@ def summarize(runs: Sequence[Records], *, agent: str, recognizer: str, fusion: s
         selective.append(selective_metrics(belief, unc, labels,
                                            has_uncertainty=has_uncertainty))
         final_u.append(_by_group(unc[:, -1], difficulty))
-        hits = correct(belief, labels, 1)
+        hits = topk_correct(belief, labels, 1)
         final_hits.append(hits[:, -1])
         top1.append(_by_group(hits * 100.0, difficulty))
-        top3.append(_by_group(correct(belief, labels, 3) * 100.0, difficulty))
+        top3.append(_by_group(topk_correct(belief, labels, 3) * 100.0, difficulty))
         fused_u.append(_by_group(unc, difficulty)["all"])  # NaN without known targets
     mean = {g: np.mean([r[g] for r in top1], 0) for g in GROUPS}
     mean3 = {g: np.mean([r[g] for r in top3], 0) for g in GROUPS}

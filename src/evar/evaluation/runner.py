@@ -167,8 +167,8 @@ def fusion_params_for(checkpoints: Sequence[Path], heads: Sequence[str],
         params.append({})
         for rule in tuned:
             calibration = calibrations[k]
-            if calibration is not None and calibration["rule"] == rule:
-                params[-1][rule] = {"params": dict(calibration["params"]),
+            if calibration is not None and rule in calibration["rules"]:
+                params[-1][rule] = {"params": dict(calibration["rules"][rule]["params"]),
                                     "calibration": portable_path(calibration["path"])}
                 continue
             if require:
@@ -260,9 +260,9 @@ def evaluate(episodes_path: Path, agents: Sequence[str], checkpoints: Path | Seq
     ``compile`` (``auto``/``on``/``off``) is :class:`Predictor`'s: compiled inference is
     ~1.6x faster (benchmarks/results/recognizer.json) and agrees with eager to bf16
     rounding. ``parts_dir`` holding another evaluation's parts is refused, or emptied first
-    when ``discard_stale``. A rule with parameters (``ds_discount``) takes them from each
-    checkpoint's calibration (``calibration_files``, else the file next to the checkpoint); see
-    :func:`fusion_params_for`.
+    when ``discard_stale``. A rule with parameters (``ds_discount``, ``ds_calibrated``) takes
+    them from each checkpoint's calibration (``calibration_files``, else the file next to the
+    checkpoint); see :func:`fusion_params_for`.
     """
     checkpoints = [checkpoints] if isinstance(checkpoints, (str, Path)) else list(checkpoints)
     if not seeds or len(set(seeds)) != len(seeds):

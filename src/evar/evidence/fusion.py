@@ -1,12 +1,14 @@
 """Fusing per-step opinions: the reduced Dempster-Shafer rule (paper Eq. 4), Table 2's rules
-and two rules for correlated views (averaging belief fusion, ds on discounted opinions).
+and three rules for correlated views (averaging belief fusion, ds on discounted opinions, ds
+with its fused evidence recalibrated).
 
 All rules are late fusion: they take the per-step opinions of one rollout, so a single rollout
 serves every rule. Every rule is an online fold, registered once in :data:`FUSION_RULES`:
 ``start`` makes a state from the first step's opinion, ``update`` adds a step, ``read`` gives
 the fused opinion. :func:`fuse` (all steps at once) and :class:`RunningFusion` (one step at a
 time) both run that fold, so a rule is written in one place. A rule may take numeric
-parameters (``ds_discount``'s ``w``), passed to ``start`` and ``update`` as keywords.
+parameters (``ds_discount``'s ``w``, ``ds_calibrated``'s ``gamma`` and ``log_c``), passed to
+``start`` and ``update`` as keywords.
 """
 
 from __future__ import annotations
@@ -79,6 +81,37 @@ def discount(belief: Tensor, uncertainty: Tensor, w: float) -> Opinion:
     return Opinion(w * belief / scale.unsqueeze(-1), uncertainty / scale)
 
 
+def evidence_map(belief: Tensor, uncertainty: Tensor, *, gamma: float, log_c: float
+                 ) -> Opinion:
+    """The opinion whose total evidence is ``c E**gamma``, the classes' shares of it kept.
+
+    With prior weight K (a Dirichlet with lambda = 1), ``(b, u)`` holds the evidence
+    ``E = K (1 - u) / u`` shared among the classes as ``b / (1 - u)``; the mapped opinion is
+    ``u' = K / (K + c E**gamma)`` and ``b' = (1 - u') b / (1 - u)``. ``u'`` grows with ``u``,
+    so the answer and the ranking of opinions by uncertainty are unchanged and only their
+    confidence moves: ``gamma = 1, log_c = 0`` is the identity, ``gamma < 1`` compresses the
+    many orders of magnitude that ``ds`` gives to the evidence of ten views (it treats them as
+    independent). Computed in log space, so ``u`` near 0 never overflows. A vacuous opinion
+    (``u = 1``) and a dogmatic one (``u = 0``, e.g. softmax) are returned unchanged.
+
+    Raises:
+        ValueError: if ``gamma`` is not positive or ``log_c`` is not finite.
+    """
+    if not gamma > 0 or not torch.isfinite(torch.tensor(log_c)):
+        raise ValueError(f"the evidence map needs gamma > 0 and a finite log_c, got gamma = "
+                         f"{gamma}, log_c = {log_c}")
+    tiny = torch.finfo(uncertainty.dtype).tiny
+    log_k = torch.log(torch.tensor(float(belief.shape[-1]), dtype=uncertainty.dtype))
+    unc = uncertainty.clamp(min=tiny, max=1.0)
+    log_evidence = log_k + torch.log1p(-unc) - torch.log(unc)  # -inf where vacuous
+    mapped_unc = torch.sigmoid(log_k - (log_c + gamma * log_evidence))
+    share = belief / (1 - uncertainty).clamp(min=tiny).unsqueeze(-1)
+    dogmatic = uncertainty < tiny
+    return Opinion(torch.where(dogmatic.unsqueeze(-1), belief,
+                               share * (1 - mapped_unc).unsqueeze(-1)),
+                   torch.where(dogmatic, uncertainty, mapped_unc))
+
+
 def _check_steps(beliefs: Tensor, uncertainties: Tensor) -> None:
     if beliefs.ndim < 2:
         raise ValueError(f"beliefs must be [T, ..., K], got shape {tuple(beliefs.shape)}")
@@ -119,8 +152,8 @@ FUSION_RULES: dict[str, FusionRule] = {}
 """The registry of fusion rules: name -> :class:`FusionRule`, in registration order."""
 
 DEFAULT_FUSIONS: tuple[str, ...] = ("ds", "max", "last", "average", "vote", "sl_average",
-                                     "ds_discount")
-"""The rules ``evar eval`` derives by default: the paper's Table 2, then the two rules for
+                                     "ds_discount", "ds_calibrated")
+"""The rules ``evar eval`` derives by default: the paper's Table 2, then the three rules for
 correlated views."""
 
 
@@ -248,6 +281,20 @@ def _discounted_update(state: Opinion, belief: Tensor, uncertainty: Tensor, *, w
     return ds_combine(state.belief, state.uncertainty, *discount(belief, uncertainty, w))
 
 
+def _mapped_start(belief: Tensor, uncertainty: Tensor, *, gamma: float, log_c: float
+                  ) -> dict[str, Any]:
+    return {"ds": Opinion(belief, uncertainty), "gamma": gamma, "log_c": log_c}
+
+
+def _mapped_update(state: dict[str, Any], belief: Tensor, uncertainty: Tensor, *,
+                   gamma: float, log_c: float) -> dict[str, Any]:
+    return {"ds": _ds_update(state["ds"], belief, uncertainty), "gamma": gamma, "log_c": log_c}
+
+
+def _mapped_read(state: dict[str, Any]) -> Opinion:
+    return evidence_map(*state["ds"], gamma=state["gamma"], log_c=state["log_c"])
+
+
 def _abf_start(belief: Tensor, uncertainty: Tensor) -> dict[str, Tensor]:
     dogmatic = uncertainty < torch.finfo(uncertainty.dtype).tiny
     return {"belief": belief, "unc": torch.where(dogmatic, 0.0, uncertainty),
@@ -305,6 +352,11 @@ register_fusion("ds_discount", FusionRule(_discounted_start, _discounted_update,
                                           "ds on the steps' opinions with their evidence "
                                           "scaled by w (chosen on val rollouts)",
                                           defaults={"w": 1.0}))
+register_fusion("ds_calibrated", FusionRule(_mapped_start, _mapped_update, _mapped_read,
+                                            "ds, then its fused evidence E mapped to c E^gamma "
+                                            "(chosen on val rollouts): ds's answers and "
+                                            "ranking by u, recalibrated confidence",
+                                            defaults={"gamma": 1.0, "log_c": 0.0}))
 
 
 def fuse(beliefs: Tensor, uncertainties: Tensor, rule: str = "ds",
@@ -319,7 +371,9 @@ def fuse(beliefs: Tensor, uncertainties: Tensor, rule: str = "ds",
     identity on the last step's output; ``sl_average`` is subjective logic's averaging belief
     fusion (the steps' evidence averaged: identical opinions fuse to themselves, for views
     that are not independent); ``ds_discount`` is ``ds`` on each step's opinion discounted by
-    ``params["w"]`` (:func:`discount`; w = 1 is ``ds``).
+    ``params["w"]`` (:func:`discount`; w = 1 is ``ds``); ``ds_calibrated`` is ``ds`` with the
+    fused opinion passed through :func:`evidence_map` (``params["gamma"]``,
+    ``params["log_c"]``; 1 and 0 are ``ds``).
 
     Args:
         beliefs: Tensor[T, ..., K].

@@ -9,10 +9,13 @@ import numpy as np
 from evar.task import CATEGORIES, LEVELS
 
 
-def topk_correct(scores: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
-    """Whether the label is among the ``k`` highest scores, per row ([N] bool)."""
-    top = np.argsort(-scores, axis=1, kind="stable")[:, :k]
-    return (top == labels[:, None]).any(axis=1)
+def topk_correct(scores: np.ndarray, labels: np.ndarray, k: int = 1) -> np.ndarray:
+    """Whether the label is among the ``k`` highest scores: scores [N, ..., K] (beliefs or
+    probabilities) and labels [N] -> [N, ...] bool. A vacuous opinion (all scores zero, e.g.
+    a view without the target's box) names no class, so it is never right."""
+    top = np.argsort(-scores, axis=-1, kind="stable")[..., :k]
+    label = labels.reshape(labels.shape + (1,) * (scores.ndim - 1))
+    return (top == label).any(-1) & (scores.max(-1) > 0)
 
 
 def auroc(scores: np.ndarray, positives: np.ndarray) -> float:
