@@ -26,7 +26,8 @@
 #   export    fp16 checkpoints into checkpoints/, single-view val metrics            ~3 min
 #   bench     recognizer throughput, eager and compiled (recognizer.json on a CPU with
 #             native bf16, recognizer_avx2.json otherwise)                       ~3 min
-#   calibrate ds_discount's w for each shipped recognizer, on val-shift fixation rollouts ~10 min
+#   calibrate ds_discount's w and ds_calibrated's map for each shipped recognizer, on
+#             val-shift fixation rollouts (18-25 min each on 2 AVX2 cores beside an eval)
 #   arms      the policy comparison (made on world v2 before the policy's frame change, which
 #             configs/policy/default.yaml now has and the other arms' configs do not;
 #             docs/RESULTS.md): PPO with the
