@@ -11,14 +11,7 @@ import torch
 
 from evar.cli.main import main
 from evar.data import recognizer_checkpoint, recorded_file
-from evar.evaluation.calibration import (
-    GRIDS,
-    W_GRID,
-    calibration_path,
-    choose_discount,
-    choose_params,
-    fused_ece,
-)
+from evar.evaluation.calibration import GRIDS, calibration_path, choose_params, fused_ece
 from evar.evaluation.metrics import summarize
 from evar.fileio import file_sha256
 from evar.recognition.checkpoint import save_checkpoint
@@ -28,13 +21,15 @@ from evar.world.episodes.records import load_episodes, save_episodes
 from evar.world.episodes.sampling import make_episodes
 from tests.evaluation.test_metrics import T, _records
 
+W_GRID = GRIDS["ds_discount"]["w"]
 
-def test_choose_discount_prefers_the_smaller_change_on_ties():
+
+def test_choose_params_prefers_the_smallest_change_to_ds_on_ties():
     records = _records()
     records.belief[:] = 0.0
     records.uncertainty[:] = 1.0  # vacuous views: discounting changes nothing
-    w, eces = choose_discount(records)
-    assert w == 1.0 and len(eces) == len(W_GRID) and len(set(eces)) == 1
+    params, eces = choose_params(records, "ds_discount")
+    assert params == {"w": 1.0} and len(eces) == len(W_GRID) and len(set(eces)) == 1
     params, eces = choose_params(records, "ds_calibrated")  # the map changes nothing either
     assert params == {"gamma": 1.0, "log_c": 0.0} and len(set(eces)) == 1
     assert len(eces) == len(GRIDS["ds_calibrated"]["gamma"]) * len(GRIDS["ds_calibrated"]["log_c"])

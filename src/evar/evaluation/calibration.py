@@ -52,7 +52,6 @@ hundreds of times larger than one trained with it, and the best factor scales wi
 views, hence powers down to 0.02 and ``ln c`` from -12 to 12 in steps of 0.25."""
 CALIBRATED_RULES: tuple[str, ...] = tuple(GRIDS)
 """The fusion rules whose parameters a calibration file holds."""
-W_GRID = GRIDS["ds_discount"]["w"]
 CHUNK = 30
 
 
@@ -108,12 +107,6 @@ def choose_params(records: Records, rule: str) -> tuple[dict[str, float], list[f
         eces[i], sum(abs(a - b) for a, b in zip(combos[i], home, strict=True))))
     return ({name: float(values[index]) for (name, values), index
              in zip(grid.items(), combos[best], strict=True)}, eces)
-
-
-def choose_discount(records: Records) -> tuple[float, list[float]]:
-    """``ds_discount``'s ``w`` (:func:`choose_params`) and the ECE of every grid value."""
-    params, eces = choose_params(records, "ds_discount")
-    return params["w"], eces
 
 
 def fusing_agent(name: str) -> Agent:
