@@ -27,7 +27,11 @@ from evar.agents.base import Agent, make_agent
 from evar.agents.loop import run_episodes
 from evar.data import portable_path
 from evar.errors import ConfigError, DataFileError
-from evar.evaluation.metrics import expected_calibration_error, fused_by_step
+from evar.evaluation.metrics import (
+    expected_calibration_error,
+    fused_by_step,
+    projected_probability,
+)
 from evar.evaluation.rollout import Records, recognise
 from evar.evidence import answers, evidence_map, fusion_rule
 from evar.fileio import file_sha256
@@ -63,7 +67,7 @@ def calibration_path(checkpoint: str | Path) -> Path:
 def top_ece(belief: np.ndarray, uncertainty: np.ndarray, labels: np.ndarray) -> float:
     """ECE (15 bins) of the top projected probability of opinions belief [E, K] and
     uncertainty [E] for known labels [E]: ``selective_metrics``' ``ece`` at one step."""
-    confidence = (belief + uncertainty[:, None] / belief.shape[-1]).max(-1)
+    confidence = projected_probability(belief, uncertainty).max(-1)
     return expected_calibration_error(confidence, answers(belief) == labels)
 
 
