@@ -1,6 +1,7 @@
 """Choosing ds_discount's and ds_calibrated's parameters on val rollouts (evar fusion calibrate)
 and using them in evar eval."""
 
+import itertools
 import json
 import shutil
 from dataclasses import replace
@@ -11,7 +12,13 @@ import torch
 
 from evar.cli.main import main
 from evar.data import recognizer_checkpoint, recorded_file
-from evar.evaluation.calibration import GRIDS, calibration_path, choose_params, fused_ece
+from evar.evaluation.calibration import (
+    GRIDS,
+    calibration_path,
+    choose_params,
+    fused_ece,
+    grid_eces,
+)
 from evar.evaluation.metrics import summarize
 from evar.fileio import file_sha256
 from evar.recognition.checkpoint import save_checkpoint
@@ -57,6 +64,19 @@ def test_fused_ece_is_the_ece_evar_eval_reports(unknown, rule, params):
     row = summarize([records], agent="fixation", recognizer="evidential",
                     fusion=rule, fusion_params=params)
     assert fused_ece(records, rule, params) == pytest.approx(row["selective"]["ece"], abs=1e-12)
+
+
+@pytest.mark.parametrize("unknown", [False, True])
+@pytest.mark.parametrize("rule", ["ds_calibrated", "ds_discount"])
+def test_grid_eces_are_each_grid_points_fused_ece(rule, unknown):
+    records = _records()  # ds_calibrated: one ds fold read with every point of the grid
+    if unknown:
+        records.labels = np.array([0, UNKNOWN_CLASS])
+    grid = GRIDS[rule]
+    eces = grid_eces(records, rule)
+    points = [dict(zip(grid, values, strict=True)) for values in itertools.product(*grid.values())]
+    for index in range(0, len(points), 37):
+        assert eces[index] == pytest.approx(fused_ece(records, rule, points[index]), abs=1e-12)
 
 
 def test_calibrate_then_eval_uses_w(tiny, tmp_path, capsys):

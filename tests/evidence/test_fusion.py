@@ -15,6 +15,7 @@ from evar.evidence import (
     discount,
     ds_combine,
     evidence_map,
+    fold_steps,
     fuse,
     opinion,
     register_fusion,
@@ -285,8 +286,8 @@ def test_evidence_map_hand_computed():
     # u near 0, as ds gives after ten agreeing views: finite, no overflow
     tiny = evidence_map(b[:1], torch.tensor([1e-300], dtype=F64), gamma=0.05, log_c=2.0)
     assert torch.isfinite(tiny.belief).all() and 0 < float(tiny.uncertainty) < 1
-    for gamma, log_c in ((0.0, 0.0), (-1.0, 0.0), (0.5, float("inf"))):
-        with pytest.raises(ValueError, match="gamma > 0 and a finite log_c"):
+    for gamma, log_c in ((0.0, 0.0), (-1.0, 0.0), (float("inf"), 0.0), (0.5, float("inf"))):
+        with pytest.raises(ValueError, match="finite gamma > 0 and a finite log_c"):
             evidence_map(b, u, gamma=gamma, log_c=log_c)
 
 
@@ -359,8 +360,23 @@ def test_rule_parameters_are_checked():
         RunningFusion("ds_discount", {"v": 0.5})
     with pytest.raises(ValueError, match=r"w must be in \(0, 1\]"):
         fuse(b, u, "ds_discount", {"w": 2.0})
+    with pytest.raises(ValueError, match=r"w must be in \(0, 1\]"):  # at binding, unused yet
+        bind_fusion("ds_discount", {"w": float("nan")})
+    with pytest.raises(ValueError, match="finite gamma > 0"):
+        RunningFusion("ds_calibrated", {"gamma": 0.0})
     assert bind_fusion("ds") is FUSION_RULES["ds"]
     running = RunningFusion("ds_discount", {"w": 0.5})
     for t in range(b.shape[0]):
         online = running.update(b[t], u[t])
     torch.testing.assert_close(tuple(online), tuple(fuse(b, u, "ds_discount", {"w": 0.5})))
+
+
+def test_a_fold_without_parameters_is_read_with_any():
+    b, u = _steps()
+    assert FUSION_RULES["ds_calibrated"].fold_params == frozenset()
+    assert FUSION_RULES["ds_discount"].fold_params == {"w"}
+    state = fold_steps(b, u, FUSION_RULES["ds_calibrated"])  # the unbound fold: ds's
+    torch.testing.assert_close(tuple(state), tuple(fuse(b, u, "ds")))
+    for params in ({"gamma": 0.5, "log_c": 1.0}, {"gamma": 0.07, "log_c": -3.0}):
+        read = bind_fusion("ds_calibrated", params).read(state)
+        torch.testing.assert_close(tuple(read), tuple(fuse(b, u, "ds_calibrated", params)))

@@ -33,7 +33,7 @@ from evar.evaluation.metrics import (
     projected_probability,
 )
 from evar.evaluation.rollout import Records, recognise
-from evar.evidence import answers, evidence_map, fusion_rule
+from evar.evidence import answers, bind_fusion, fold_steps, fusion_rule
 from evar.fileio import file_sha256
 from evar.recognition.checkpoint import check_task_classes, load_recognizer
 from evar.recognition.inference import Predictor
@@ -82,18 +82,21 @@ def fused_ece(records: Records, rule: str = "ds_discount",
 
 
 def grid_eces(records: Records, rule: str) -> list[float]:
-    """The ECE of every combination of ``rule``'s grid (in ``itertools.product`` order)."""
+    """The ECE of every combination of ``rule``'s grid (in ``itertools.product`` order). A
+    rule whose fold takes no parameter (``ds_calibrated``: ds, then a map) is folded once."""
     grid = GRIDS[rule]
     combos = [dict(zip(grid, values, strict=True)) for values in itertools.product(*grid.values())]
-    if rule != "ds_calibrated":
+    if fusion_rule(rule).fold_params:
         return [fused_ece(records, rule, params) for params in combos]
-    known = records.labels != UNKNOWN_CLASS  # ds once, then the map at T per grid point
-    belief, unc = (torch.from_numpy(a[known, -1]) for a in fused_by_step(records, "ds"))
-    labels = records.labels[known]
+    known = records.labels != UNKNOWN_CLASS
+    belief, unc = (torch.from_numpy(np.moveaxis(a[known], 1, 0).astype(np.float64))
+                   for a in (records.belief, records.uncertainty))
+    state = fold_steps(belief, unc, fusion_rule(rule))
     eces = []
     for params in combos:
-        mapped = evidence_map(belief, unc, **params)
-        eces.append(top_ece(mapped.belief.numpy(), mapped.uncertainty.numpy(), labels))
+        fused = bind_fusion(rule, params).read(state)
+        eces.append(top_ece(fused.belief.numpy(), fused.uncertainty.numpy(),
+                            records.labels[known]))
     return eces
 
 
@@ -188,11 +191,13 @@ def _valid_params(rule: str, params: Any) -> bool:
     """Whether ``params`` are a full set of numbers for ``rule`` within its domain."""
     if not isinstance(params, dict) or set(params) != set(GRIDS[rule]):
         return False
-    if not all(isinstance(v, float) and np.isfinite(v) for v in params.values()):
+    if not all(isinstance(v, float) for v in params.values()):
         return False
-    if rule == "ds_discount":
-        return 0 < params["w"] <= 1
-    return params["gamma"] > 0
+    try:
+        bind_fusion(rule, params)
+    except ValueError:
+        return False
+    return True
 
 
 def read_calibration(path: Path) -> dict[str, Any]:

@@ -7,13 +7,16 @@ serves every rule. Every rule is an online fold, registered once in :data:`FUSIO
 ``start`` makes a state from the first step's opinion, ``update`` adds a step, ``read`` gives
 the fused opinion. :func:`fuse` (all steps at once) and :class:`RunningFusion` (one step at a
 time) both run that fold, so a rule is written in one place. A rule may take numeric
-parameters (``ds_discount``'s ``w``, ``ds_calibrated``'s ``gamma`` and ``log_c``), passed to
-``start`` and ``update`` as keywords.
+parameters (``ds_discount``'s ``w``, ``ds_calibrated``'s ``gamma`` and ``log_c``): each of
+``start``, ``update`` and ``read`` takes, as keywords, those it names; :func:`bind_fusion`
+checks their values and fixes them.
 """
 
 from __future__ import annotations
 
 import functools
+import inspect
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -62,6 +65,12 @@ def ds_combine(belief_a: Tensor, unc_a: Tensor, belief_b: Tensor, unc_b: Tensor)
     return Opinion(belief, uncertainty)
 
 
+def check_discount(w: float) -> None:
+    """Raise ValueError unless the discount factor ``w`` is in (0, 1]."""
+    if not 0 < w <= 1:
+        raise ValueError(f"the discount factor w must be in (0, 1], got {w}")
+
+
 def discount(belief: Tensor, uncertainty: Tensor, w: float) -> Opinion:
     """The opinion of the same evidence scaled by ``w`` in (0, 1].
 
@@ -75,10 +84,16 @@ def discount(belief: Tensor, uncertainty: Tensor, w: float) -> Opinion:
     Raises:
         ValueError: if ``w`` is not in (0, 1].
     """
-    if not 0 < w <= 1:
-        raise ValueError(f"the discount factor w must be in (0, 1], got {w}")
+    check_discount(w)
     scale = w * (1 - uncertainty) + uncertainty
     return Opinion(w * belief / scale.unsqueeze(-1), uncertainty / scale)
+
+
+def check_evidence_map(gamma: float, log_c: float) -> None:
+    """Raise ValueError unless ``gamma`` is positive and both are finite."""
+    if not gamma > 0 or not math.isfinite(gamma) or not math.isfinite(log_c):
+        raise ValueError(f"the evidence map needs a finite gamma > 0 and a finite log_c, got "
+                         f"gamma = {gamma}, log_c = {log_c}")
 
 
 def evidence_map(belief: Tensor, uncertainty: Tensor, *, gamma: float, log_c: float
@@ -95,11 +110,9 @@ def evidence_map(belief: Tensor, uncertainty: Tensor, *, gamma: float, log_c: fl
     (``u = 1``) and a dogmatic one (``u = 0``, e.g. softmax) are returned unchanged.
 
     Raises:
-        ValueError: if ``gamma`` is not positive or ``log_c`` is not finite.
+        ValueError: if ``gamma`` is not positive and finite or ``log_c`` is not finite.
     """
-    if not gamma > 0 or not torch.isfinite(torch.tensor(log_c)):
-        raise ValueError(f"the evidence map needs gamma > 0 and a finite log_c, got gamma = "
-                         f"{gamma}, log_c = {log_c}")
+    check_evidence_map(gamma, log_c)
     tiny = torch.finfo(uncertainty.dtype).tiny
     log_k = torch.log(torch.tensor(float(belief.shape[-1]), dtype=uncertainty.dtype))
     unc = uncertainty.clamp(min=tiny, max=1.0)
@@ -137,15 +150,29 @@ class FusionRule:
         update: ``(state, belief, unc) -> state`` adding one step.
         read: ``state -> Opinion``, the opinion fused so far.
         summary: one line for ``--help`` and the docs.
-        defaults: the rule's numeric parameters and their default values; ``start`` and
-            ``update`` take them as keywords.
+        defaults: the rule's numeric parameters and their default values; each of ``start``,
+            ``update`` and ``read`` takes those it names as keyword-only arguments.
+        check: ``(**params) -> None``, raising ValueError for values outside the rule's
+            domain.
     """
 
     start: Callable[..., State]
     update: Callable[..., State]
-    read: Callable[[State], Opinion]
+    read: Callable[..., Opinion]
     summary: str
     defaults: Mapping[str, float] = field(default_factory=dict)
+    check: Callable[..., None] | None = None
+
+    @property
+    def fold_params(self) -> frozenset[str]:
+        """The parameters ``start`` or ``update`` take: where there are none, one fold serves
+        every parameter value and only ``read`` differs."""
+        return _keywords(self.start) | _keywords(self.update)
+
+
+def _keywords(function: Callable[..., Any]) -> frozenset[str]:
+    return frozenset(name for name, parameter in inspect.signature(function).parameters.items()
+                     if parameter.kind is inspect.Parameter.KEYWORD_ONLY)
 
 
 FUSION_RULES: dict[str, FusionRule] = {}
@@ -178,7 +205,7 @@ def bind_fusion(name: str, params: Mapping[str, float] | None = None) -> FusionR
 
     Raises:
         UnknownNameError: for an unknown rule.
-        ValueError: for a parameter the rule does not take.
+        ValueError: for a parameter the rule does not take, or a value outside its domain.
     """
     rule = fusion_rule(name)
     params = dict(params or {})
@@ -190,8 +217,14 @@ def bind_fusion(name: str, params: Mapping[str, float] | None = None) -> FusionR
     if not rule.defaults:
         return rule
     values = {**rule.defaults, **params}
-    return FusionRule(functools.partial(rule.start, **values),
-                      functools.partial(rule.update, **values), rule.read, rule.summary)
+    if rule.check is not None:
+        rule.check(**values)
+
+    def bound(function: Callable[..., Any]) -> Callable[..., Any]:
+        taken = {name: values[name] for name in _keywords(function)}
+        return functools.partial(function, **taken) if taken else function
+
+    return FusionRule(bound(rule.start), bound(rule.update), bound(rule.read), rule.summary)
 
 
 def _as_opinion(belief: Tensor, uncertainty: Tensor) -> Opinion:
@@ -281,18 +314,8 @@ def _discounted_update(state: Opinion, belief: Tensor, uncertainty: Tensor, *, w
     return ds_combine(state.belief, state.uncertainty, *discount(belief, uncertainty, w))
 
 
-def _mapped_start(belief: Tensor, uncertainty: Tensor, *, gamma: float, log_c: float
-                  ) -> dict[str, Any]:
-    return {"ds": Opinion(belief, uncertainty), "gamma": gamma, "log_c": log_c}
-
-
-def _mapped_update(state: dict[str, Any], belief: Tensor, uncertainty: Tensor, *,
-                   gamma: float, log_c: float) -> dict[str, Any]:
-    return {"ds": _ds_update(state["ds"], belief, uncertainty), "gamma": gamma, "log_c": log_c}
-
-
-def _mapped_read(state: dict[str, Any]) -> Opinion:
-    return evidence_map(*state["ds"], gamma=state["gamma"], log_c=state["log_c"])
+def _mapped_read(state: Opinion, *, gamma: float, log_c: float) -> Opinion:
+    return evidence_map(*state, gamma=gamma, log_c=log_c)
 
 
 def _abf_start(belief: Tensor, uncertainty: Tensor) -> dict[str, Tensor]:
@@ -351,12 +374,13 @@ register_fusion("sl_average", FusionRule(_abf_start, _abf_update, _abf_read,
 register_fusion("ds_discount", FusionRule(_discounted_start, _discounted_update, _identity,
                                           "ds on the steps' opinions with their evidence "
                                           "scaled by w (chosen on val rollouts)",
-                                          defaults={"w": 1.0}))
-register_fusion("ds_calibrated", FusionRule(_mapped_start, _mapped_update, _mapped_read,
+                                          defaults={"w": 1.0}, check=check_discount))
+register_fusion("ds_calibrated", FusionRule(_as_opinion, _ds_update, _mapped_read,
                                             "ds, then its fused evidence E mapped to c E^gamma "
                                             "(chosen on val rollouts): ds's answers and "
                                             "ranking by u, recalibrated confidence",
-                                            defaults={"gamma": 1.0, "log_c": 0.0}))
+                                            defaults={"gamma": 1.0, "log_c": 0.0},
+                                            check=check_evidence_map))
 
 
 def fuse(beliefs: Tensor, uncertainties: Tensor, rule: str = "ds",
@@ -385,11 +409,19 @@ def fuse(beliefs: Tensor, uncertainties: Tensor, rule: str = "ds",
         ``Opinion(belief[..., K], uncertainty[...])``.
     """
     fold = bind_fusion(rule, params)
+    return fold.read(fold_steps(beliefs, uncertainties, fold))
+
+
+def fold_steps(beliefs: Tensor, uncertainties: Tensor, rule: FusionRule) -> State:
+    """``rule``'s state after its ``start`` and ``update`` over the T steps of beliefs
+    [T, ..., K] and uncertainties [T, ...] (``rule.read`` of it is :func:`fuse`'s answer).
+    For a parametrised rule pass it bound (:func:`bind_fusion`), or unbound where its fold
+    takes no parameter (:attr:`FusionRule.fold_params`), to read it with several."""
     _check_steps(beliefs, uncertainties)
-    state = fold.start(beliefs[0], uncertainties[0])
+    state = rule.start(beliefs[0], uncertainties[0])
     for step in range(1, beliefs.shape[0]):
-        state = fold.update(state, beliefs[step], uncertainties[step])
-    return fold.read(state)
+        state = rule.update(state, beliefs[step], uncertainties[step])
+    return state
 
 
 class RunningFusion:
