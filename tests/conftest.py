@@ -10,10 +10,16 @@ os.environ.setdefault("EVAR_COMPILE", "off")
 # imported after the settings above, which the libraries read on import
 import pytest
 import torch
+from hypothesis import settings
 
 from evar.interrupts import raise_terminated
 from evar.recognition.checkpoint import save_checkpoint
 from evar.recognition.model import build_recognizer
+
+# no per-example deadline: a loaded CI machine must not fail a property test on time (speed is
+# measured by the benchmarks, never by a test)
+settings.register_profile("evar", deadline=None)
+settings.load_profile("evar")
 
 
 @pytest.fixture(scope="session")

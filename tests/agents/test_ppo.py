@@ -860,7 +860,7 @@ def test_fused_reward_by_hand():
         step_reward(view.belief.numpy(), np.array([0, 1]), "fused")
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30)
 @given(st.integers(0, 2**31 - 1), st.integers(2, 10))
 def test_fused_rewards_sum_to_the_final_fused_belief_less_the_first_views(seed, steps):
     """Telescoping: an episode's fused rewards add up to fuse(views, "ds")'s b_y at T minus
