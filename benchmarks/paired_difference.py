@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from evar.data import portable_path
 from evar.errors import EvarError
 from evar.evaluation.metrics import fused_by_step
 from evar.evaluation.rollout import Records, evaluation_records
@@ -56,7 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     d = b.astype(float) - a.astype(float)
     groups = {level: records_a.difficulty == i for i, level in enumerate(LEVELS)}
     groups["all"] = np.ones(len(d), bool)
-    result = {"a": name_a, "b": name_b, "recognizer": args.recognizer, "fusion": "ds",
+    result = {"a": name_a, "b": name_b, "a_file": portable_path(args.a),
+              "b_file": portable_path(args.b),
+              "recognizer": args.recognizer, "fusion": "ds",
               "episodes": {g: int(m.sum()) for g, m in groups.items()},
               "top1_a": {g: 100 * float(a[m].mean()) for g, m in groups.items()},
               "top1_b": {g: 100 * float(b[m].mean()) for g, m in groups.items()},
@@ -64,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
               "stderr": {g: 100 * float(d[m].std(ddof=1) / np.sqrt(m.sum()))
                          for g, m in groups.items()},
               "only_b_right": int((d > 0).sum()), "only_a_right": int((d < 0).sum())}
+    if name_a == name_b:  # one agent, two evaluations (e.g. two policy checkpoints)
+        name_a, name_b = f"{name_a} ({args.a.stem})", f"{name_b} ({args.b.stem})"
     print(f"{name_b} - {name_a} ({args.recognizer}, ds, T = 10), top-1 points:")
     for g in groups:
         print(f"  {g:9s} {result['difference'][g]:+5.1f} +- {result['stderr'][g]:.1f} "
