@@ -1,6 +1,6 @@
 import torch
 
-from evar.fileio import FP16_MAX, half_where_it_fits
+from evar.fileio import FP16_MAX, half_where_it_fits, safetensors_bytes
 
 
 def test_half_where_it_fits():
@@ -25,3 +25,19 @@ def test_atomic_writes_get_the_usual_permissions(tmp_path):
     plain.write_bytes(b"x")
     written = atomic_write_bytes(tmp_path / "atomic.txt", b"x")
     assert os.stat(written).st_mode & 0o777 == os.stat(plain).st_mode & 0o777
+
+
+def test_safetensors_bytes_are_the_same_for_the_same_contents(tmp_path):
+    from safetensors import safe_open
+
+    tensors = {"b": torch.arange(3, dtype=torch.float16), "a": torch.ones(2, 2)}
+    metadata = {f"key{i}": "é" * i for i in range(12)}
+    first = safetensors_bytes(tensors, metadata)
+    assert first == safetensors_bytes(dict(reversed(tensors.items())),
+                                      dict(reversed(metadata.items())))
+    assert int.from_bytes(first[:8], "little") % 8 == 0  # the data stays 8-byte aligned
+    path = tmp_path / "x.safetensors"
+    path.write_bytes(first)
+    with safe_open(str(path), framework="pt") as handle:
+        assert handle.metadata() == metadata
+        assert all(torch.equal(handle.get_tensor(k), v) for k, v in tensors.items())

@@ -172,6 +172,22 @@ def half_where_it_fits(tensor: torch.Tensor) -> torch.Tensor:
     return tensor.half()
 
 
+def safetensors_bytes(tensors: dict[str, torch.Tensor], metadata: dict[str, str]) -> bytes:
+    """``tensors`` and ``metadata`` as the bytes of a ``.safetensors`` file, the same bytes
+    for the same contents: the library writes its metadata in hash order, which differs from
+    process to process, and a checkpoint's identity is its sha256 (an evaluation's parts, a
+    policy's recognizer). The header is rewritten with sorted keys (offsets are relative to
+    the data, which is unchanged) and padded with spaces to a multiple of 8 bytes."""
+    from safetensors.torch import save
+
+    raw = save(tensors, metadata=metadata)
+    size = int.from_bytes(raw[:8], "little")
+    header = json.dumps(json.loads(raw[8:8 + size]), sort_keys=True, separators=(",", ":"),
+                        ensure_ascii=False).encode()
+    header += b" " * (-len(header) % 8)
+    return len(header).to_bytes(8, "little") + header + raw[8 + size:]
+
+
 def read_safetensors(path: str | os.PathLike[str], what: str
                      ) -> tuple[dict[str, Any], dict[str, str]]:
     """The tensors and the raw string metadata of a ``.safetensors`` file; one

@@ -33,7 +33,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 import torch.distributed as dist
-from safetensors.torch import save as save_bytes
 from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
 
@@ -64,6 +63,7 @@ from evar.fileio import (
     file_sha256,
     half_where_it_fits,
     read_safetensors,
+    safetensors_bytes,
 )
 from evar.interrupts import deferred_interrupts
 from evar.task import EPISODE_STEPS, GENERATOR_VERSION, TEST_SPLITS
@@ -510,7 +510,7 @@ def save_policy(path: Path, net: PolicyNetwork, *, config: PPOConfig, update: in
                 "init": json.dumps(init or {"kind": "none"}),
                 "versions": json.dumps({"evar": __version__, "torch": torch.__version__,
                                         "world": GENERATOR_VERSION})}
-    return atomic_write_bytes(path, save_bytes(tensors, metadata=metadata))
+    return atomic_write_bytes(path, safetensors_bytes(tensors, metadata))
 
 
 def read_policy(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:

@@ -15,11 +15,15 @@ from typing import Any
 
 import torch
 import torchvision
-from safetensors.torch import save as save_bytes
 
 from evar import __version__
 from evar.errors import DataFileError, EvarError
-from evar.fileio import atomic_write_bytes, half_where_it_fits, read_safetensors
+from evar.fileio import (
+    atomic_write_bytes,
+    half_where_it_fits,
+    read_safetensors,
+    safetensors_bytes,
+)
 from evar.recognition.model import QueryBoxRecognizer, RecognizerConfig, build_recognizer
 from evar.task import CATEGORIES, GENERATOR_VERSION
 
@@ -56,7 +60,7 @@ def save_checkpoint(path: str | Path, model: QueryBoxRecognizer, *,
         "iteration": str(iteration),
         "scheduler": json.dumps(scheduler.state_dict() if scheduler is not None else {}),
     }
-    return atomic_write_bytes(path, save_bytes(tensors, metadata=metadata))
+    return atomic_write_bytes(path, safetensors_bytes(tensors, metadata))
 
 
 def checkpoint_world(path: str | Path) -> str | None:
