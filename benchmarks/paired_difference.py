@@ -4,7 +4,8 @@ Two evaluations of the same episodes file (``evar eval --json A.json`` keeps eac
 records in ``A.json.parts``): for one recognizer, each episode's views are fused with ``ds``
 up to T, and per difficulty the script prints B's top-1 minus A's with the standard error
 of that paired difference, sqrt(var(d) / n) over the n episodes, d = correct_B - correct_A
-(0 or +-1 per episode). Both agents must be deterministic (one rollout: seed 0 is read).
+(0 or +-1 per episode), and how often the two took the same action. Both agents must be
+deterministic (one rollout: seed 0 is read).
 
     python benchmarks/paired_difference.py docs/results/test-full.json \\
         docs/results/test-ours.json --agent-a fixation --json docs/results/paired-ours-fixation.json
@@ -37,6 +38,11 @@ def correct_at_t(evaluation: Path, recognizer: str, agent: str | None
     return name, records, topk_correct(belief[:, -1], records.labels)
 
 
+def _stderr(d: np.ndarray) -> float | None:
+    """The standard error of the mean of ``d`` in points; None below two episodes."""
+    return 100 * float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("a", type=Path, help="evar eval JSON of the reference agent")
@@ -64,17 +70,23 @@ def main(argv: list[str] | None = None) -> int:
               "top1_a": {g: 100 * float(a[m].mean()) for g, m in groups.items()},
               "top1_b": {g: 100 * float(b[m].mean()) for g, m in groups.items()},
               "difference": {g: 100 * float(d[m].mean()) for g, m in groups.items()},
-              "stderr": {g: 100 * float(d[m].std(ddof=1) / np.sqrt(m.sum()))
-                         for g, m in groups.items()},
-              "only_b_right": int((d > 0).sum()), "only_a_right": int((d < 0).sum())}
+              "stderr": {g: _stderr(d[m]) for g, m in groups.items()},
+              "only_b_right": int((d > 0).sum()), "only_a_right": int((d < 0).sum()),
+              # how alike the two agents act: the same action at a step, in a whole episode
+              "same_action_steps": 100 * float((records_a.actions == records_b.actions).mean()),
+              "same_action_episodes": 100 * float(
+                  (records_a.actions == records_b.actions).all(1).mean())}
     if name_a == name_b:  # one agent, two evaluations (e.g. two policy checkpoints)
         name_a, name_b = f"{name_a} ({args.a.stem})", f"{name_b} ({args.b.stem})"
     print(f"{name_b} - {name_a} ({args.recognizer}, ds, T = 10), top-1 points:")
     for g in groups:
-        print(f"  {g:9s} {result['difference'][g]:+5.1f} +- {result['stderr'][g]:.1f} "
-              f"({result['episodes'][g]} episodes)")
+        stderr = result["stderr"][g]
+        print(f"  {g:9s} {result['difference'][g]:+5.1f} +- "
+              f"{'n/a' if stderr is None else f'{stderr:.1f}'} ({result['episodes'][g]} episodes)")
     print(f"  episodes only {name_b} gets right: {result['only_b_right']}, only {name_a}: "
           f"{result['only_a_right']}")
+    print(f"  the same action at {result['same_action_steps']:.1f} % of the steps, in every "
+          f"step of {result['same_action_episodes']:.1f} % of the episodes")
     if args.json:
         atomic_write_json(args.json, result)
     return 0
