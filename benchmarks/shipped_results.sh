@@ -29,42 +29,41 @@
 #   calibrate ds_discount's w and ds_calibrated's map for each shipped recognizer, on
 #             val-shift fixation rollouts (18-25 min each on 2 AVX2 cores beside an eval)
 #   arms      the policy comparison (made on world v2 before the policy's frame change, which
-#             configs/policy/default.yaml now has and the other arms' configs do not;
+#             configs/policy/bc-fit.yaml now has and the other arms' configs do not;
 #             docs/RESULTS.md): PPO with the
 #             uncertainty reward, five arms at equal PPO budget, two at a time (one core
 #             each): from scratch and from behaviour cloning of the fixation heuristic
 #             (configs/policy/bc.yaml; the cloning adds ~10 min), then cloning plus DAgger
 #             rounds (configs/policy/dagger.yaml) and the closer-fitted cloning plus DAgger
-#             (configs/policy/default.yaml; ~13 min of cloning each), then the latter with
+#             (configs/policy/bc-fit.yaml; ~13 min of cloning each), then the latter with
 #             PPO tuned for fine-tuning (configs/policy/finetune.yaml), each evaluated on the
 #             whole val split beside single-view and fixation                  ~180 min
-#   policy    the shipped arm (bc-fit: configs/policy/default.yaml, --init bc-fixation)
-#             with the uncertainty and the binary reward side by side, one core each; val
-#             rows of the heuristics; of each run, its last checkpoint and its best
-#             validation's (100 val episodes during training) evaluated on the whole val
-#             split, the higher exported fp16 to checkpoints/policy-*.safetensors (checked
-#             to act as its run on >= 99 % of 100 val episodes' steps; the choice in
-#             docs/results/policy-checkpoint-*.json), curves to docs/results  ~75 min bf16, ~3 h AVX2
+#   policy    the shipped recipe (configs/policy/default.yaml: the bc-fit arm's cloning with
+#             PPO steadied for fine-tuning, 14,400 env-steps, --init bc-fixation) with the
+#             uncertainty and the binary reward side by side, one core each, from the same
+#             (seeded) clone; each run's best validation (100 val episodes during training)
+#             exported fp16 to checkpoints/policy-*.safetensors (checked to act as its run on
+#             >= 99 % of 100 val episodes' steps), curves to docs/results/policy-curves.png
+#                                                     ~70 min on 2 AVX2 cores (33 of cloning)
 #   teachers  the look-ahead teachers (oracle, confident) beside fixation, each driving the
 #             first 200 val episodes with the shipped evidential recognizer
 #             (docs/results/lookahead-teachers-val200.json; benchmarks/lookahead_teacher.py;
 #             45 min on one AVX2 core beside training)                          ~45 min
-#   group     group-relative PPO (configs/policy/group*.yaml, docs/POLICY.md) from the shipped
-#             uncertainty policy, at the paper's lr and at 1e-4, side by side, one core
-#             each; each run's best validation's checkpoint and the shipped policy on the whole
-#             val split (docs/results/policy-group.json, and each best against the
-#             shipped one episode by episode: paired-group*-val.json); nothing is shipped ~40 min
-#   variants  the steadied PPO recipe (configs/policy/steady.yaml: BatchNorm statistics kept,
-#             no entropy bonus, the critic warmed up first) with both rewards from the
-#             shipped runs' clone (cloning is seeded), side by side, one core each, for
-#             14,400 env-steps (200 updates: the shipped runs' best validations came at
-#             updates 200 and 50, so the shipped checkpoints had at least this budget to
-#             be chosen in); the clone (update 0, init.safetensors), the shipped policies
-#             and each steady run's best validation's checkpoint on the whole val split
-#             (docs/results/policy-variants.json, and each steady run against the shipped
-#             policy of its reward episode by episode: paired-steady-REWARD-val.json),
-#             curves; nothing is shipped by the stage (a steady policy replaces the shipped
-#             one only if it is better on val)    ~2 h on 2 AVX2 cores (40 min of cloning)
+#   group     group-relative PPO (configs/policy/group*.yaml, docs/POLICY.md) from bc-fit's
+#             uncertainty policy (shipped then; out of git at $PREVIOUS_POLICIES), at the
+#             paper's lr and at 1e-4, side by side, one core each; each run's best
+#             validation's checkpoint and bc-fit's policy on the whole val split
+#             (docs/results/policy-group.json, and each best against bc-fit's episode by
+#             episode: paired-group*-val.json); nothing is shipped                 ~40 min
+#   variants  the steadied PPO recipe (the policy stage's runs, trained here if it has not
+#             run) against the one shipped before it (configs/policy/bc-fit.yaml; its
+#             checkpoints taken from git at $PREVIOUS_POLICIES, before the swap): the clone
+#             (update 0, init.safetensors), the previous policies and each steady run's best
+#             validation's checkpoint on the whole val split (docs/results/policy-variants.json,
+#             and each steady run against the previous policy of its reward episode by
+#             episode: paired-steady-REWARD-val.json). The rule, written before it ran: a
+#             steady policy replaces the shipped one only if it is better on val; both were
+#                                                ~2 h on 2 AVX2 cores (40 min of cloning)
 #   eval      the full test split with both recognizers on the same rollouts: fixation
 #             (docs/results/test-full.json), then the policies (ours, ours-binary; greedy,
 #             so one rollout stands for the 3 seeds) into docs/results/test-ours*.json and
@@ -82,12 +81,12 @@ PYTHON=${PYTHON:-.venv/bin/python}
 LOSSES=(default edl-no-kl edl-zero-evidence redl)  # configs/recognizer/*.yaml
 config_of_head() { [ "$1" = softmax ] && echo softmax || echo edl-no-kl; }  # shipped recognizers
 init_of() { [ "$1" = scratch ] && echo none || echo bc-fixation; }  # a policy arm's --init
-config_of() {  # a policy arm's config (scratch and bc-fit: the shipped default)
+config_of() {  # a policy arm's config (scratch and bc-fit: the recipe shipped before steady)
   case $1 in bc) echo configs/policy/bc.yaml ;; bc-dagger) echo configs/policy/dagger.yaml ;;
-    bc-finetune) echo configs/policy/finetune.yaml ;; *) echo configs/policy/default.yaml ;;
+    bc-finetune) echo configs/policy/finetune.yaml ;; *) echo configs/policy/bc-fit.yaml ;;
   esac; }
 ARMS=(scratch bc bc-dagger bc-fit bc-finetune)
-SHIPPED_ARM=bc-fit  # the arm the comparison chose on val (world v2): configs/policy/default.yaml
+PREVIOUS_POLICIES=b65a89d  # the last commit that shipped bc-fit's policies (variants stage)
 VAL_HEURISTICS=runs/policy/val-heuristics.json
 val_heuristics() {  # single-view and fixation on val: the policies' bar, calibration_transfer's val
   mkdir -p runs/policy  # resumes its chunks when an earlier stage made them
@@ -95,6 +94,12 @@ val_heuristics() {  # single-view and fixation on val: the policies' bar, calibr
 train_arm() {  # ARM REWARD: one policy run, resumable, one core
   OMP_NUM_THREADS=1 $EVAR policy train --config "$(config_of "$1")" --reward "$2" \
     --init "$(init_of "$1")" --out "runs/policy/$1-$2" --resume > "runs/policy/$1-$2.log" 2>&1; }
+previous_policy() {  # REWARD: bc-fit's policy as shipped at $PREVIOUS_POLICIES, out of git
+  git show $PREVIOUS_POLICIES:checkpoints/policy-$1.safetensors \
+    > runs/policy/bc-fit-$1-shipped.safetensors; }
+train_shipped() {  # REWARD: one run of the shipped recipe, resumable, one core
+  OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/default.yaml --reward "$1" \
+    --init bc-fixation --out "runs/policy/steady-$1" --resume > "runs/policy/steady-$1.log" 2>&1; }
 stages=("$@")
 [ ${#stages[@]} -gt 0 ] || stages=(export bench calibrate eval report)
 
@@ -209,39 +214,32 @@ for stage in "${stages[@]}"; do
         $(for arm in "${ARMS[@]}"; do echo "$arm=runs/policy/val-$arm-uncertainty.json"; done) ;;
     policy)
       mkdir -p runs/policy
-      train_arm $SHIPPED_ARM uncertainty & train_arm $SHIPPED_ARM binary &
+      train_shipped uncertainty & train_shipped binary &
       wait
-      val_heuristics
-      for reward in uncertainty binary; do  # ship last or best (of training's validations)
-        run=runs/policy/$SHIPPED_ARM-$reward
-        for kept in last best; do  # ... whichever scores higher on the whole val split
-          $EVAR eval --episodes val --agents ours --workers 2 \
-            --policy-checkpoint ours=$run/$kept.safetensors --json $run-val-$kept.json
-        done
-        $PYTHON benchmarks/policy_arms.py --json docs/results/policy-checkpoint-$reward.json \
-          last=$run-val-last.json best=$run-val-best.json
-        kept=$($PYTHON -c "import json; print(json.load(open(
-          'docs/results/policy-checkpoint-$reward.json'))['chosen'])")
-        $EVAR policy export --checkpoint $run/$kept.safetensors \
+      for reward in uncertainty binary; do  # each run's best validation
+        $EVAR policy export --checkpoint runs/policy/steady-$reward/best.safetensors \
           --out checkpoints/policy-$reward.safetensors
         $PYTHON benchmarks/policy_acting.py --episodes 100 --min-agreement 99 --same-actions \
-          $run/$kept.safetensors checkpoints/policy-$reward.safetensors
+          runs/policy/steady-$reward/best.safetensors checkpoints/policy-$reward.safetensors
       done
-      $EVAR policy curves runs/policy/$SHIPPED_ARM-uncertainty runs/policy/$SHIPPED_ARM-binary \
+      $EVAR policy curves runs/policy/steady-uncertainty runs/policy/steady-binary \
         --out docs/results/policy-curves.png ;;
     teachers)
       $PYTHON benchmarks/lookahead_teacher.py --episodes val --limit 200 \
         --json docs/results/lookahead-teachers-val200.json ;;
     group)
       mkdir -p runs/policy
+      previous_policy uncertainty
       for arm in group group-lr1e-4; do  # one core each, side by side
         OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/$arm.yaml \
-          --reward uncertainty --init-from checkpoints/policy-uncertainty.safetensors \
+          --reward uncertainty --init-from runs/policy/bc-fit-uncertainty-shipped.safetensors \
           --out runs/policy/$arm-uncertainty --resume > runs/policy/$arm-uncertainty.log 2>&1 &
       done
       wait
-      $EVAR eval --episodes val --agents ours --workers 2 --json runs/policy/shipped-val.json
-      compared=(shipped=runs/policy/shipped-val.json)
+      $EVAR eval --episodes val --agents ours --workers 2 \
+        --policy-checkpoint ours=runs/policy/bc-fit-uncertainty-shipped.safetensors \
+        --json runs/policy/bc-fit-uncertainty-val-shipped.json
+      compared=(shipped=runs/policy/bc-fit-uncertainty-val-shipped.json)
       for arm in group group-lr1e-4; do  # each run's best validation (100 val episodes)
         $EVAR eval --episodes val --agents ours --workers 2 \
           --policy-checkpoint ours=runs/policy/$arm-uncertainty/best.safetensors \
@@ -250,41 +248,36 @@ for stage in "${stages[@]}"; do
       done
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-group.json "${compared[@]}"
       for arm in group group-lr1e-4; do  # episode by episode against the shipped policy
-        $PYTHON benchmarks/paired_difference.py runs/policy/shipped-val.json \
+        $PYTHON benchmarks/paired_difference.py runs/policy/bc-fit-uncertainty-val-shipped.json \
           runs/policy/$arm-uncertainty-val-best.json --json docs/results/paired-$arm-val.json
       done
       $EVAR policy curves runs/policy/group-uncertainty runs/policy/group-lr1e-4-uncertainty \
         --out docs/results/policy-group-curves.png ;;
     variants)
       mkdir -p runs/policy
-      for reward in uncertainty binary; do  # one core each, side by side, from the same clone
-        OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/steady.yaml \
-          --reward $reward --init bc-fixation --out runs/policy/steady-$reward --resume \
-          --total-env-steps 14400 > runs/policy/steady-$reward.log 2>&1 &
-      done
+      train_shipped uncertainty & train_shipped binary &
       wait
       $EVAR eval --episodes val --agents ours --workers 2 \
         --policy-checkpoint ours=runs/policy/steady-uncertainty/init.safetensors \
         --json runs/policy/clone-val.json
       compared=(clone=runs/policy/clone-val.json)
-      for reward in uncertainty binary; do  # the shipped policy and the steady run's best
+      for reward in uncertainty binary; do  # the previous policy and the steady run's best
+        previous_policy $reward
         $EVAR eval --episodes val --agents ours --workers 2 \
-          --policy-checkpoint ours=checkpoints/policy-$reward.safetensors \
-          --json runs/policy/shipped-$reward-val.json
+          --policy-checkpoint ours=runs/policy/bc-fit-$reward-shipped.safetensors \
+          --json runs/policy/bc-fit-$reward-val-shipped.json
         $EVAR eval --episodes val --agents ours --workers 2 \
           --policy-checkpoint ours=runs/policy/steady-$reward/best.safetensors \
           --json runs/policy/steady-$reward-val-best.json
-        compared+=("shipped-$reward=runs/policy/shipped-$reward-val.json"
+        compared+=("bc-fit-$reward=runs/policy/bc-fit-$reward-val-shipped.json"
           "steady-$reward=runs/policy/steady-$reward-val-best.json")
       done
       $PYTHON benchmarks/policy_arms.py --json docs/results/policy-variants.json "${compared[@]}"
-      for reward in uncertainty binary; do  # episode by episode against the shipped policy
-        $PYTHON benchmarks/paired_difference.py runs/policy/shipped-$reward-val.json \
+      for reward in uncertainty binary; do  # episode by episode against the previous policy
+        $PYTHON benchmarks/paired_difference.py runs/policy/bc-fit-$reward-val-shipped.json \
           runs/policy/steady-$reward-val-best.json \
           --json docs/results/paired-steady-$reward-val.json
-      done
-      $EVAR policy curves runs/policy/steady-uncertainty runs/policy/steady-binary \
-        --out docs/results/policy-steady-curves.png ;;
+      done ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-full.json \

@@ -10,7 +10,7 @@ from evar.errors import ConfigError
 def test_a_shipped_config_loads_from_any_directory_and_a_local_one_wins(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     shipped = load_ppo_config("configs/policy/default.yaml")
-    assert shipped.total_env_steps == 40000 and shipped.reward == "uncertainty"
+    assert shipped.total_env_steps == 14400 and shipped.reward == "uncertainty"
     local = tmp_path / "configs" / "policy" / "default.yaml"
     local.parent.mkdir(parents=True)
     local.write_text("total_env_steps: 72\n")

@@ -1,5 +1,5 @@
 # An arm measured against the shipped config (docs/RESULTS.md, "The learned policy"): the
-# configs/policy/default.yaml run with behaviour cloning at its first settings (Adam 3e-4 on
+# configs/policy/bc-fit.yaml run with behaviour cloning at its first settings (Adam 3e-4 on
 # minibatches of 16 episodes, no DAgger). It was the shipped config until the closer fit won on val.
 # The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
 # 1 / 0.5 / 0.01, clip 0.2). The budget is in env-steps so that another CPU trains the same

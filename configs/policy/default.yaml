@@ -1,15 +1,35 @@
-# The shipped policies: `evar policy train --config configs/policy/default.yaml
-#   --reward uncertainty --init bc-fixation --out runs/policy-uncertainty` (and --reward binary).
-# Chosen on world v2's val among five arms (docs/RESULTS.md, "The learned policy"; the others:
-# configs/policy/bc.yaml, configs/policy/dagger.yaml, configs/policy/finetune.yaml, and
-# --init none).
-# The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
-# 1 / 0.5 / 0.01, clip 0.2). The budget is in env-steps so that another CPU trains the same
-# amount: 40,000 env-steps (about 4,400 episodes, 556 updates) take about 35 minutes per run
-# when two runs share a 2-core AMX Xeon (about 42 env-steps/s for one run alone; world v3),
-# and 1.5-2 h per run on a 2-core AVX2 machine without native bf16 (6-9 env-steps/s each,
-# fp32; world v4); --resume with a larger --total-env-steps continues a run.
-total_env_steps: 40000
+# The shipped policies (checkpoints/policy-{uncertainty,binary}.safetensors, each its run's
+# best validation):
+#   evar policy train --config configs/policy/default.yaml --reward uncertainty \
+#     --init bc-fixation --out runs/policy/steady-uncertainty      (and --reward binary)
+# configs/policy/bc-fit.yaml (the recipe shipped before, chosen on world v2 among five arms)
+# with PPO steadied for fine-tuning a cloned policy (docs/POLICY.md), three changes, each for
+# a measured reason. On world v4 bc-fit's runs scored on the first 100 val episodes 78 % (the
+# clone, update 0), 76-77 after 50 updates and 75 after 556, and on the whole val split the
+# uncertainty run's best (update 200) 76.4 % and its last 76.0 against the binary run's update
+# 50 at 78.6 (fixation: 79.9); over the same runs the policy's entropy rose from 0.24 to
+# 0.37-0.40 nats per step (means of the first and last 25 updates of TensorBoard's
+# losses/entropy) and the value loss fell from 5.5-6.8 to 1.4-1.9.
+# 1. BatchNorm's statistics stay as the clone left them (refresh_batchnorm: false): each
+#    per-update refresh from one rollout (8 episodes of a few apartments) changes the policy
+#    by an amount no clip bounds.
+# 2. No entropy bonus (entropy_coef: 0; the paper's 0.01): on a near-deterministic clone the
+#    advantages are mostly noise, and the bonus pushes every step towards more random actions.
+# 3. The critic is warmed up first (critic_warmup_updates: 25 at lr 1e-3, the critic head
+#    alone): cloning never trains it, and its early errors, through the shared encoder and
+#    GRU, moved the actor's features.
+# Measured on the whole val split (docs/results/policy-variants.json): uncertainty 79.0 %
+# (+2.6 +- 0.7 on bc-fit's), binary 79.1 (+0.5 +- 0.3). The budget is in env-steps so that
+# another CPU trains the same amount: 14,400 env-steps (200 updates of 72; bc-fit's best
+# validations came at updates 200 and 50) after ~33 min of cloning take ~36 min of PPO per run
+# when two runs share 2 AVX2 cores (7-9 env-steps/s each, fp32; world v4); --resume with a
+# larger --total-env-steps continues a run. The clone is seeded: both rewards start from the
+# same one. Everything below the next lines is bc-fit.yaml's except entropy_coef and
+# total_env_steps.
+refresh_batchnorm: false
+critic_warmup_updates: 25
+critic_warmup_lr: 1.0e-3
+total_env_steps: 14400
 num_envs: 4
 vector: async
 episodes_per_rollout: 2
@@ -22,7 +42,7 @@ gae_lambda: 0.95
 clip: 0.2
 policy_coef: 1.0
 value_coef: 0.5
-entropy_coef: 0.01
+entropy_coef: 0.0
 height: 256
 width: 320
 policy_height: 64

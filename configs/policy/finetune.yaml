@@ -1,5 +1,5 @@
 # An arm measured against the shipped config (docs/RESULTS.md, "The learned policy"): the
-# configs/policy/default.yaml run with PPO tuned for fine-tuning a cloned policy, two changes
+# configs/policy/bc-fit.yaml run with PPO tuned for fine-tuning a cloned policy, two changes
 # from the paper's settings, each for a measured reason.
 # 1. The critic is warmed up before PPO moves the policy. In the default run the value loss
 #    averaged 3.6 over its first 93 updates against 1.5 over its last: the cloned policy's

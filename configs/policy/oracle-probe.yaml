@@ -1,5 +1,5 @@
 # A probe, not an arm (docs/RESULTS.md, "Look-ahead teachers"): can a policy learn the oracle
-# look-ahead teacher? configs/policy/default.yaml with a smaller cloning stage (240 fixation
+# look-ahead teacher? configs/policy/bc-fit.yaml with a smaller cloning stage (240 fixation
 # episodes labelled by the teacher, one DAgger round of 120) and a single PPO update, so that
 # it runs in under an hour on one AVX2 core beside training:
 #   evar policy train --config configs/policy/oracle-probe.yaml --reward uncertainty \

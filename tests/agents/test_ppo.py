@@ -796,15 +796,16 @@ def test_export_keeps_a_batchnorm_variance_beyond_fp16_at_fp32(tiny_run, tmp_pat
                                    rtol=2e-2)
 
 
-def test_the_steady_arm_is_the_shipped_config_with_only_its_documented_changes():
+def test_the_shipped_config_is_bc_fit_with_only_its_documented_changes():
     from dataclasses import asdict
 
     from evar.data import shipped_file
 
+    bc_fit = asdict(ppo.load_ppo_config(shipped_file("configs/policy/bc-fit.yaml")))
     shipped = asdict(ppo.load_ppo_config(shipped_file("configs/policy/default.yaml")))
-    steady = asdict(ppo.load_ppo_config(shipped_file("configs/policy/steady.yaml")))
-    assert {k: v for k, v in steady.items() if shipped[k] != v} == {
-        "refresh_batchnorm": False, "entropy_coef": 0.0, "critic_warmup_updates": 25}
+    assert {k: v for k, v in shipped.items() if bc_fit[k] != v} == {
+        "refresh_batchnorm": False, "entropy_coef": 0.0, "critic_warmup_updates": 25,
+        "total_env_steps": 14400}
 
 
 def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer():
@@ -822,15 +823,9 @@ def test_shipped_policies_share_the_committed_config_and_the_shipped_recognizer(
         assert shipped | {"reward": committed["reward"]} == committed  # only --reward
         assert meta["config"]["reward"] == reward
         assert meta["recognizer_sha256"] == recognizer
-        # the end of a run of the committed budget, or PPO's best validation in it: the
-        # policy stage ships whichever scored higher on the whole val split
-        choice = json.loads((REPO / f"docs/results/policy-checkpoint-{reward}.json")
-                            .read_text())["chosen"]
-        if choice == "last":
-            assert meta["env_steps"] >= committed["total_env_steps"]
-        else:
-            assert choice == "best" and meta["history"][-1]["update"] == meta["update"] > 0
-            assert ppo.best_validation(meta["history"])["update"] == meta["update"]
+        # the policy stage ships each run's best validation (100 val episodes in training)
+        assert 0 < meta["update"] == ppo.best_validation(meta["history"])["update"]
+        assert meta["env_steps"] <= committed["total_env_steps"]
         assert meta["init"]["kind"] == "bc-fixation"  # the arm chosen on val
         # fp16, except a tensor beyond fp16's range (kept fp32 so that it stays finite)
         assert all(t.dtype == torch.int64 or t.dtype == torch.float16

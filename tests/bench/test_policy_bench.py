@@ -96,3 +96,20 @@ def test_policy_observation_carries_the_frame_change():
     plain = PolicyObservation(make_env(split="val", height=64, width=80, seed=0),
                               dataclasses.replace(config, frame_change=False))
     assert set(plain.reset(seed=0)[0]) == {"image"}
+
+
+def test_bench_times_full_updates_not_a_critic_warm_up(monkeypatch):
+    from evar.bench import policy as bench
+
+    timed = []
+
+    def rate(config, updates, **kwargs):
+        timed.append(config)
+        return 1.0
+
+    monkeypatch.setattr(bench, "_loop_rate", rate)
+    monkeypatch.setattr(bench, "_sb3_rate", rate)
+    result = bench.bench_policy(PPOConfig(critic_warmup_updates=25), updates=1,
+                                two_processes=False)
+    assert len(timed) == 4 and all(c.critic_warmup_updates == 0 for c in timed)
+    assert result["learner_ratio_to_sb3"] == 1.0

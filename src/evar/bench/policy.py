@@ -237,7 +237,10 @@ def bench_policy(config: PPOConfig, *, updates: int = 8, two_processes: bool = T
     """The rates of the module docstring for ``config``: the training loop with the config's
     environments (``vector``: by default one subprocess per environment, as training runs);
     the learner alone and sb3-contrib with in-process environments (sb3's ``DummyVecEnv``),
-    so that both learners step the same environments the same way."""
+    so that both learners step the same environments the same way. Every timed update is a
+    full PPO update: a config's critic warm-up (critic-only updates, cheaper, and only the
+    first few of a run) is left out."""
+    config = dataclasses.replace(config, critic_warmup_updates=0)
     in_process = dataclasses.replace(config, vector="sync")
     result: dict[str, Any] = {
         "benchmark": "policy", "cpu": cpu_model(), "bf16_native": native_bf16(),

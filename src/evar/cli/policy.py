@@ -30,10 +30,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "OUT/tensorboard and validates on a fixed val subset (the initialisation too, "
             "before the first update) into OUT/history.json, keeping PPO's best validation's "
             "checkpoint as OUT/best.safetensors; a warm start (--init bc-TEACHER or "
-            "--init-from) also stays as OUT/init.safetensors. The shipped config's 40,000 "
-            "env-steps took about 30 min of PPO per run on a core with native bf16 (AMX; two "
-            "runs side by side), plus the warm start; 1.5-2 h on an AVX2 core without it, "
-            "plus 40 min of behaviour cloning and DAgger (two runs side by side). "
+            "--init-from) also stays as OUT/init.safetensors. The shipped config's 14,400 "
+            "env-steps took 36 min of PPO per run on an AVX2 core without native bf16, "
+            "after 33 min of behaviour cloning and DAgger (two runs side by side). "
             "Under torchrun each process collects its own rollouts and gradients are "
             "averaged (DD-PPO)."),
     )

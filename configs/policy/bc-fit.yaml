@@ -1,28 +1,17 @@
-# An arm measured against the shipped config, not shipped: configs/policy/default.yaml with
-# PPO steadied for fine-tuning a cloned policy (docs/POLICY.md), three changes, each for a
-# measured reason. On world v4 the shipped runs' val top-1 on the first 100 val episodes went
-# from 78 % (the clone, update 0) to 76-77 after 50 updates and 75 after 556, and on the whole
-# val split the uncertainty run's best (update 200) scored 76.4 % and its last 76.0 against
-# the binary run's update 50 at 78.6 (fixation: 79.9); over the same runs the policy's entropy
-# rose from 0.24 to 0.37-0.40 nats per step (means of the first and last 25 updates of
-# TensorBoard's losses/entropy) and the value loss fell from 5.5-6.8 to 1.4-1.9.
-# 1. BatchNorm's statistics stay as the clone left them (refresh_batchnorm: false): each
-#    per-update refresh from one rollout (8 episodes of a few apartments) changes the policy
-#    by an amount no clip bounds.
-# 2. No entropy bonus (entropy_coef: 0; the paper's 0.01): on a near-deterministic clone the
-#    advantages are mostly noise, and the bonus pushes every step towards more random actions.
-# 3. The critic is warmed up first (critic_warmup_updates: 25 at lr 1e-3, the critic head
-#    alone): cloning never trains it, and its early errors, through the shared encoder and
-#    GRU, moved the actor's features.
-#   evar policy train --config configs/policy/steady.yaml --reward uncertainty \
-#     --init bc-fixation --out runs/policy/steady-uncertainty      (and --reward binary)
-# (the variants stage of benchmarks/shipped_results.sh adds --total-env-steps 14400: 200
-# updates, where the shipped uncertainty run's best validation was). The clone is the shipped
-# runs' (cloning is seeded). Everything below the next lines is
-# default.yaml's except entropy_coef.
-refresh_batchnorm: false
-critic_warmup_updates: 25
-critic_warmup_lr: 1.0e-3
+# The arm bc-fit (and, with --init none, the arm scratch): the shipped recipe until the
+# steadied PPO of configs/policy/default.yaml replaced it on world v4's val (docs/RESULTS.md,
+# "PPO steadied for fine-tuning the clone"):
+#   evar policy train --config configs/policy/bc-fit.yaml --reward uncertainty \
+#     --init bc-fixation --out runs/policy/bc-fit-uncertainty      (and --reward binary)
+# Chosen on world v2's val among five arms (docs/RESULTS.md, "The learned policy"; the others:
+# configs/policy/bc.yaml, configs/policy/dagger.yaml, configs/policy/finetune.yaml, and
+# --init none).
+# The paper's PPO settings (Adam lr 2.5e-5, eps 5e-5, gamma 0.99, GAE tau 0.95, loss weights
+# 1 / 0.5 / 0.01, clip 0.2). The budget is in env-steps so that another CPU trains the same
+# amount: 40,000 env-steps (about 4,400 episodes, 556 updates) take about 35 minutes per run
+# when two runs share a 2-core AMX Xeon (about 42 env-steps/s for one run alone; world v3),
+# and 1.5-2 h per run on a 2-core AVX2 machine without native bf16 (6-9 env-steps/s each,
+# fp32; world v4); --resume with a larger --total-env-steps continues a run.
 total_env_steps: 40000
 num_envs: 4
 vector: async
@@ -36,7 +25,7 @@ gae_lambda: 0.95
 clip: 0.2
 policy_coef: 1.0
 value_coef: 0.5
-entropy_coef: 0.0
+entropy_coef: 0.01
 height: 256
 width: 320
 policy_height: 64
