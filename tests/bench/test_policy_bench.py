@@ -113,3 +113,25 @@ def test_bench_times_full_updates_not_a_critic_warm_up(monkeypatch):
                                 two_processes=False)
     assert len(timed) == 4 and all(c.critic_warmup_updates == 0 for c in timed)
     assert result["learner_ratio_to_sb3"] == 1.0
+
+
+def test_learner_profile_prints_its_timing_and_both_tables(tmp_path, capsys):
+    import runpy
+
+    import yaml
+
+    torch.manual_seed(0)
+    recognizer = save_checkpoint(tmp_path / "rec.safetensors", build_recognizer().eval(),
+                                 resolution=(64, 80))
+    config = PPOConfig(num_envs=2, vector="sync", episodes_per_rollout=1, epochs=1,
+                       minibatches=1, height=64, width=80, policy_height=64, policy_width=80,
+                       channels=4, hidden=16, recognizer=str(recognizer), compile="off")
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(dataclasses.asdict(config)))
+    main = runpy.run_path(str(Path(__file__).resolve().parents[2]
+                              / "benchmarks/learner_profile.py"))["main"]
+    assert main(["--config", str(path), "--updates", "1", "--rows", "3"]) == 0
+    printed = capsys.readouterr().out
+    assert "per update of 18 steps" in printed and "env-steps/s" in printed
+    assert "one update:" in printed and "one collection:" in printed
+    assert main(["--config", str(tmp_path / "missing.yaml")]) == 2

@@ -40,7 +40,7 @@ from evar.errors import EvarError
 from evar.recognition.precision import native_bf16
 
 
-class _ZeroPredictor:
+class ZeroPredictor:
     """A recognizer stand-in: vacuous opinions (reward 0), at no cost."""
 
     def __init__(self, num_classes: int = 27) -> None:
@@ -60,7 +60,7 @@ def _loop_rate(config: PPOConfig, updates: int, rank: int = 0, world: int = 1, *
 
     env = make_training_env(config, rank)
     if learner_only:
-        env = RecognitionReward(env.env, _ZeroPredictor(), config.reward)  # type: ignore
+        env = RecognitionReward(env.env, ZeroPredictor(), config.reward)  # type: ignore
     net = PolicyNetwork(config.policy_config())
     optimizer = make_optimizer(net, config.lr, config.adam_eps)
     try:
