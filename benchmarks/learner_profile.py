@@ -32,8 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rows", type=int, default=20, help="operators per table")
     args = parser.parse_args(argv)
     try:
-        config = dataclasses.replace(load_ppo_config(args.config), vector="sync",
-                                     critic_warmup_updates=0)
+        config = dataclasses.replace(load_ppo_config(args.config), vector="sync")
     except EvarError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -38,6 +38,11 @@ def correct_at_t(evaluation: Path, recognizer: str, agent: str | None
     return name, records, topk_correct(belief[:, -1], records.labels)
 
 
+def _percent(x: np.ndarray) -> float | None:
+    """The mean of ``x`` in points; None for no episodes (a level the split lacks)."""
+    return 100 * float(x.mean()) if len(x) else None
+
+
 def _stderr(d: np.ndarray) -> float | None:
     """The standard error of the mean of ``d`` in points; None below two episodes."""
     return 100 * float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else None
@@ -67,9 +72,9 @@ def main(argv: list[str] | None = None) -> int:
               "b_file": portable_path(args.b),
               "recognizer": args.recognizer, "fusion": "ds",
               "episodes": {g: int(m.sum()) for g, m in groups.items()},
-              "top1_a": {g: 100 * float(a[m].mean()) for g, m in groups.items()},
-              "top1_b": {g: 100 * float(b[m].mean()) for g, m in groups.items()},
-              "difference": {g: 100 * float(d[m].mean()) for g, m in groups.items()},
+              "top1_a": {g: _percent(a[m]) for g, m in groups.items()},
+              "top1_b": {g: _percent(b[m]) for g, m in groups.items()},
+              "difference": {g: _percent(d[m]) for g, m in groups.items()},
               "stderr": {g: _stderr(d[m]) for g, m in groups.items()},
               "only_b_right": int((d > 0).sum()), "only_a_right": int((d < 0).sum()),
               # how alike the two agents act: the same action at a step, in a whole episode
@@ -80,8 +85,11 @@ def main(argv: list[str] | None = None) -> int:
         name_a, name_b = f"{name_a} ({args.a.stem})", f"{name_b} ({args.b.stem})"
     print(f"{name_b} - {name_a} ({args.recognizer}, ds, T = 10), top-1 points:")
     for g in groups:
-        stderr = result["stderr"][g]
-        print(f"  {g:9s} {result['difference'][g]:+5.1f} +- "
+        difference, stderr = result["difference"][g], result["stderr"][g]
+        if difference is None:
+            print(f"  {g:9s} no episodes")
+            continue
+        print(f"  {g:9s} {difference:+5.1f} +- "
               f"{'n/a' if stderr is None else f'{stderr:.1f}'} ({result['episodes'][g]} episodes)")
     print(f"  episodes only {name_b} gets right: {result['only_b_right']}, only {name_a}: "
           f"{result['only_a_right']}")

@@ -63,7 +63,8 @@
 #             and each steady run against the previous policy of its reward episode by
 #             episode: paired-steady-REWARD-val.json). The rule, written before it ran: a
 #             steady policy replaces the shipped one only if it is better on val; both were
-#                                                ~2 h on 2 AVX2 cores (40 min of cloning)
+#             (the policy stage now trains and ships them)   ~45 min of val evaluation on 2
+#             AVX2 cores after the policy stage's runs, ~2 h without them (33 min of cloning)
 #   eval      the full test split with both recognizers on the same rollouts: fixation
 #             (docs/results/test-full.json), then the policies (ours, ours-binary; greedy,
 #             so one rollout stands for the 3 seeds) into docs/results/test-ours*.json and
@@ -95,11 +96,24 @@ train_arm() {  # ARM REWARD: one policy run, resumable, one core
   OMP_NUM_THREADS=1 $EVAR policy train --config "$(config_of "$1")" --reward "$2" \
     --init "$(init_of "$1")" --out "runs/policy/$1-$2" --resume > "runs/policy/$1-$2.log" 2>&1; }
 previous_policy() {  # REWARD: bc-fit's policy as shipped at $PREVIOUS_POLICIES, out of git
-  git show $PREVIOUS_POLICIES:checkpoints/policy-$1.safetensors \
-    > runs/policy/bc-fit-$1-shipped.safetensors; }
-train_shipped() {  # REWARD: one run of the shipped recipe, resumable, one core
-  OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/default.yaml --reward "$1" \
-    --init bc-fixation --out "runs/policy/steady-$1" --resume > "runs/policy/steady-$1.log" 2>&1; }
+  local file=checkpoints/policy-$1.safetensors
+  if ! git cat-file -e "$PREVIOUS_POLICIES:$file" 2>/dev/null; then
+    echo "error: $file at $PREVIOUS_POLICIES is not in this clone's history (a shallow" \
+      "clone? git fetch --unshallow)" >&2
+    exit 1
+  fi
+  git show "$PREVIOUS_POLICIES:$file" > runs/policy/bc-fit-$1-shipped.safetensors; }
+train_shipped() {  # one run of the shipped recipe per reward, one core each, side by side
+  local pids=() reward
+  for reward in uncertainty binary; do
+    OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/default.yaml \
+      --reward $reward --init bc-fixation --out runs/policy/steady-$reward --resume \
+      > runs/policy/steady-$reward.log 2>&1 &
+    pids+=($!)
+  done
+  for pid in "${pids[@]}"; do  # a failed run stops the stage (see its log)
+    wait "$pid" || { echo "error: a policy run failed: runs/policy/steady-*.log" >&2; exit 1; }
+  done; }
 stages=("$@")
 [ ${#stages[@]} -gt 0 ] || stages=(export bench calibrate eval report)
 
@@ -214,8 +228,7 @@ for stage in "${stages[@]}"; do
         $(for arm in "${ARMS[@]}"; do echo "$arm=runs/policy/val-$arm-uncertainty.json"; done) ;;
     policy)
       mkdir -p runs/policy
-      train_shipped uncertainty & train_shipped binary &
-      wait
+      train_shipped
       for reward in uncertainty binary; do  # each run's best validation
         $EVAR policy export --checkpoint runs/policy/steady-$reward/best.safetensors \
           --out checkpoints/policy-$reward.safetensors
@@ -255,8 +268,7 @@ for stage in "${stages[@]}"; do
         --out docs/results/policy-group-curves.png ;;
     variants)
       mkdir -p runs/policy
-      train_shipped uncertainty & train_shipped binary &
-      wait
+      train_shipped
       $EVAR eval --episodes val --agents ours --workers 2 \
         --policy-checkpoint ours=runs/policy/steady-uncertainty/init.safetensors \
         --json runs/policy/clone-val.json

@@ -1,19 +1,20 @@
-# An arm measured against bc-fit's policy (docs/RESULTS.md, "Group-relative PPO"):
-# configs/policy/bc-fit.yaml with group-relative advantages (docs/POLICY.md): the 4
-# environments play the same training episodes, each sampling its own actions, and a step's
-# advantage is its reward-to-go minus the mean of the other three plays' at that step,
-# instead of GAE. In bc-fit's run the episode's difficulty dominated the return and a
-# critic had to guess it (value loss 5.2 over the first 50 updates, 1.6 over the last 50; PPO
-# moved the clone down: val top-1 on 100 episodes 74 -> 71-73); plays of one episode cancel it.
+# An arm measured on world v3 against world v3's shipped policy (docs/RESULTS.md,
+# "Group-relative PPO"): configs/policy/bc-fit.yaml with group-relative advantages
+# (docs/POLICY.md): the 4 environments play the same training episodes, each sampling its own
+# actions, and a step's advantage is its reward-to-go minus the mean of the other three
+# plays' at that step, instead of GAE. In world v3's shipped run the episode's difficulty
+# dominated the return and a critic had to guess it (value loss 5.2 over the first 50
+# updates, 1.6 over the last 50; PPO moved the clone down: val top-1 on 100 episodes 74 ->
+# 71-73); plays of one episode cancel it.
 # 4 rounds per update (4 distinct episodes, 16 plays, 144 env-steps), 4 minibatches.
-# Started from bc-fit's policy as shipped until steady replaced it, not cloned again
-# (benchmarks/shipped_results.sh group takes it out of git):
+# Started from a shipped policy, not cloned again; benchmarks/shipped_results.sh group now
+# starts it from bc-fit's world-v4 policy, taken out of git:
 # evar policy train --config configs/policy/group-lr1e-4.yaml --reward uncertainty \
 #   --init-from runs/policy/bc-fit-uncertainty-shipped.safetensors --out runs/policy/group-lr1e-4-uncertainty
 # Adam at lr 1e-4 (configs/policy/finetune.yaml's), the arm that asks whether the
 # cleaner advantages allow the larger step that GAE's did not.
-total_env_steps: 20000  # half bc-fit's budget: it starts from a PPO-trained policy, and the
-                        # bc-fit run's best validation came 3,600 env-steps after cloning
+total_env_steps: 20000  # half bc-fit's budget: it starts from a PPO-trained policy, and world
+                        # v3's shipped run's best validation came 3,600 env-steps after cloning
 num_envs: 4
 vector: async
 episodes_per_rollout: 4

@@ -98,21 +98,23 @@ def test_policy_observation_carries_the_frame_change():
     assert set(plain.reset(seed=0)[0]) == {"image"}
 
 
-def test_bench_times_full_updates_not_a_critic_warm_up(monkeypatch):
+def test_bench_times_full_updates_even_with_a_critic_warm_up(monkeypatch):
+    """The warm-up is training's loop's choice; the bench's updates train actor and critic."""
     from evar.bench import policy as bench
 
-    timed = []
+    calls = []
+    monkeypatch.setattr(bench, "ppo_update", lambda *args, **kwargs: calls.append(kwargs))
+    monkeypatch.setattr(bench, "collect", lambda *args, **kwargs: None)
+    monkeypatch.setattr(bench, "make_training_env", lambda config, rank: _NoEnv())
+    monkeypatch.setattr(bench, "walk_seeds", lambda config, rank: None)
+    rate = bench._loop_rate(PPOConfig(critic_warmup_updates=25), 2)
+    assert rate > 0 and len(calls) == 3
+    assert not any(kwargs.get("critic_only") for kwargs in calls)
 
-    def rate(config, updates, **kwargs):
-        timed.append(config)
-        return 1.0
 
-    monkeypatch.setattr(bench, "_loop_rate", rate)
-    monkeypatch.setattr(bench, "_sb3_rate", rate)
-    result = bench.bench_policy(PPOConfig(critic_warmup_updates=25), updates=1,
-                                two_processes=False)
-    assert len(timed) == 4 and all(c.critic_warmup_updates == 0 for c in timed)
-    assert result["learner_ratio_to_sb3"] == 1.0
+class _NoEnv:
+    def close(self) -> None:
+        pass
 
 
 def test_learner_profile_prints_its_timing_and_both_tables(tmp_path, capsys):

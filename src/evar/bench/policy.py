@@ -238,9 +238,8 @@ def bench_policy(config: PPOConfig, *, updates: int = 8, two_processes: bool = T
     environments (``vector``: by default one subprocess per environment, as training runs);
     the learner alone and sb3-contrib with in-process environments (sb3's ``DummyVecEnv``),
     so that both learners step the same environments the same way. Every timed update is a
-    full PPO update: a config's critic warm-up (critic-only updates, cheaper, and only the
-    first few of a run) is left out."""
-    config = dataclasses.replace(config, critic_warmup_updates=0)
+    full PPO update (a config's critic warm-up belongs to training's loop, not to
+    :func:`ppo_update`)."""
     in_process = dataclasses.replace(config, vector="sync")
     result: dict[str, Any] = {
         "benchmark": "policy", "cpu": cpu_model(), "bf16_native": native_bf16(),
