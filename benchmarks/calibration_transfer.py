@@ -12,7 +12,12 @@ val and one on test, with the evidential recognizer. The script measures:
   for errors stay exactly ds's and only calibration moves. ``(c, gamma)`` is chosen on val by
   the ECE (15 bins) of the fused top projected probability at T, then scored on test. For
   reference only, the pair that would be best on test is printed too (an oracle: never a
-  choice to ship).
+  choice to ship);
+- whether the recognizer's own uncertainty sees the shift: episodes binned by their views'
+  mean u (val's quintiles), the val-chosen map's calibration gap (mean top projected
+  probability minus accuracy) per bin on val and on test. Equal gaps at equal u would let a
+  map conditioned on u transfer; a test gap above val's at the same u means the views are
+  as sure on test and wrong more often.
 
     python benchmarks/calibration_transfer.py runs/policy/val-heuristics.json \\
         docs/results/test-full.json --agent fixation --json docs/results/calibration-transfer.json
@@ -22,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +72,32 @@ def reweighted_top1(val: Records, hits: np.ndarray, test: Records) -> tuple[floa
                                                                           key_val).mean())
 
 
+def gap_by_view_uncertainty(records: dict[str, Records], fused: dict[str, tuple[torch.Tensor,
+                             torch.Tensor]], hits: dict[str, np.ndarray], gamma: float,
+                             log_c: float, bins: int = 5) -> list[dict[str, Any]]:
+    """Per bin of the episodes' mean single-view u (edges: val's quantiles), each split's
+    episode count and calibration gap of the map ``(gamma, log_c)`` at T."""
+    mean_u = {s: r.uncertainty.mean(axis=1) for s, r in records.items()}
+    edges = np.quantile(mean_u["val"], np.linspace(0, 1, bins + 1))
+    edges[0], edges[-1] = -np.inf, np.inf
+    confidence = {}
+    for split, (belief, unc) in fused.items():
+        mapped = evidence_map(belief, unc, gamma=gamma, log_c=log_c)
+        projected = mapped.belief + mapped.uncertainty[:, None] / belief.shape[-1]
+        confidence[split] = projected.max(dim=-1).values.numpy()
+    rows = []
+    for low, high in pairwise(edges):
+        row: dict[str, Any] = {"u_low": None if np.isinf(low) else float(low),
+                               "u_high": None if np.isinf(high) else float(high)}
+        for split in records:
+            inside = (mean_u[split] > low) & (mean_u[split] <= high)
+            row[split] = {"episodes": int(inside.sum()), "gap": float(
+                confidence[split][inside].mean() - hits[split][inside].mean())
+                if inside.any() else None}
+        rows.append(row)
+    return rows
+
+
 def transfer(val: Records, test: Records) -> dict[str, Any]:
     """Every figure of the module docstring, as one JSON-ready dict."""
     records = {"val": val, "test": test}
@@ -92,7 +124,10 @@ def transfer(val: Records, test: Records) -> dict[str, Any]:
                                "log_c": GRID["log_c"][oracle[1]],
                                "ece_val": float(grids["val"][oracle]),
                                "ece_test": float(grids["test"][oracle])},
-            "auroc_u_error": auroc, "gammas": list(GRID["gamma"]), "log_c": list(GRID["log_c"])}
+            "auroc_u_error": auroc,
+            "gap_by_view_uncertainty": gap_by_view_uncertainty(records, fused, hits, gamma,
+                                                               log_c),
+            "gammas": list(GRID["gamma"]), "log_c": list(GRID["log_c"])}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -124,6 +159,12 @@ def main(argv: list[str] | None = None) -> int:
           f"ECE val {chosen['ece_val']:.3f}, test {chosen['ece_test']:.3f}")
     print(f"  oracle, chosen on test (gamma {oracle['gamma']}, ln c {oracle['log_c']}): "
           f"ECE val {oracle['ece_val']:.3f}, test {oracle['ece_test']:.3f}")
+    print("  calibration gap of that map by the views' mean u (val's quintiles):")
+    for row in result["gap_by_view_uncertainty"]:
+        gaps = ", ".join(f"{s} {row[s]['gap']:+.3f} ({row[s]['episodes']})"
+                         for s in ("val", "test") if row[s]["gap"] is not None)
+        low, high = (f"{x:.4f}" if x is not None else "" for x in (row["u_low"], row["u_high"]))
+        print(f"    u in ({low or '-inf'}, {high or 'inf'}]: {gaps}")
     if args.json:
         atomic_write_json(args.json, result)
         print(f"wrote {args.json}")
