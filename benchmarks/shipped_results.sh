@@ -18,7 +18,9 @@
 #             test split's held-out palettes): both heads to the shipped budget side by side,
 #             one core each, resumable; val metrics beside the shipped recognizers'. Decided
 #             before it ran: the colour pair replaces the shipped one only if neither head
-#             loses more than 1.0 point of val top-1 (the gain it is for is on test)  ~110 min
+#             loses more than 1.0 point of val top-1 (the gain it is for is on test;
+#             benchmarks/colour_decision.py, docs/results/colour-decision.json)
+#                                           ~110 min with native bf16, ~6 h on 2 AVX2 cores
 #   shift     both pairs of recognizers (shipped and colour) on val-shift, the validation split
 #             in a style of its own (data/episodes/val-shift.json.gz), and after the colour
 #             decision on test; single-view and fixation on val-shift, and whether an evidence
@@ -173,7 +175,11 @@ for stage in "${stages[@]}"; do
           --episodes data/episodes/val.json.gz --json docs/results/$name-colour-val.json
         cp runs/recognizer-$name-colour/history.json \
           docs/results/history-recognizer-$name-colour.json
-      done ;;
+      done
+      $PYTHON benchmarks/colour_decision.py \
+        --shipped docs/results/evidential-val.json docs/results/softmax-val.json \
+        --colour docs/results/evidential-colour-val.json docs/results/softmax-colour-val.json \
+        --json docs/results/colour-decision.json ;;
     shift)
       for name in softmax evidential; do
         for kind in shipped colour; do
