@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the shipped checkpoints and every number in docs/RESULTS.md and the README's
 # benchmark table, in order. Stages (default: all but world, train, compare, colour, shift,
-# arms, policy, teachers, group and variants):
+# arms, policy, teachers, group, variants and fused):
 #   world     the five splits (data/episodes/*.json.gz, seed 0, 2 workers), their statistics,
 #             the shortcut audit (docs/results/world-audit.json), the render benchmark at both
 #             resolutions, the camera comparison (benchmarks/results/camera.json) and the
@@ -67,6 +67,14 @@
 #             steady policy replaces the shipped one only if it is better on val; both were
 #             (the policy stage now trains and ships them)   ~45 min of val evaluation on 2
 #             AVX2 cores after the policy stage's runs, ~2 h without them (33 min of cloning)
+#   fused     after variants: the shipped recipe with the fused reward (the rise of the
+#             ds-fused b_y at each step; not in the paper) from the same clone
+#             (--init-from runs/policy/steady-uncertainty/init.safetensors, no re-cloning),
+#             one core, 14,400 env-steps; its best validation beside the clone and the
+#             shipped uncertainty policy on the whole val split
+#             (docs/results/policy-fused.json; episode by episode against the shipped
+#             uncertainty policy: paired-fused-val.json); nothing is shipped
+#                                       ~45 min on 2 AVX2 cores (34 of PPO on one of them)
 #   eval      the full test split with both recognizers on the same rollouts: fixation
 #             (docs/results/test-full.json), then the policies (ours, ours-binary; greedy,
 #             so one rollout stands for the 3 seeds) into docs/results/test-ours*.json and
@@ -296,6 +304,20 @@ for stage in "${stages[@]}"; do
           runs/policy/steady-$reward-val-best.json \
           --json docs/results/paired-steady-$reward-val.json
       done ;;
+    fused)
+      mkdir -p runs/policy
+      OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/default.yaml \
+        --reward fused --init-from runs/policy/steady-uncertainty/init.safetensors \
+        --out runs/policy/steady-fused --resume > runs/policy/steady-fused.log 2>&1
+      $EVAR eval --episodes val --agents ours --workers 2 \
+        --policy-checkpoint ours=runs/policy/steady-fused/best.safetensors \
+        --json runs/policy/steady-fused-val-best.json
+      $PYTHON benchmarks/policy_arms.py --json docs/results/policy-fused.json \
+        clone=runs/policy/clone-val.json \
+        steady-uncertainty=runs/policy/steady-uncertainty-val-best.json \
+        steady-fused=runs/policy/steady-fused-val-best.json
+      $PYTHON benchmarks/paired_difference.py runs/policy/steady-uncertainty-val-best.json \
+        runs/policy/steady-fused-val-best.json --json docs/results/paired-fused-val.json ;;
     eval)
       time $EVAR eval --episodes data/episodes/test.json.gz --agents fixation \
         --recognizer evidential,softmax --workers 2 --json docs/results/test-full.json \
@@ -339,7 +361,7 @@ for stage in "${stages[@]}"; do
       $EVAR report docs/results/test-open.json docs/results/test-open-ours.json \
         --out docs/results/test-open-report --filmstrips 1 ;;
     *)
-      echo "unknown stage $stage (world, train, compare, colour, shift, export, bench, calibrate, arms, policy, teachers, group, variants, eval, report)" >&2
+      echo "unknown stage $stage (world, train, compare, colour, shift, export, bench, calibrate, arms, policy, teachers, group, variants, fused, eval, report)" >&2
       exit 2 ;;
   esac
 done
