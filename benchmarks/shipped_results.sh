@@ -113,17 +113,19 @@ previous_policy() {  # REWARD: bc-fit's policy as shipped at $PREVIOUS_POLICIES,
     exit 1
   fi
   git show "$PREVIOUS_POLICIES:$file" > runs/policy/bc-fit-$1-shipped.safetensors; }
+wait_all() {  # wait for this script's background runs; one that failed stops the stage
+  local pid
+  for pid in $(jobs -p); do
+    wait "$pid" || { echo "error: a background run failed (its log is under runs/)" >&2; exit 1; }
+  done; }
 train_shipped() {  # one run of the shipped recipe per reward, one core each, side by side
-  local pids=() reward
+  local reward
   for reward in uncertainty binary; do
     OMP_NUM_THREADS=1 $EVAR policy train --config configs/policy/default.yaml \
       --reward $reward --init bc-fixation --out runs/policy/steady-$reward --resume \
       > runs/policy/steady-$reward.log 2>&1 &
-    pids+=($!)
   done
-  for pid in "${pids[@]}"; do  # a failed run stops the stage (see its log)
-    wait "$pid" || { echo "error: a policy run failed: runs/policy/steady-*.log" >&2; exit 1; }
-  done; }
+  wait_all; }
 stages=("$@")
 [ ${#stages[@]} -gt 0 ] || stages=(export bench calibrate eval report)
 
@@ -147,7 +149,7 @@ for stage in "${stages[@]}"; do
         OMP_NUM_THREADS=1 $EVAR recognizer train --config "configs/recognizer/$(config_of_head $name).yaml" \
           --out runs/recognizer-$name --resume > runs/train-$name.log 2>&1 &
       done
-      wait
+      wait_all
       for name in softmax evidential; do  # the curves RESULTS.md quotes
         cp runs/recognizer-$name/history.json docs/results/history-recognizer-$name.json
       done ;;
@@ -164,7 +166,7 @@ for stage in "${stages[@]}"; do
         OMP_NUM_THREADS=1 $EVAR recognizer train --config configs/recognizer/${run#compare-}.yaml \
           --out runs/$run --iterations 1200 --resume > runs/continue-$run.log 2>&1 &
       done
-      wait
+      wait_all
       finals=(runs/recognizer-softmax)  # its history holds val top-1 at 1,200 too
       for run in $best; do finals+=("runs/$run"); done
       $PYTHON benchmarks/loss_comparison.py --at 1200 --json docs/results/loss-comparison-1200.json \
@@ -177,7 +179,7 @@ for stage in "${stages[@]}"; do
         OMP_NUM_THREADS=1 $EVAR recognizer train --config "configs/recognizer/$(config_of_head $name)-colour.yaml" \
           --out runs/recognizer-$name-colour --resume > runs/train-$name-colour.log 2>&1 &
       done
-      wait
+      wait_all
       for name in softmax evidential; do
         $EVAR recognizer eval --checkpoint runs/recognizer-$name-colour/last.safetensors \
           --episodes data/episodes/val.json.gz --json docs/results/$name-colour-val.json
@@ -228,9 +230,9 @@ for stage in "${stages[@]}"; do
     arms)
       mkdir -p runs/policy
       train_arm scratch uncertainty & train_arm bc uncertainty &
-      wait
+      wait_all
       train_arm bc-dagger uncertainty & train_arm bc-fit uncertainty &
-      wait
+      wait_all
       train_arm bc-finetune uncertainty
       for arm in "${ARMS[@]}"; do
         $EVAR eval --episodes val --agents ours --workers 2 \
@@ -262,7 +264,7 @@ for stage in "${stages[@]}"; do
           --reward uncertainty --init-from runs/policy/bc-fit-uncertainty-shipped.safetensors \
           --out runs/policy/$arm-uncertainty --resume > runs/policy/$arm-uncertainty.log 2>&1 &
       done
-      wait
+      wait_all
       $EVAR eval --episodes val --agents ours --workers 2 \
         --policy-checkpoint ours=runs/policy/bc-fit-uncertainty-shipped.safetensors \
         --json runs/policy/bc-fit-uncertainty-val-shipped.json
