@@ -39,6 +39,7 @@ from evar.evaluation.calibration import GRIDS, fused_ece, grid_eces
 from evar.evaluation.metrics import auroc_uncertainty_error, fused_by_step
 from evar.evaluation.rollout import Records, evaluation_records
 from evar.evidence import evidence_map
+from evar.evidence.opinion import Opinion
 from evar.fileio import atomic_write_json
 from evar.recognition.metrics import topk_correct
 
@@ -72,18 +73,17 @@ def reweighted_top1(val: Records, hits: np.ndarray, test: Records) -> tuple[floa
                                                                           key_val).mean())
 
 
-def gap_by_view_uncertainty(records: dict[str, Records], fused: dict[str, tuple[torch.Tensor,
-                             torch.Tensor]], hits: dict[str, np.ndarray], gamma: float,
-                             log_c: float, bins: int = 5) -> list[dict[str, Any]]:
+def gap_by_view_uncertainty(records: dict[str, Records], mapped: dict[str, Opinion],
+                             hits: dict[str, np.ndarray], bins: int = 5
+                             ) -> list[dict[str, Any]]:
     """Per bin of the episodes' mean single-view u (edges: val's quantiles), each split's
-    episode count and calibration gap of the map ``(gamma, log_c)`` at T."""
+    episode count and calibration gap at T of its ``mapped`` fused opinions [E, K]."""
     mean_u = {s: r.uncertainty.mean(axis=1) for s, r in records.items()}
     edges = np.quantile(mean_u["val"], np.linspace(0, 1, bins + 1))
     edges[0], edges[-1] = -np.inf, np.inf
     confidence = {}
-    for split, (belief, unc) in fused.items():
-        mapped = evidence_map(belief, unc, gamma=gamma, log_c=log_c)
-        projected = mapped.belief + mapped.uncertainty[:, None] / belief.shape[-1]
+    for split, (belief, unc) in mapped.items():
+        projected = belief + unc[:, None] / belief.shape[-1]
         confidence[split] = projected.max(dim=-1).values.numpy()
     rows = []
     for low, high in pairwise(edges):
@@ -107,11 +107,11 @@ def transfer(val: Records, test: Records) -> dict[str, Any]:
     chosen = np.unravel_index(np.argmin(grids["val"]), grids["val"].shape)
     oracle = np.unravel_index(np.argmin(grids["test"]), grids["test"].shape)
     gamma, log_c = GRID["gamma"][chosen[0]], GRID["log_c"][chosen[1]]
-    auroc = {}
-    for split, (belief, unc) in fused.items():
-        mapped_unc = evidence_map(belief, unc, gamma=gamma, log_c=log_c).uncertainty
-        auroc[split] = {"ds": auroc_uncertainty_error(unc.numpy(), ~hits[split]),
-                        "mapped": auroc_uncertainty_error(mapped_unc.numpy(), ~hits[split])}
+    mapped = {s: evidence_map(belief, unc, gamma=gamma, log_c=log_c)
+              for s, (belief, unc) in fused.items()}
+    auroc = {s: {"ds": auroc_uncertainty_error(fused[s][1].numpy(), ~hits[s]),
+                 "mapped": auroc_uncertainty_error(mapped[s].uncertainty.numpy(), ~hits[s])}
+             for s in records}
     weighted, covered = reweighted_top1(val, hits["val"], test)
     return {"top1": {s: 100 * float(c.mean()) for s, c in hits.items()},
             "val_top1_in_test_mix": weighted, "test_cells_in_val": covered,
@@ -125,8 +125,7 @@ def transfer(val: Records, test: Records) -> dict[str, Any]:
                                "ece_val": float(grids["val"][oracle]),
                                "ece_test": float(grids["test"][oracle])},
             "auroc_u_error": auroc,
-            "gap_by_view_uncertainty": gap_by_view_uncertainty(records, fused, hits, gamma,
-                                                               log_c),
+            "gap_by_view_uncertainty": gap_by_view_uncertainty(records, mapped, hits),
             "gammas": list(GRID["gamma"]), "log_c": list(GRID["log_c"])}
 
 

@@ -17,11 +17,9 @@ import time
 import torch
 from torch.profiler import ProfilerActivity, profile
 
-from evar.agents.policy_net import PolicyNetwork, make_optimizer
-from evar.agents.ppo import collect, load_ppo_config, make_training_env, ppo_update, walk_seeds
-from evar.agents.rewards import RecognitionReward
+from evar.agents.ppo import collect, load_ppo_config, ppo_update, walk_seeds
 from evar.bench.machine import cpu_model
-from evar.bench.policy import ZeroPredictor
+from evar.bench.policy import learner
 from evar.errors import EvarError
 
 
@@ -36,9 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     except EvarError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    env = RecognitionReward(make_training_env(config, 0).env, ZeroPredictor(), config.reward)
-    net = PolicyNetwork(config.policy_config())
-    optimizer = make_optimizer(net, config.lr, config.adam_eps)
+    env, net, optimizer = learner(config, learner_only=True)
     try:
         rollout = collect(env, net, config, seed=0, restart=(walk_seeds(config, 0), 0))
         ppo_update(net, optimizer, rollout, config, 0, 1)  # warm-up

@@ -68,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     d = b.astype(float) - a.astype(float)
     groups = {level: records_a.difficulty == i for i, level in enumerate(LEVELS)}
     groups["all"] = np.ones(len(d), bool)
+    same_action = records_a.actions == records_b.actions  # [episodes, steps]
     result = {"a": name_a, "b": name_b, "a_file": portable_path(args.a),
               "b_file": portable_path(args.b),
               "recognizer": args.recognizer, "fusion": "ds",
@@ -78,9 +79,8 @@ def main(argv: list[str] | None = None) -> int:
               "stderr": {g: _stderr(d[m]) for g, m in groups.items()},
               "only_b_right": int((d > 0).sum()), "only_a_right": int((d < 0).sum()),
               # how alike the two agents act: the same action at a step, in a whole episode
-              "same_action_steps": 100 * float((records_a.actions == records_b.actions).mean()),
-              "same_action_episodes": 100 * float(
-                  (records_a.actions == records_b.actions).all(1).mean())}
+              "same_action_steps": 100 * float(same_action.mean()),
+              "same_action_episodes": 100 * float(same_action.all(1).mean())}
     if name_a == name_b:  # one agent, two evaluations (e.g. two policy checkpoints)
         name_a, name_b = f"{name_a} ({args.a.stem})", f"{name_b} ({args.b.stem})"
     print(f"{name_b} - {name_a} ({args.recognizer}, ds, T = 10), top-1 points:")

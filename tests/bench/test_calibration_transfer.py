@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from evar.evaluation.rollout import Records
+from evar.evidence.opinion import Opinion
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -29,11 +30,11 @@ def test_gap_by_view_uncertainty_by_hand():
         str(REPO / "benchmarks/calibration_transfer.py"))["gap_by_view_uncertainty"]
     records = {"val": _records([0.1, 0.2, 0.3, 0.4, 0.5]), "test": _records([0.15, 0.45, 0.9])}
     # every fused opinion (0.6, 0.2 | u 0.2): top projected probability 0.6 + 0.2 / 2 = 0.7
-    fused = {s: (torch.tensor([[0.6, 0.2]] * len(r.labels), dtype=torch.float64),
-                 torch.full((len(r.labels),), 0.2, dtype=torch.float64))
-             for s, r in records.items()}
+    mapped = {s: Opinion(torch.tensor([[0.6, 0.2]] * len(r.labels), dtype=torch.float64),
+                         torch.full((len(r.labels),), 0.2, dtype=torch.float64))
+              for s, r in records.items()}
     hits = {"val": np.array([1, 1, 0, 1, 1], bool), "test": np.array([0, 1, 0], bool)}
-    rows = gap_by_view_uncertainty(records, fused, hits, gamma=1.0, log_c=0.0)
+    rows = gap_by_view_uncertainty(records, mapped, hits)
     assert len(rows) == 5 and rows[0]["u_low"] is None and rows[-1]["u_high"] is None
     assert [row["val"]["episodes"] for row in rows] == [1, 1, 1, 1, 1]
     assert [row["val"]["gap"] for row in rows] == pytest.approx([-0.3, -0.3, 0.7, -0.3, -0.3])

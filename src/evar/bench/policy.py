@@ -40,7 +40,7 @@ from evar.errors import EvarError
 from evar.recognition.precision import native_bf16
 
 
-class ZeroPredictor:
+class _ZeroPredictor:
     """A recognizer stand-in: vacuous opinions (reward 0), at no cost."""
 
     def __init__(self, num_classes: int = 27) -> None:
@@ -52,17 +52,25 @@ class ZeroPredictor:
                 "uncertainty": np.ones(count, np.float32)}
 
 
-def _loop_rate(config: PPOConfig, updates: int, rank: int = 0, world: int = 1, *,
-               learner_only: bool = False) -> float:
-    """Env-steps per second (this rank's) of ``updates`` collect + update rounds, after a
-    warm-up round (recognizer compilation, apartment builds)."""
+def learner(config: PPOConfig, rank: int = 0, *, learner_only: bool = False
+            ) -> tuple[Any, Any, torch.optim.Optimizer]:
+    """A fresh (environment, policy, optimizer) as training starts them for ``rank``; with
+    ``learner_only`` the environment's reward is :class:`_ZeroPredictor`'s, not the
+    recognizer's. The caller closes the environment."""
     from evar.agents.policy_net import PolicyNetwork
 
     env = make_training_env(config, rank)
     if learner_only:
-        env = RecognitionReward(env.env, ZeroPredictor(), config.reward)  # type: ignore
+        env = RecognitionReward(env.env, _ZeroPredictor(), config.reward)  # type: ignore
     net = PolicyNetwork(config.policy_config())
-    optimizer = make_optimizer(net, config.lr, config.adam_eps)
+    return env, net, make_optimizer(net, config.lr, config.adam_eps)
+
+
+def _loop_rate(config: PPOConfig, updates: int, rank: int = 0, world: int = 1, *,
+               learner_only: bool = False) -> float:
+    """Env-steps per second (this rank's) of ``updates`` collect + update rounds, after a
+    warm-up round (recognizer compilation, apartment builds)."""
+    env, net, optimizer = learner(config, rank, learner_only=learner_only)
     try:
         for update in range(updates + 1):
             if update == 1:
